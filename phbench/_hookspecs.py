@@ -1,0 +1,48 @@
+"""Hook specifications: what a phbench plugin may provide.
+
+A plugin is a Python module (or object) found through the entry-point group ``phbench``.
+It implements one or more of the hooks below with the ``phbench.hookimpl`` marker. Every
+hook returns a list of *factories*: classes with a class attribute ``name`` (unique within
+its kind) that phbench instantiates on demand. Heavy imports (torch, jax) belong inside the
+factories, not at module import, so that ``phbench list`` stays fast.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pluggy
+
+PROJECT = "phbench"
+ENTRY_POINT_GROUP = "phbench"
+
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+
+@hookspec
+def phbench_systems() -> list[type[Any]]:
+    """Return system classes (subclasses of ``phbench.System``).
+
+    Called once when the registry loads. Each class declares ``name``, ``n``, ``m``,
+    ``angles``, ``periodic``, ``parameters`` and ``tasks`` and implements the four pH
+    functions of q (``mass_inv``, ``potential``, ``input_matrix``, ``damping``).
+    """
+
+
+@hookspec
+def phbench_controllers() -> list[type[Any]]:
+    """Return controller classes: trainable parameters, their initialisation and
+    u(t, z; params, model) for any pH system ``model``.
+
+    Called once when the registry loads.
+    """
+
+
+@hookspec
+def phbench_backends() -> list[type[Any]]:
+    """Return backend classes (subclasses of ``phbench.Backend``).
+
+    Called once when the registry loads. A backend owns arrays, dtype, device, autodiff
+    and ODE integration; its constructor may import its array library.
+    """

@@ -1,0 +1,154 @@
+"""What a backend plugin provides: arrays, autodiff and ODE integration.
+
+A backend is constructed with a dtype (``float32`` or ``float64``) and a device (``cpu`` by
+default; ``cuda``/``gpu`` when present and asked for). Systems and controllers see only its
+array namespace ``xp``; the core uses its autodiff and integrators.
+
+Fixed-step ``rk4`` is the same Butcher tableau on every backend: Kutta's 3/8 rule (the
+tableau of torchdiffeq's ``rk4``), fourth order::
+
+    0   |
+    1/3 | 1/3
+    2/3 | -1/3  1
+    1   | 1    -1    1
+    ----+----------------------
+        | 1/8  3/8  3/8  1/8
+
+``dopri5`` is the adaptive Dormand-Prince 5(4) pair with ``rtol``/``atol``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from phbench.errors import PhbenchError
+
+Array = Any
+Method = Literal["rk4", "dopri5"]
+METHODS: tuple[str, ...] = ("rk4", "dopri5")
+DTYPES: tuple[str, ...] = ("float32", "float64")
+
+#: Kutta's 3/8 rule: (c, a_lower rows, b). Shared by both backends' rk4.
+RK4_TABLEAU = {
+    "c": (0.0, 1 / 3, 2 / 3, 1.0),
+    "a": ((1 / 3,), (-1 / 3, 1.0), (1.0, -1.0, 1.0)),
+    "b": (1 / 8, 3 / 8, 3 / 8, 1 / 8),
+}
+
+
+class Backend(ABC):
+    """Base class of backend plugins.
+
+    Class attributes:
+        name: the plugin name.
+        library: the array library it wraps (for provenance).
+
+    Attributes:
+        dtype: ``float32`` or ``float64``.
+        device: the device string the arrays live on.
+        xp: the array-API namespace handed to systems and controllers.
+    """
+
+    name: ClassVar[str]
+    library: ClassVar[str]
+
+    def __init__(self, dtype: str = "float64", device: str = "cpu") -> None:
+        if dtype not in DTYPES:
+            raise PhbenchError(f"dtype must be one of {', '.join(DTYPES)}, got {dtype!r}")
+        self.dtype = dtype
+        self.device = device
+        self.xp: Any = None
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(dtype={self.dtype!r}, device={self.device!r})"
+
+    @property
+    def numpy_dtype(self) -> np.dtype:
+        return np.dtype(self.dtype)
+
+    @abstractmethod
+    def versions(self) -> dict[str, str]:
+        """Library name -> version, for provenance."""
+
+    # -- arrays -------------------------------------------------------------------------
+    @abstractmethod
+    def asarray(self, value: Any) -> Array:
+        """A backend array of this backend's dtype and device from numpy or Python data."""
+
+    @abstractmethod
+    def to_numpy(self, value: Array) -> np.ndarray:
+        """A numpy copy of a backend array (detached from any autodiff graph)."""
+
+    # -- autodiff -----------------------------------------------------------------------
+    @abstractmethod
+    def grad(self, fn: Callable[[Array], Array], x: Array) -> Array:
+        """d/dx of sum(fn(x)): for a batched scalar function, the per-sample gradient.
+
+        The result stays differentiable, so it can appear inside a training loss.
+        """
+
+    @abstractmethod
+    def value_and_grad(self, fn: Callable[[Array], Array], x: Array) -> tuple[Array, Array]:
+        """(fn(x), d fn / dx) for a scalar-valued fn."""
+
+    # -- integration --------------------------------------------------------------------
+    @abstractmethod
+    def odeint(
+        self,
+        f: Callable[[Array, Array, Any], Array],
+        z0: Array,
+        ts: Sequence[float] | np.ndarray,
+        *,
+        args: Any = None,
+        method: Method = "rk4",
+        rtol: float = 1e-7,
+        atol: float = 1e-9,
+        adjoint: bool = False,
+    ) -> Array:
+        """Integrate dz/dt = f(t, z, args) from z0 (B, d); return z at every time in ts.
+
+        ``args`` holds the parameters the vector field depends on (a dict, list or tuple
+        of arrays, nested as needed): the adjoint differentiates with respect to them.
+
+        For ``rk4`` the steps are exactly the intervals of ``ts`` (pass a uniform grid);
+        for ``dopri5`` the solver chooses its steps and reports z at ``ts``.
+        ``adjoint=True`` computes gradients by the continuous adjoint (backsolve) instead
+        of backpropagating through the solver's operations.
+
+        Returns:
+            array of shape (len(ts), B, d).
+        """
+
+    @abstractmethod
+    def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        """A compiled version of fn where the backend compiles (jax.jit); else fn."""
+
+    # -- randomness ---------------------------------------------------------------------
+    @abstractmethod
+    def key(self, seed: int) -> Any:
+        """A random key (jax PRNGKey, torch Generator) from an integer seed."""
+
+    @abstractmethod
+    def uniform(self, key: Any, shape: tuple[int, ...], low: float, high: float) -> Array:
+        """Samples from U(low, high) with the given key."""
+
+
+def check_method(method: str) -> None:
+    if method not in METHODS:
+        raise PhbenchError(f"ODE method must be one of {', '.join(METHODS)}, got {method!r}")
+
+
+def time_grid(horizon: float, dt: float) -> np.ndarray:
+    """The uniform grid 0, dt, ..., horizon; horizon must be a whole number of steps."""
+    if not horizon > 0:
+        raise PhbenchError(f"horizon T must be positive, got {horizon!r}")
+    if not dt > 0:
+        raise PhbenchError(f"time step dt must be positive, got {dt!r}")
+    steps = round(horizon / dt)
+    if steps < 1 or abs(steps * dt - horizon) > 1e-9 * max(1.0, horizon):
+        raise PhbenchError(f"horizon T={horizon} is not a whole number of steps dt={dt}")
+    return np.arange(steps + 1, dtype=float) * dt

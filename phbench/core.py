@@ -1,0 +1,120 @@
+"""The port-Hamiltonian core, written once for every system, learned model and backend.
+
+For a system with M^-1(q), V(q), g(q), D(q) and state z = (q, p) in R^{2n} (paper eqs.
+hamiltonian and ph-dynamics):
+
+    H(q, p) = 1/2 p^T M^-1(q) p + V(q)
+    f(z, u) = F grad H + G u,   F = [[0, I], [-I, -D(q)]],   G = [[0], [g(q)]]
+    y       = G^T grad H = g^T dH/dp                 (passive output)
+    d       = -grad H^T F grad H = dH/dp^T D dH/dp    (natural dissipation, >= 0)
+
+and the power balance dH/dt = grad H . f(z, u) = u^T y - d holds for every z, u.
+
+All functions are batched: z (B, 2n), u (B, m).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from phbench.backend import Backend
+from phbench.system import System, diagonal_matrix
+
+Array = Any
+
+
+class PortHamiltonian:
+    """A system bound to a backend: energies, gradients and the vector field.
+
+    Arguments:
+        system: any object with ``n``, ``m`` and the four pH functions of q (a
+            ``phbench.System``, or a learned model with the same methods).
+        backend: the backend that owns arrays and autodiff.
+    """
+
+    def __init__(self, system: System, backend: Backend) -> None:
+        self.system = system
+        self.backend = backend
+        self.xp = backend.xp
+        self.n = system.n
+        self.m = system.m
+
+    def split(self, z: Array) -> tuple[Array, Array]:
+        """z (B, 2n) -> q (B, n), p (B, n)."""
+        return z[:, : self.n], z[:, self.n :]
+
+    # -- energy -------------------------------------------------------------------------
+    def kinetic_energy(self, z: Array) -> Array:
+        """1/2 p^T M^-1(q) p, shape (B,)."""
+        q, p = self.split(z)
+        velocity = (self.system.mass_inv(self.xp, q) @ p[:, :, None])[:, :, 0]
+        return 0.5 * self.xp.sum(p * velocity, axis=-1)
+
+    def hamiltonian(self, z: Array) -> Array:
+        """H(z), shape (B,), in J."""
+        q, _ = self.split(z)
+        return self.kinetic_energy(z) + self.system.potential(self.xp, q)
+
+    def grad_hamiltonian(self, z: Array) -> Array:
+        """grad_z H, shape (B, 2n), by the backend's autodiff."""
+        return self.backend.grad(self.hamiltonian, z)
+
+    # -- structure matrices -------------------------------------------------------------
+    def system_matrix(self, q: Array) -> Array:
+        """F(q) = J - R = [[0, I], [-I, -D(q)]], shape (B, 2n, 2n)."""
+        xp = self.xp
+        damping = self.system.damping(xp, q)
+        eye = diagonal_matrix(xp, q, [1.0] * self.n)
+        top = xp.concat([xp.zeros_like(damping), eye], axis=-1)
+        bottom = xp.concat([-eye, -damping], axis=-1)
+        return xp.concat([top, bottom], axis=-2)
+
+    def full_input_matrix(self, q: Array) -> Array:
+        """G(q) = [[0], [g(q)]], shape (B, 2n, m)."""
+        g = self.system.input_matrix(self.xp, q)
+        return self.xp.concat([self.xp.zeros_like(g), g], axis=-2)
+
+    # -- dynamics -----------------------------------------------------------------------
+    def dynamics(self, z: Array, u: Array) -> Array:
+        """f(z, u) = F grad H + G u, shape (B, 2n)."""
+        q, _ = self.split(z)
+        grad_h = self.grad_hamiltonian(z)
+        dh_dq, dh_dp = self.split(grad_h)
+        damping = self.system.damping(self.xp, q)
+        g = self.system.input_matrix(self.xp, q)
+        qdot = dh_dp
+        pdot = -dh_dq - (damping @ dh_dp[:, :, None])[:, :, 0] + (g @ u[:, :, None])[:, :, 0]
+        return self.xp.concat([qdot, pdot], axis=-1)
+
+    def passive_output(self, z: Array) -> Array:
+        """y = G^T grad H = g(q)^T dH/dp, shape (B, m)."""
+        q, _ = self.split(z)
+        _, dh_dp = self.split(self.grad_hamiltonian(z))
+        g = self.system.input_matrix(self.xp, q)
+        return (self.xp.matrix_transpose(g) @ dh_dp[:, :, None])[:, :, 0]
+
+    def natural_dissipation(self, z: Array) -> Array:
+        """d = dH/dp^T D(q) dH/dp >= 0, shape (B,), in W."""
+        q, _ = self.split(z)
+        _, dh_dp = self.split(self.grad_hamiltonian(z))
+        damping = self.system.damping(self.xp, q)
+        return self.xp.sum(dh_dp * (damping @ dh_dp[:, :, None])[:, :, 0], axis=-1)
+
+    def hamiltonian_rate(self, z: Array, u: Array) -> Array:
+        """dH/dt along the flow, grad H . f(z, u), shape (B,). Equals u^T y - d."""
+        return self.xp.sum(self.grad_hamiltonian(z) * self.dynamics(z, u), axis=-1)
+
+    # -- coordinates --------------------------------------------------------------------
+    def velocity(self, z: Array) -> Array:
+        """qdot = M^-1(q) p, shape (B, n)."""
+        q, p = self.split(z)
+        return (self.system.mass_inv(self.xp, q) @ p[:, :, None])[:, :, 0]
+
+    def momentum(self, q: Array, qdot: Array) -> Array:
+        """p = M(q) qdot, solving M^-1(q) p = qdot; shape (B, n)."""
+        mass_inv = self.system.mass_inv(self.xp, q)
+        return self.xp.linalg.solve(mass_inv, qdot[:, :, None])[:, :, 0]
+
+    def state(self, q: Array, qdot: Array) -> Array:
+        """z = (q, M(q) qdot), shape (B, 2n)."""
+        return self.xp.concat([q, self.momentum(q, qdot)], axis=-1)

@@ -1,0 +1,1 @@
+"""phbench's built-in plugins, registered through the ``phbench`` entry-point group."""

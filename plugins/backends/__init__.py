@@ -1,0 +1,1 @@
+"""Built-in backend plugins: PyTorch + torchdiffeq and JAX + diffrax."""

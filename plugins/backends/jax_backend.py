@@ -1,0 +1,139 @@
+"""The JAX backend: jax.numpy arrays, jax autodiff and diffrax's integrators.
+
+``rk4`` is a diffrax explicit Runge-Kutta solver with Kutta's 3/8 tableau (the same as
+torchdiffeq's ``rk4``; see ``phbench.backend``), stepping exactly on the requested grid
+(``diffrax.StepTo``); ``dopri5`` is ``diffrax.Dopri5`` with a PID step-size controller;
+``adjoint=True`` uses ``diffrax.BacksolveAdjoint``, otherwise gradients backpropagate
+through the solver (``RecursiveCheckpointAdjoint``). 64-bit floats are enabled at
+construction so ``float64`` is available; arrays are created with the dtype asked for.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from phbench import Backend, hookimpl
+from phbench.backend import RK4_TABLEAU, Method, check_method
+from phbench.errors import PhbenchError
+
+
+@cache
+def _rk4_solver_class() -> type:
+    """A diffrax ERK solver with Kutta's 3/8 tableau (built on first use)."""
+    import diffrax
+
+    three_eighths = diffrax.ButcherTableau(
+        c=np.asarray(RK4_TABLEAU["c"][1:]),
+        b_sol=np.asarray(RK4_TABLEAU["b"]),
+        b_error=np.zeros(4),
+        a_lower=tuple(np.asarray(row) for row in RK4_TABLEAU["a"]),
+    )
+
+    class ThreeEighthsRK4(diffrax.AbstractERK):
+        """Kutta's 3/8 rule: fourth order, four stages, no embedded error estimate."""
+
+        tableau = three_eighths
+        interpolation_cls = diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
+
+        def order(self, terms: Any) -> int:
+            del terms
+            return 4
+
+    return ThreeEighthsRK4
+
+
+class JaxBackend(Backend):
+    """JAX + diffrax. Devices: ``cpu`` (default) or ``gpu`` when present."""
+
+    name = "jax"
+    library = "jax"
+
+    def __init__(self, dtype: str = "float64", device: str = "cpu") -> None:
+        super().__init__(dtype, device)
+        import jax
+
+        jax.config.update("jax_enable_x64", True)
+        import jax.numpy as jnp
+
+        try:
+            self._device = jax.devices(device.split(":")[0])[0]
+        except RuntimeError:
+            raise PhbenchError(f"device {device!r} asked for, but jax sees none") from None
+        self._jax = jax
+        self._jnp_dtype = getattr(jnp, dtype)
+        self.xp = jnp
+
+    def versions(self) -> dict[str, str]:
+        import diffrax
+
+        return {"jax": self._jax.__version__, "diffrax": diffrax.__version__}
+
+    def asarray(self, value: Any) -> Any:
+        array = self.xp.asarray(value, dtype=self._jnp_dtype)
+        return self._jax.device_put(array, self._device)
+
+    def to_numpy(self, value: Any) -> np.ndarray:
+        return np.asarray(value)
+
+    def grad(self, fn: Callable[[Any], Any], x: Any) -> Any:
+        return self._jax.grad(lambda y: fn(y).sum())(x)
+
+    def value_and_grad(self, fn: Callable[[Any], Any], x: Any) -> tuple[Any, Any]:
+        return self._jax.value_and_grad(fn)(x)
+
+    def odeint(
+        self,
+        f: Callable[[Any, Any, Any], Any],
+        z0: Any,
+        ts: Sequence[float] | np.ndarray,
+        *,
+        args: Any = None,
+        method: Method = "rk4",
+        rtol: float = 1e-7,
+        atol: float = 1e-9,
+        adjoint: bool = False,
+    ) -> Any:
+        import diffrax
+
+        check_method(method)
+        t = self.asarray(np.asarray(ts, dtype=float))
+        if method == "rk4":
+            solver = _rk4_solver_class()()
+            controller = diffrax.StepTo(ts=t)
+            max_steps = len(t)
+        else:
+            solver = diffrax.Dopri5()
+            controller = diffrax.PIDController(rtol=rtol, atol=atol)
+            max_steps = 1_000_000
+        solution = diffrax.diffeqsolve(
+            diffrax.ODETerm(f),
+            solver,
+            t0=t[0],
+            t1=t[-1],
+            dt0=None,
+            y0=z0,
+            args=args,
+            saveat=diffrax.SaveAt(ts=t),
+            stepsize_controller=controller,
+            adjoint=diffrax.BacksolveAdjoint() if adjoint else diffrax.RecursiveCheckpointAdjoint(),
+            max_steps=max_steps,
+        )
+        return solution.ys
+
+    def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        return self._jax.jit(fn)
+
+    def key(self, seed: int) -> Any:
+        return self._jax.random.PRNGKey(int(seed))
+
+    def uniform(self, key: Any, shape: tuple[int, ...], low: float, high: float) -> Any:
+        return self._jax.random.uniform(key, shape, dtype=self._jnp_dtype, minval=low, maxval=high)
+
+
+@hookimpl
+def phbench_backends() -> list[type[Backend]]:
+    return [JaxBackend]

@@ -1,0 +1,130 @@
+"""The PyTorch backend: torch tensors, torch.autograd and torchdiffeq's integrators.
+
+``rk4`` is torchdiffeq's ``rk4`` (Kutta's 3/8 rule, the tableau in ``phbench.backend``)
+stepping exactly on the requested grid; ``dopri5`` is torchdiffeq's adaptive solver;
+``adjoint=True`` uses ``torchdiffeq.odeint_adjoint``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from phbench import Backend, hookimpl
+from phbench.backend import Method, check_method
+from phbench.errors import PhbenchError
+
+
+class TorchBackend(Backend):
+    """PyTorch + torchdiffeq. Devices: ``cpu`` (default) or ``cuda[:k]`` when present."""
+
+    name = "torch"
+    library = "torch"
+
+    def __init__(self, dtype: str = "float64", device: str = "cpu") -> None:
+        super().__init__(dtype, device)
+        import array_api_compat.torch as xp
+        import torch
+
+        if device.startswith("cuda") and not torch.cuda.is_available():
+            raise PhbenchError(f"device {device!r} asked for, but torch sees no CUDA device")
+        self._torch = torch
+        self._torch_dtype = getattr(torch, dtype)
+        self._device = torch.device(device)
+        self.xp = xp
+
+    def versions(self) -> dict[str, str]:
+        import torchdiffeq
+
+        return {"torch": self._torch.__version__, "torchdiffeq": torchdiffeq.__version__}
+
+    def asarray(self, value: Any) -> Any:
+        torch = self._torch
+        if isinstance(value, torch.Tensor):
+            return value.to(dtype=self._torch_dtype, device=self._device)
+        return torch.as_tensor(np.asarray(value), dtype=self._torch_dtype, device=self._device)
+
+    def to_numpy(self, value: Any) -> np.ndarray:
+        return value.detach().cpu().numpy()
+
+    def grad(self, fn: Callable[[Any], Any], x: Any) -> Any:
+        torch = self._torch
+        create_graph = torch.is_grad_enabled()
+        with torch.enable_grad():
+            leaf = x if x.requires_grad else x.detach().requires_grad_(True)
+            (gradient,) = torch.autograd.grad(fn(leaf).sum(), leaf, create_graph=create_graph)
+        return gradient
+
+    def value_and_grad(self, fn: Callable[[Any], Any], x: Any) -> tuple[Any, Any]:
+        torch = self._torch
+        with torch.enable_grad():
+            leaf = x.detach().requires_grad_(True)
+            value = fn(leaf)
+            (gradient,) = torch.autograd.grad(value, leaf)
+        return value.detach(), gradient
+
+    def odeint(
+        self,
+        f: Callable[[Any, Any, Any], Any],
+        z0: Any,
+        ts: Sequence[float] | np.ndarray,
+        *,
+        args: Any = None,
+        method: Method = "rk4",
+        rtol: float = 1e-7,
+        atol: float = 1e-9,
+        adjoint: bool = False,
+    ) -> Any:
+        import torchdiffeq
+
+        check_method(method)
+        t = self.asarray(np.asarray(ts, dtype=float))
+
+        def field(time: Any, z: Any) -> Any:
+            return f(time, z, args)
+
+        if adjoint:
+            return torchdiffeq.odeint_adjoint(
+                field,
+                z0,
+                t,
+                method=method,
+                rtol=rtol,
+                atol=atol,
+                adjoint_params=tuple(_tensor_leaves(args)),
+            )
+        return torchdiffeq.odeint(field, z0, t, method=method, rtol=rtol, atol=atol)
+
+    def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        return fn
+
+    def key(self, seed: int) -> Any:
+        generator = self._torch.Generator(device=self._device)
+        generator.manual_seed(int(seed))
+        return generator
+
+    def uniform(self, key: Any, shape: tuple[int, ...], low: float, high: float) -> Any:
+        sample = self._torch.rand(
+            shape, generator=key, dtype=self._torch_dtype, device=self._device
+        )
+        return low + (high - low) * sample
+
+
+def _tensor_leaves(tree: Any) -> list[Any]:
+    """The tensors in a nested dict/list/tuple (or the parameters of a torch module)."""
+    if tree is None:
+        return []
+    if isinstance(tree, dict):
+        return [leaf for value in tree.values() for leaf in _tensor_leaves(value)]
+    if isinstance(tree, list | tuple):
+        return [leaf for value in tree for leaf in _tensor_leaves(value)]
+    if hasattr(tree, "parameters") and callable(tree.parameters):
+        return list(tree.parameters())
+    return [tree] if getattr(tree, "requires_grad", False) else []
+
+
+@hookimpl
+def phbench_backends() -> list[type[Backend]]:
+    return [TorchBackend]

@@ -1,0 +1,1 @@
+"""Built-in system plugins: planar, torsional and two-link pendulums."""
