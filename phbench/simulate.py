@@ -1,0 +1,81 @@
+"""Rollouts of a pH system: initial states from a task, integration, trajectory tables.
+
+Shapes: z0 (B, 2n), u (B, m), time grid ts (T,), trajectories (T, B, 2n).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from phbench.backend import Method
+from phbench.core import PortHamiltonian
+from phbench.system import Task
+
+Array = Any
+
+
+def sample_initial_states(ph: PortHamiltonian, task: Task, count: int, seed: int) -> Array:
+    """z0 = (q0, M(q0) qdot0) with q0 ~ U(task.q_box), qdot0 ~ U(task.qdot_box) per coordinate.
+
+    Drawn with numpy's PCG64 from ``seed``, so every backend and dtype gets the same states.
+
+    Returns:
+        backend array (count, 2n).
+    """
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(*task.q_box, size=(count, ph.n))
+    qdot = rng.uniform(*task.qdot_box, size=(count, ph.n))
+    backend = ph.backend
+    return ph.state(backend.asarray(q), backend.asarray(qdot))
+
+
+def constant_input_rollout(
+    ph: PortHamiltonian, ts: np.ndarray, method: Method = "rk4", **solver: Any
+) -> Callable[[Array, Array], Array]:
+    """A compiled map (z0 (B, 2n), u (B, m)) -> z(ts) (T, B, 2n) under constant inputs u.
+
+    On JAX the whole rollout is one ``jax.jit`` (compiled once per input shape).
+    """
+
+    def field(t: Array, z: Array, u: Array) -> Array:
+        return ph.dynamics(z, u)
+
+    def rollout(z0: Array, u: Array) -> Array:
+        return ph.backend.odeint(field, z0, ts, args=u, method=method, **solver)
+
+    return ph.backend.jit(rollout)
+
+
+def trajectory_table(ph: PortHamiltonian, ts: np.ndarray, traj: Array, u: Array) -> Any:
+    """A tidy pandas table: one row per (trajectory, time).
+
+    Columns: ``trajectory``, ``t`` [s], ``q1..qn`` [rad], ``p1..pn``, ``qdot1..qdotn``
+    [rad/s], ``u1..um`` and ``H`` [J].
+    """
+    import pandas as pd
+
+    steps, batch, _ = traj.shape
+    flat = traj.reshape(steps * batch, 2 * ph.n) if hasattr(traj, "reshape") else traj
+    backend = ph.backend
+    z = backend.to_numpy(flat)
+    energy = backend.to_numpy(ph.hamiltonian(flat))
+    qdot = backend.to_numpy(ph.velocity(flat))
+    inputs = np.broadcast_to(backend.to_numpy(u)[None], (steps, batch, ph.m)).reshape(-1, ph.m)
+    columns: dict[str, Any] = {
+        "trajectory": np.tile(np.arange(batch), steps),
+        "t": np.repeat(np.asarray(ts, dtype=float), batch),
+    }
+    for i in range(ph.n):
+        columns[f"q{i + 1}"] = z[:, i]
+    for i in range(ph.n):
+        columns[f"p{i + 1}"] = z[:, ph.n + i]
+    for i in range(ph.n):
+        columns[f"qdot{i + 1}"] = qdot[:, i]
+    for j in range(ph.m):
+        columns[f"u{j + 1}"] = inputs[:, j]
+    columns["H"] = energy
+    table = pd.DataFrame(columns)
+    return table.sort_values(["trajectory", "t"], kind="stable").reset_index(drop=True)
