@@ -26,6 +26,8 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from phbench.errors import PhbenchError
+from phbench.nn import tree_map
+from phbench.optim import Optimizer, OptimizerSettings
 
 Array = Any
 Method = Literal["rk4", "dopri5"]
@@ -126,6 +128,21 @@ class Backend(ABC):
     @abstractmethod
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         """A compiled version of fn where the backend compiles (jax.jit); else fn."""
+
+    # -- training -----------------------------------------------------------------------
+    @abstractmethod
+    def parameters(self, tree: Any) -> Any:
+        """Trainable backend arrays from a nested dict/list of numpy arrays."""
+
+    def parameters_to_numpy(self, tree: Any) -> Any:
+        """The numpy values of a parameter tree (for saving and cross-backend loading)."""
+        return tree_map(self.to_numpy, tree)
+
+    @abstractmethod
+    def optimizer(
+        self, loss_fn: Callable[..., Array], params: Any, settings: OptimizerSettings
+    ) -> Optimizer:
+        """An optimizer of ``loss_fn(params, *batch)``; compiled once per batch shape on JAX."""
 
     # -- randomness ---------------------------------------------------------------------
     @abstractmethod

@@ -19,6 +19,8 @@ import numpy as np
 from phbench import Backend, hookimpl
 from phbench.backend import RK4_TABLEAU, Method, check_method
 from phbench.errors import PhbenchError
+from phbench.nn import tree_map
+from phbench.optim import Optimizer, OptimizerSettings
 
 
 @cache
@@ -127,11 +129,56 @@ class JaxBackend(Backend):
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return self._jax.jit(fn)
 
+    def parameters(self, tree: Any) -> Any:
+        return tree_map(self.asarray, tree)
+
+    def optimizer(
+        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+    ) -> Optimizer:
+        return JaxOptimizer(loss_fn, params, settings)
+
     def key(self, seed: int) -> Any:
         return self._jax.random.PRNGKey(int(seed))
 
     def uniform(self, key: Any, shape: tuple[int, ...], low: float, high: float) -> Any:
         return self._jax.random.uniform(key, shape, dtype=self._jnp_dtype, minval=low, maxval=high)
+
+
+class JaxOptimizer(Optimizer):
+    """optax: add_decayed_weights (coupled L2) -> scale_by_adam / scale_by_radam -> learning
+    rate (constant or cosine_decay_schedule); the whole step is one jax.jit."""
+
+    def __init__(
+        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+    ) -> None:
+        import jax
+        import optax
+
+        if settings.steps is None:
+            learning_rate: Any = settings.lr
+        else:
+            learning_rate = optax.cosine_decay_schedule(
+                settings.lr, settings.steps, alpha=settings.final_lr / settings.lr
+            )
+        moments = optax.scale_by_adam() if settings.name == "adam" else optax.scale_by_radam()
+        transform = optax.chain(
+            optax.add_decayed_weights(settings.weight_decay),
+            moments,
+            optax.scale_by_learning_rate(learning_rate),
+        )
+        self.params = params
+        self._state = transform.init(params)
+
+        def update(params: Any, state: Any, *batch: Any) -> tuple[Any, Any, Any]:
+            loss, grads = jax.value_and_grad(loss_fn)(params, *batch)
+            updates, state = transform.update(grads, state, params)
+            return optax.apply_updates(params, updates), state, loss
+
+        self._update = jax.jit(update)
+
+    def step(self, *batch: Any) -> float:
+        self.params, self._state, loss = self._update(self.params, self._state, *batch)
+        return float(loss)
 
 
 @hookimpl

@@ -15,6 +15,8 @@ import numpy as np
 from phbench import Backend, hookimpl
 from phbench.backend import Method, check_method
 from phbench.errors import PhbenchError
+from phbench.nn import tree_leaves, tree_map
+from phbench.optim import Optimizer, OptimizerSettings
 
 
 class TorchBackend(Backend):
@@ -100,6 +102,14 @@ class TorchBackend(Backend):
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn
 
+    def parameters(self, tree: Any) -> Any:
+        return tree_map(lambda leaf: self.asarray(leaf).clone().requires_grad_(True), tree)
+
+    def optimizer(
+        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+    ) -> Optimizer:
+        return TorchOptimizer(loss_fn, params, settings)
+
     def key(self, seed: int) -> Any:
         generator = self._torch.Generator(device=self._device)
         generator.manual_seed(int(seed))
@@ -110,6 +120,37 @@ class TorchBackend(Backend):
             shape, generator=key, dtype=self._torch_dtype, device=self._device
         )
         return low + (high - low) * sample
+
+
+class TorchOptimizer(Optimizer):
+    """torch.optim.Adam / RAdam (coupled weight decay) with optional CosineAnnealingLR."""
+
+    def __init__(
+        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+    ) -> None:
+        import torch
+
+        self.params = params
+        self._loss_fn = loss_fn
+        leaves = tree_leaves(params)
+        kind = torch.optim.Adam if settings.name == "adam" else torch.optim.RAdam
+        self._optimizer = kind(leaves, lr=settings.lr, weight_decay=settings.weight_decay)
+        self._schedule = (
+            torch.optim.lr_scheduler.CosineAnnealingLR(
+                self._optimizer, T_max=settings.steps, eta_min=settings.final_lr
+            )
+            if settings.steps is not None
+            else None
+        )
+
+    def step(self, *batch: Any) -> float:
+        self._optimizer.zero_grad(set_to_none=True)
+        loss = self._loss_fn(self.params, *batch)
+        loss.backward()
+        self._optimizer.step()
+        if self._schedule is not None:
+            self._schedule.step()
+        return float(loss.detach())
 
 
 def _tensor_leaves(tree: Any) -> list[Any]:

@@ -1,0 +1,37 @@
+# Set-up and the two everyday commands. `make demo` runs the main job, `make test` the tests;
+# both create the virtual environment and install everything on first use.
+VENV ?= .venv
+PYTHON ?= python3
+PY := $(VENV)/bin/python
+# One intra-op thread per process: steadier timings on small CPU machines; pytest-xdist
+# runs one worker per core instead.
+export OMP_NUM_THREADS ?= 1
+
+.PHONY: setup test demo lint bench clean
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	# The CPU wheel first, so nothing later can pull a CUDA build of torch.
+	$(PY) -m pip install --quiet -c constraints.txt "torch==2.13.0"
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[jax,dask,dev]"
+	touch $@
+
+test: setup
+	$(PY) -m pytest -n 2 --durations=15
+
+demo: setup
+	$(VENV)/bin/phbench list
+	$(VENV)/bin/phbench simulate two_link --backend jax --u 0.5 --T 5 --batch 4
+
+lint: setup
+	$(VENV)/bin/ruff check phbench plugins tests benchmarks
+	$(VENV)/bin/ruff format --check phbench plugins tests benchmarks
+
+bench: setup
+	$(PY) -m benchmarks.rollout_throughput
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,1 @@
+"""The ``phbench`` command line."""

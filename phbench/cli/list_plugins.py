@@ -1,0 +1,30 @@
+"""``phbench list``: every plugin with its kind, name, distribution and version."""
+
+from __future__ import annotations
+
+import argparse
+
+from phbench.registry import default_registry
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("list", help="list installed plugins")
+    parser.add_argument(
+        "--kind", choices=("system", "controller", "backend"), help="only this kind"
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    registry = default_registry()
+    rows = [info for info in registry.all() if args.kind in (None, info.kind)]
+    header = ("kind", "name", "distribution", "version", "entry point")
+    table = [header] + [
+        (info.kind, info.name, info.distribution, info.version, info.source) for info in rows
+    ]
+    widths = [max(len(row[i]) for row in table) for i in range(len(header))]
+    for row in table:
+        print(
+            "  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip()
+        )
+    return 0

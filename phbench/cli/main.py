@@ -1,0 +1,53 @@
+"""Entry point of the ``phbench`` command: parses arguments and reports user errors.
+
+Each sub-command lives in its own module with ``add_parser(subparsers)`` and ``run(args)``.
+User mistakes (``PhbenchError``) print one line ``error: ...`` and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Sequence
+
+from phbench import __version__
+from phbench.cli import list_plugins, simulate
+from phbench.errors import PhbenchError
+
+COMMANDS = (list_plugins, simulate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="phbench",
+        description="Benchmarks for co-learning port-Hamiltonian models and "
+        "optimal energy-shaping controllers.",
+    )
+    parser.add_argument("--version", action="version", version=f"phbench {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for command in COMMANDS:
+        command.add_parser(subparsers)
+    return parser
+
+
+def _format_warning(message, category, filename, lineno, line=None) -> str:  # type: ignore[no-untyped-def]
+    return f"warning: {message}\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    warnings.formatwarning = _format_warning
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except PhbenchError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""Backend-agnostic neural networks: parameters as nested dicts/lists of arrays.
+
+A multilayer perceptron with layer sizes (d_0, d_1, ..., d_L) has parameters
+``[{"w": (d_{k-1}, d_k), "b": (d_k,)} for k = 1..L]`` and computes
+
+    h_0 = x,   h_k = act_k(h_{k-1} W_k + b_k),   output h_L
+
+with ``act_k`` one of ``tanh``, ``softplus``, ``relu`` or ``linear``. Parameters are created
+in numpy (so every backend starts from the same numbers for a seed) and converted with
+``Backend.parameters``; the forward pass is written against the array namespace ``xp``.
+Initialisation: W_k, b_k ~ U(-1/sqrt(d_{k-1}), 1/sqrt(d_{k-1})) (PyTorch's default for
+``nn.Linear``); ``zero_last=True`` starts the last layer at zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from phbench.errors import PhbenchError
+
+Array = Any
+ACTIVATIONS = ("tanh", "softplus", "relu", "linear")
+
+
+def mlp_init(
+    rng: np.random.Generator, sizes: Sequence[int], *, zero_last: bool = False
+) -> list[dict[str, np.ndarray]]:
+    """Numpy parameters of an MLP with layer sizes ``sizes`` (input first, output last)."""
+    if len(sizes) < 2:
+        raise PhbenchError(f"an MLP needs an input and an output size, got {list(sizes)}")
+    layers = []
+    for k, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+        bound = 1.0 / np.sqrt(fan_in)
+        w = rng.uniform(-bound, bound, size=(fan_in, fan_out))
+        b = rng.uniform(-bound, bound, size=(fan_out,))
+        if zero_last and k == len(sizes) - 2:
+            w, b = np.zeros_like(w), np.zeros_like(b)
+        layers.append({"w": w, "b": b})
+    return layers
+
+
+def activation(xp: Any, name: str, x: Array) -> Array:
+    """Apply the named activation; softplus(x) = log(1 + e^x), computed stably."""
+    if name == "tanh":
+        return xp.tanh(x)
+    if name == "softplus":
+        return xp.logaddexp(x, xp.zeros_like(x))
+    if name == "relu":
+        return xp.maximum(x, xp.zeros_like(x))
+    if name == "linear":
+        return x
+    raise PhbenchError(f"unknown activation {name!r} (known: {', '.join(ACTIVATIONS)})")
+
+
+def mlp_apply(
+    xp: Any, layers: Sequence[dict[str, Array]], x: Array, activations: Sequence[str]
+) -> Array:
+    """The MLP's output for inputs x of shape (B, d_0): shape (B, d_L).
+
+    ``activations`` has one entry per layer (the last one is usually ``linear``).
+    """
+    if len(activations) != len(layers):
+        raise PhbenchError(f"{len(layers)} layers need {len(layers)} activations")
+    h = x
+    for layer, name in zip(layers, activations, strict=True):
+        h = activation(xp, name, h @ layer["w"] + layer["b"])
+    return h
+
+
+def tree_map(fn: Any, tree: Any) -> Any:
+    """Apply fn to every leaf of a nested dict/list/tuple; keeps the structure."""
+    if isinstance(tree, dict):
+        return {key: tree_map(fn, value) for key, value in tree.items()}
+    if isinstance(tree, list | tuple):
+        return type(tree)(tree_map(fn, value) for value in tree)
+    return fn(tree)
+
+
+def tree_leaves(tree: Any) -> list[Any]:
+    """The leaves of a nested dict/list/tuple in a fixed order (dict keys in insertion order)."""
+    if isinstance(tree, dict):
+        return [leaf for value in tree.values() for leaf in tree_leaves(value)]
+    if isinstance(tree, list | tuple):
+        return [leaf for value in tree for leaf in tree_leaves(value)]
+    return [tree]

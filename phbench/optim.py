@@ -1,0 +1,62 @@
+"""Optimizer settings shared by every backend, and the interface of a training loop step.
+
+``Adam`` and ``RAdam`` with coupled L2 weight decay (the gradient gets ``weight_decay *
+theta`` added before the moment estimates: ``torch.optim.Adam(weight_decay=...)``, optax
+``add_decayed_weights`` before ``scale_by_adam``), optionally with cosine annealing of the
+learning rate from ``lr`` to ``final_lr`` over ``steps`` steps:
+
+    lr_k = final_lr + (lr - final_lr) (1 + cos(pi k / steps)) / 2.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+from phbench.errors import PhbenchError
+
+OPTIMIZERS = ("adam", "radam")
+
+
+@dataclass(frozen=True)
+class OptimizerSettings:
+    """Attributes:
+    name: ``adam`` or ``radam``.
+    lr: initial learning rate.
+    weight_decay: coefficient of the coupled L2 penalty.
+    steps: number of steps of the cosine schedule (None: constant learning rate).
+    final_lr: learning rate reached after ``steps`` steps of cosine annealing.
+    """
+
+    name: str = "adam"
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    steps: int | None = None
+    final_lr: float = 1e-6
+
+    def __post_init__(self) -> None:
+        if self.name not in OPTIMIZERS:
+            raise PhbenchError(
+                f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.name!r}"
+            )
+        if not self.lr > 0:
+            raise PhbenchError(f"learning rate must be positive, got {self.lr!r}")
+        if self.weight_decay < 0:
+            raise PhbenchError(f"weight decay must be >= 0, got {self.weight_decay!r}")
+        if self.steps is not None and self.steps < 1:
+            raise PhbenchError(f"schedule steps must be >= 1, got {self.steps!r}")
+
+
+class Optimizer(ABC):
+    """Minimises ``loss_fn(params, *batch)`` (a scalar) over ``params`` (a nested tree).
+
+    Attributes:
+        params: the current parameters (backend arrays, same structure as given).
+    """
+
+    params: Any
+
+    @abstractmethod
+    def step(self, *batch: Any) -> float:
+        """One gradient step on the given batch; returns the loss before the update."""
