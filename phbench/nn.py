@@ -14,6 +14,7 @@ Initialisation: W_k, b_k ~ U(-1/sqrt(d_{k-1}), 1/sqrt(d_{k-1})) (PyTorch's defau
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -32,7 +33,7 @@ def mlp_init(
     if len(sizes) < 2:
         raise PhbenchError(f"an MLP needs an input and an output size, got {list(sizes)}")
     layers = []
-    for k, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:], strict=True)):
+    for k, (fan_in, fan_out) in enumerate(itertools.pairwise(sizes)):
         bound = 1.0 / np.sqrt(fan_in)
         w = rng.uniform(-bound, bound, size=(fan_in, fan_out))
         b = rng.uniform(-bound, bound, size=(fan_out,))
