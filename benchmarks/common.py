@@ -1,0 +1,149 @@
+"""Helpers every benchmark shares: provenance of a measurement, timing, CSV and Markdown.
+
+Each benchmark row starts with the provenance columns of ``provenance()``: the date, the
+machine (host name, CPU model, logical core count) and the versions of Python and of the
+libraries a timing depends on. ``time_repeats`` measures wall-clock seconds of a call with
+``time.perf_counter``; ``write_csv`` and ``write_markdown`` record the results.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.metadata
+import os
+import platform
+import re
+import statistics
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from datetime import date
+from pathlib import Path
+
+#: Distributions whose versions are recorded with every measurement.
+PACKAGES: tuple[str, ...] = ("phbench", "numpy", "torch", "torchdiffeq", "jax", "jaxlib", "diffrax")
+
+
+def cpu_model() -> str:
+    """The CPU model name: from /proc/cpuinfo on Linux, else ``platform.processor()``."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown"
+
+
+def package_version(name: str) -> str:
+    """The installed version of a distribution, or ``not installed``."""
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def provenance() -> dict[str, str]:
+    """The provenance columns of a measurement, as text.
+
+    Keys: ``date`` (ISO), ``host``, ``cpu`` (model), ``cores`` (logical), ``load_1m`` (the
+    1-minute load average when this is called, which flags runs that shared the CPUs with
+    other work), ``python`` and the version of each of ``PACKAGES``.
+    """
+    machine = {
+        "date": date.today().isoformat(),
+        "host": platform.node() or "unknown",
+        "cpu": cpu_model(),
+        "cores": str(os.cpu_count() or 0),
+        "load_1m": f"{os.getloadavg()[0]:.2f}",
+        "python": platform.python_version(),
+    }
+    return machine | {name: package_version(name) for name in PACKAGES}
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Wall-clock seconds of repeated calls."""
+
+    seconds: tuple[float, ...]
+
+    @property
+    def repeats(self) -> int:
+        return len(self.seconds)
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.seconds)
+
+    @property
+    def minimum(self) -> float:
+        return min(self.seconds)
+
+    @property
+    def maximum(self) -> float:
+        return max(self.seconds)
+
+
+def time_call(call: Callable[[], object]) -> float:
+    """Wall-clock seconds of one call (``call`` must block until its work is done)."""
+    start = time.perf_counter()
+    call()
+    return time.perf_counter() - start
+
+
+def time_repeats(
+    call: Callable[[], object], repeats: int, budget_s: float, min_repeats: int = 3
+) -> Timing:
+    """Time ``repeats`` calls, stopping early once ``budget_s`` seconds are spent.
+
+    At least ``min(min_repeats, repeats)`` calls are timed whatever the budget, so a slow
+    case gets fewer repeats rather than none; ``Timing.repeats`` says how many ran.
+    """
+    floor = min(min_repeats, repeats)
+    seconds: list[float] = []
+    while len(seconds) < repeats and (len(seconds) < floor or sum(seconds) < budget_s):
+        seconds.append(time_call(call))
+    return Timing(tuple(seconds))
+
+
+def result_stem(benchmark: str, day: str, host: str) -> str:
+    """``<benchmark>-<YYYY-MM-DD>-<host>``, the host reduced to filename-safe characters."""
+    safe_host = re.sub(r"[^A-Za-z0-9._-]+", "_", host) or "unknown"
+    return f"{benchmark}-{day}-{safe_host}"
+
+
+def write_csv(path: Path, rows: Sequence[Mapping[str, object]]) -> None:
+    """One CSV row per mapping; the columns are the first row's keys, in order."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A GitHub-flavoured Markdown table; columns after the first are right-aligned."""
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join([":---"] + ["---:"] * (len(header) - 1)) + "|",
+    ]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def machine_summary(machine: Mapping[str, str]) -> str:
+    """A Markdown bullet list of the provenance: machine, Python and library versions."""
+    libraries = ", ".join(f"{name} {machine[name]}" for name in PACKAGES)
+    return "\n".join(
+        [
+            f"- date: {machine['date']}",
+            f"- host: {machine['host']}, CPU: {machine['cpu']}, {machine['cores']} cores, "
+            f"1-minute load average at start {machine['load_1m']}",
+            f"- Python {machine['python']}; {libraries}",
+        ]
+    )
+
+
+def write_markdown(path: Path, title: str, sections: Sequence[str]) -> None:
+    """A Markdown file: ``# title`` then the sections, separated by blank lines."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n\n".join([f"# {title}", *sections]) + "\n")

@@ -1,0 +1,85 @@
+"""Smoke test of the rollout-throughput benchmark at tiny sizes (no wall-clock thresholds).
+
+The benchmark runs in a subprocess, as ``python -m benchmarks.rollout_throughput``, so that
+its thread settings and JAX's 64-bit flag do not leak into the other tests.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+EXPECTED_COLUMNS = [
+    "date",
+    "host",
+    "cpu",
+    "cores",
+    "load_1m",
+    "python",
+    "phbench",
+    "numpy",
+    "torch",
+    "torchdiffeq",
+    "jax",
+    "jaxlib",
+    "diffrax",
+    "torch_threads",
+    "backend",
+    "device",
+    "dtype",
+    "system",
+    "method",
+    "dt",
+    "batch",
+    "steps",
+    "repeats",
+    "median_s",
+    "min_s",
+    "max_s",
+    "state_steps_per_s",
+    "compile_s",
+]
+
+
+def available_backends() -> list[str]:
+    return ["torch"] + (["jax"] if importlib.util.find_spec("jax") else [])
+
+
+def run_benchmark(out: Path, backends: list[str]) -> None:
+    command = [
+        sys.executable,
+        "-m",
+        "benchmarks.rollout_throughput",
+        *("--batches", "3", "--repeats", "2", "--horizon", "0.05", "--dt", "0.01"),
+        *("--systems", "planar", "--backends", *backends, "--out", str(out)),
+    ]
+    subprocess.run(command, cwd=REPO, check=True, capture_output=True, text=True, timeout=300)
+
+
+def test_rollout_benchmark_writes_csv_and_markdown(tmp_path: Path) -> None:
+    backends = available_backends()
+    run_benchmark(tmp_path, backends)
+    (csv_path,) = tmp_path.glob("rollout-*.csv")
+    assert csv_path.with_suffix(".md").is_file()
+    with csv_path.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        rows = list(reader)
+    assert reader.fieldnames == EXPECTED_COLUMNS
+    assert {(row["backend"], row["dtype"]) for row in rows} == {
+        (backend, dtype) for backend in backends for dtype in ("float32", "float64")
+    }
+    for row in rows:
+        assert (row["system"], row["batch"], row["steps"], row["repeats"]) == (
+            "planar",
+            "3",
+            "5",
+            "2",
+        )
+        assert row["torch_threads"] == "1"
+        assert float(row["min_s"]) <= float(row["median_s"]) <= float(row["max_s"])
+        assert float(row["state_steps_per_s"]) > 0
+        assert (row["compile_s"] != "") == (row["backend"] == "jax")
