@@ -12,10 +12,10 @@ import warnings
 from collections.abc import Sequence
 
 from phbench import __version__
-from phbench.cli import list_plugins, simulate
+from phbench.cli import list_plugins, simulate, summary, sweep, validate
 from phbench.errors import PhbenchError
 
-COMMANDS = (list_plugins, simulate)
+COMMANDS = (list_plugins, simulate, sweep, validate, summary)
 
 
 def build_parser() -> argparse.ArgumentParser:

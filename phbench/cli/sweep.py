@@ -1,0 +1,66 @@
+"""``phbench sweep CONFIG``: run every run of a sweep file, resuming finished ones.
+
+``--dry-run`` lists the runs (run id and swept values) without running them. Runs execute
+in this process (``--workers 1``), in a local pool of processes (default: one per core)
+or on Dask (``--executor dask`` for a local cluster, ``--scheduler tcp://HOST:PORT`` to
+join one). Exit status 1 when a run failed or was lost (a diverged run is a result).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from phbench.cli.validate import add_results_option
+from phbench.sweep.config import load_config
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("sweep", help="run a sweep config (resumes finished runs)")
+    parser.add_argument("config", type=Path, help="sweep config (YAML)")
+    add_results_option(parser)
+    parser.add_argument("--dry-run", action="store_true", help="list the runs, run nothing")
+    parser.add_argument("--executor", choices=("local", "dask"), default="local")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: number of cores; 1 runs in this process)",
+    )
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="join this Dask scheduler")
+    parser.add_argument(
+        "--retry-failed", action="store_true", help="run failed runs again (default: keep them)"
+    )
+    parser.set_defaults(run=run)
+
+
+def _dry_run(args: argparse.Namespace) -> int:
+    from phbench.sweep.expand import expand
+
+    config = load_config(args.config)
+    folder = config.output_folder(str(args.config), args.results)
+    runs = expand(config, str(args.config))
+    for run in runs:
+        values = " ".join(f"{key}={value}" for key, value in run.swept.items())
+        print(f"{run.run_id}  {values}")
+    print(f"{len(runs)} runs -> {folder}")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.dry_run:
+        return _dry_run(args)
+    from phbench.results import summary
+    from phbench.sweep.executors import make_executor
+    from phbench.sweep.runner import run_sweep
+
+    config = load_config(args.config)
+    executor = make_executor(args.executor, args.workers, args.scheduler)
+    report = run_sweep(config, str(args.config), executor, args.results, args.retry_failed)
+    print(summary(report.folder))
+    troubled = report.counts["failed"] + report.counts["lost"]
+    if report.counts["lost"]:
+        print(f"{report.counts['lost']} runs lost; rerun the sweep to resume", file=sys.stderr)
+    return 1 if troubled else 0

@@ -1,0 +1,74 @@
+"""Run a sweep: expand, skip what is finished, execute the rest, store as runs finish."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+from phbench import __version__
+from phbench.sweep.config import DEFAULT_RESULTS, SweepConfig
+from phbench.sweep.executors import Executor
+from phbench.sweep.expand import expand
+from phbench.sweep.progress import Progress
+from phbench.sweep.spec import RunSpec
+from phbench.sweep.store import Store
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did: its folder, and how many runs ended how (``cached``: before)."""
+
+    folder: Path
+    total: int
+    cached: int
+    counts: dict[str, int]
+
+
+def swept_columns(runs: list[RunSpec]) -> list[str]:
+    """The columns of ``runs`` that the axes vary, in axis order."""
+    return list(dict.fromkeys(key for run in runs for key in run.swept))
+
+
+def manifest(config: SweepConfig, runs: list[RunSpec]) -> dict[str, object]:
+    """What ``sweep.json`` records: the config, the swept columns and the run ids."""
+    return {
+        "name": config.name,
+        "phbench": __version__,
+        "config": config.model_dump(mode="json"),
+        "swept": swept_columns(runs),
+        "run_ids": [run.run_id for run in runs],
+    }
+
+
+def run_sweep(
+    config: SweepConfig,
+    source: str,
+    executor: Executor,
+    results: Path = DEFAULT_RESULTS,
+    retry_failed: bool = False,
+    stream: TextIO | None = None,
+) -> SweepReport:
+    """Run every unfinished run of the sweep (failed ones too with ``retry_failed``)."""
+    runs = expand(config, source)
+    store = Store(config.output_folder(source, results))
+    store.write_manifest(manifest(config, runs))
+    finished = store.finished()
+    if retry_failed:
+        for run in runs:
+            if finished.get(run.run_id) == "failed":
+                store.forget(run.run_id)
+                del finished[run.run_id]
+    todo = [run for run in runs if run.run_id not in finished]
+    progress = Progress(len(runs), len(runs) - len(todo), stream)
+    with executor:
+        progress.start(executor.description)
+        for run, outcome in executor.run(todo):
+            if isinstance(outcome, BaseException):
+                message = f"{type(outcome).__name__}: {outcome}".splitlines()[0]
+                progress.finished(run, "lost", 0.0, f"{message} (rerun the sweep to retry)")
+                continue
+            store.write(outcome)
+            progress.finished(run, outcome.status, outcome.wall_time_s, outcome.message)
+    progress.close()
+    return SweepReport(store.root, progress.total, progress.cached, dict(progress.counts))

@@ -1,0 +1,112 @@
+"""The ``simulate`` experiment kind: constant-input rollouts and their energy drift.
+
+Each run draws ``batch`` initial states from the task (seeded by the run's seed), rolls the
+system out under the constant input ``u`` and returns an ``episodes`` table (one row per
+initial state: H(0), H(T), the largest relative energy change over the horizon, and the
+final state) and, with ``trajectories: true``, the full trajectory table. A non-finite
+state or an energy beyond ``divergence_threshold`` marks the run ``diverged``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+from pydantic import Field, model_validator
+
+from phbench.backend import Backend, time_grid
+from phbench.errors import PhbenchError
+from phbench.registry import default_registry
+from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+
+
+class SimulateOptions(ExperimentOptions):
+    """Options of ``simulate`` (``base.options`` of a sweep config)."""
+
+    batch: int = Field(4, ge=1, description="initial states per run")
+    horizon: float = Field(5.0, gt=0, description="T in s")
+    dt: float = Field(0.01, gt=0, description="step and output interval in s")
+    method: Literal["rk4", "dopri5"] = "rk4"
+    u: float = Field(0.0, allow_inf_nan=False, description="constant input on every channel")
+    trajectories: bool = Field(False, description="also return the trajectory table")
+    divergence_threshold: float = Field(1e6, gt=0, description="|H| beyond it: diverged")
+
+    @model_validator(mode="after")
+    def _whole_steps(self) -> SimulateOptions:
+        try:
+            time_grid(self.horizon, self.dt)
+        except PhbenchError as error:
+            raise ValueError(f"horizon: {error}") from None
+        return self
+
+
+def _forward_only(backend: Backend) -> contextlib.AbstractContextManager[Any]:
+    """No autodiff graph of the whole rollout on torch (grad H per step still works)."""
+    if backend.name == "torch":
+        import torch
+
+        return torch.no_grad()
+    return contextlib.nullcontext()
+
+
+def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
+    """One row per trajectory: H0, HT, max |H(t) - H(0)| (absolute and relative to |H0|),
+    max |H|, whether every H is finite, and the final state."""
+    grouped = trajectories.groupby("trajectory", sort=True)
+    first, last = grouped.first(), grouped.last()
+    start = trajectories["trajectory"].map(first["H"])
+    change = (trajectories["H"] - start).abs().groupby(trajectories["trajectory"]).max()
+    finite = grouped["H"].apply(lambda h: bool(np.isfinite(h).all()))
+    peak = trajectories["H"].abs().groupby(trajectories["trajectory"]).max()
+    table = pd.DataFrame(
+        {
+            "H0": first["H"],
+            "HT": last["H"],
+            "max_abs_energy_change": change,
+            "energy_drift": change / first["H"].abs().clip(lower=1e-12),
+            "max_abs_H": peak,
+            "finite": finite,
+        }
+    )
+    for name in [f"q{i + 1}" for i in range(n)] + [f"p{i + 1}" for i in range(n)]:
+        table[f"final_{name}"] = last[name]
+    return table.reset_index()
+
+
+@experiment("simulate", options=SimulateOptions, version="1")
+def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
+    """Constant-input rollouts from the task's initial states; energy drift per episode."""
+    from phbench.core import PortHamiltonian
+    from phbench.simulate import constant_input_rollout, sample_initial_states, trajectory_table
+
+    options = SimulateOptions.model_validate(spec["experiment"]["options"])
+    registry = default_registry()
+    system = registry.system(spec["system"]["name"], **spec["system"]["parameters"])
+    backend = registry.backend(
+        spec["backend"]["name"], dtype=spec["backend"]["dtype"], device=spec["backend"]["device"]
+    )
+    ph = PortHamiltonian(system, backend)
+    ts = time_grid(options.horizon, options.dt)
+    z0 = sample_initial_states(ph, system.task(spec["task"]), options.batch, spec["seed"])
+    u = backend.asarray(np.full((options.batch, system.m), options.u))
+    with _forward_only(backend):
+        traj = constant_input_rollout(ph, ts, method=options.method)(z0, u)
+        table = trajectory_table(ph, ts, traj, u)
+    episodes = episode_table(table, system.n)
+
+    blown = ~episodes["finite"] | (episodes["max_abs_H"] > options.divergence_threshold)
+    metrics = {
+        "max_energy_drift": float(episodes["energy_drift"].max()),
+        "mean_energy_drift": float(episodes["energy_drift"].mean()),
+        "mean_HT": float(episodes["HT"].mean()),
+    }
+    tables = {"episodes": episodes}
+    if options.trajectories:
+        tables["trajectories"] = table
+    if blown.any():
+        which = ", ".join(str(k) for k in episodes["trajectory"][blown])
+        message = f"trajectories {which}: non-finite or |H| > {options.divergence_threshold:g}"
+        return ExperimentResult(tables, metrics, "diverged", message)
+    return ExperimentResult(tables, metrics)

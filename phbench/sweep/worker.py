@@ -1,0 +1,88 @@
+"""One run, isolated: a RunSpec in, its ``runs`` row and the kind's tables out.
+
+Runs wherever the executor puts it (this process, a pool worker, a Dask worker) and
+returns the tables to the caller, which stores them. Whatever the experiment raises
+becomes a ``failed`` row with the message; the tables of a failed run are dropped.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from dataclasses import dataclass
+from typing import Any
+
+import pandas as pd
+
+from phbench.sweep.dotted import flatten
+from phbench.sweep.experiments import ExperimentResult, get_kind
+from phbench.sweep.provenance import now, process_provenance
+from phbench.sweep.spec import RunSpec
+
+RUNS = "runs"
+STATUSES = ("ok", "failed", "diverged")
+
+
+@dataclass
+class RunOutcome:
+    """A finished run: its status, message, wall time and tables (``runs`` among them)."""
+
+    run_id: str
+    status: str
+    message: str
+    wall_time_s: float
+    tables: dict[str, pd.DataFrame]
+
+
+def spec_columns(spec: dict[str, Any]) -> dict[str, Any]:
+    """The spec as flat columns (``system.parameters.mass``, ``seed``); lists as JSON."""
+    return {
+        key: json.dumps(value) if isinstance(value, list | dict) else value
+        for key, value in flatten(spec).items()
+    }
+
+
+def runs_row(
+    run: RunSpec, status: str, message: str, metrics: dict[str, float], started: str, wall: float
+) -> pd.DataFrame:
+    """The one-row ``runs`` table of a run."""
+    row: dict[str, Any] = {"run_id": run.run_id, **spec_columns(run.spec)}
+    row |= {"status": status, "error": message, "wall_time_s": wall, "started_at": started}
+    row |= {f"metric.{name}": float(value) for name, value in metrics.items()}
+    row |= process_provenance()
+    row["provenance.versions"] = json.dumps(run.versions, sort_keys=True)
+    return pd.DataFrame([row])
+
+
+def _checked(result: Any) -> ExperimentResult:
+    if not isinstance(result, ExperimentResult):
+        raise TypeError(f"experiment returned {type(result).__name__}, not ExperimentResult")
+    if result.status not in ("ok", "diverged"):
+        raise ValueError(f"experiment returned status {result.status!r}, not ok or diverged")
+    if RUNS in result.tables:
+        raise ValueError(f"experiment returned a table named {RUNS!r}, which is reserved")
+    return result
+
+
+def execute(run: RunSpec) -> RunOutcome:
+    """Run one spec; never raises for an error of the experiment."""
+    started, clock = now(), time.perf_counter()
+    try:
+        result = _checked(get_kind(run.spec["experiment"]["kind"], run.module).run(run.spec))
+        status, message, metrics = result.status, result.message, result.metrics
+        tables = {
+            name: table.assign(run_id=run.run_id)[
+                ["run_id", *(column for column in table.columns if column != "run_id")]
+            ]
+            for name, table in result.tables.items()
+        }
+    except Exception as error:  # failure isolation: any error becomes a failed row
+        status, metrics, tables = "failed", {}, {}
+        message = f"{type(error).__name__}: {error}".splitlines()[0]
+        tables["errors"] = pd.DataFrame(
+            {"run_id": [run.run_id], "traceback": [traceback.format_exc()]}
+        )
+    wall = time.perf_counter() - clock
+    tables[RUNS] = runs_row(run, status, message, metrics, started, wall)
+    return RunOutcome(run.run_id, status, message, wall, tables)

@@ -1,0 +1,4 @@
+# expect: name: expected a string matching
+name: ../escape
+base:
+  system: {name: planar}

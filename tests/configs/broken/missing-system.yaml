@@ -1,0 +1,4 @@
+# expect: base.system: required key is missing
+name: broken
+base:
+  task: swingup

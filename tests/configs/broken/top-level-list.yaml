@@ -1,0 +1,2 @@
+# expect: expected a mapping of keys at the top level
+- name: broken

@@ -1,0 +1,5 @@
+# expect: base.tsak: unknown key
+name: broken
+base:
+  system: {name: planar}
+  tsak: swingup

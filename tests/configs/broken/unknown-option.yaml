@@ -1,0 +1,5 @@
+# expect: base.options.horizn: unknown key
+name: broken
+base:
+  system: {name: planar}
+  options: {horizn: 1.0}

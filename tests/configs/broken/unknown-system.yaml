@@ -1,0 +1,4 @@
+# expect: base.system.name: unknown system 'pendulum'
+name: broken
+base:
+  system: {name: pendulum}

@@ -1,0 +1,3 @@
+# expect: YAML syntax error
+name: [unclosed
+base: {system: {name: planar}}

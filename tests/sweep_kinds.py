@@ -1,0 +1,38 @@
+"""Test-only experiment kinds (importable as ``sweep_kinds`` with tests/ on the path).
+
+``probe`` is fast and deterministic: it draws ``rows`` numbers from the run's seed, can
+sleep first (to be interrupted), and can fail or diverge on request.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Literal
+
+import numpy as np
+import pandas as pd
+from pydantic import Field
+
+from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+
+
+class ProbeOptions(ExperimentOptions):
+    rows: int = Field(3, ge=1)
+    scale: float = 1.0
+    sleep: float = Field(0.0, ge=0)
+    outcome: Literal["ok", "fail", "diverge"] = "ok"
+
+
+@experiment("probe", options=ProbeOptions)
+def run_probe(spec: dict[str, Any]) -> ExperimentResult:
+    """Draw ``rows`` scaled normals from the seed; fail or diverge on request."""
+    options = ProbeOptions.model_validate(spec["experiment"]["options"])
+    time.sleep(options.sleep)
+    if options.outcome == "fail":
+        raise RuntimeError("probe asked to fail")
+    values = np.random.default_rng(spec["seed"]).normal(size=options.rows) * options.scale
+    table = pd.DataFrame({"i": np.arange(options.rows), "x": values})
+    metrics = {"mean_x": float(values.mean())}
+    if options.outcome == "diverge":
+        return ExperimentResult({"values": table}, metrics, "diverged", "probe diverged")
+    return ExperimentResult({"values": table}, metrics)
