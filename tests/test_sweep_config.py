@@ -7,9 +7,9 @@ import sys
 from pathlib import Path
 
 import pytest
-from phbench.cli.main import main as phbench_main
 import yaml
 
+from phbench.cli.main import main as phbench_main
 from phbench.errors import PhbenchError
 from phbench.sweep.config import load_config, parse_config
 from phbench.sweep.expand import expand

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from phbench.cli.main import main as phbench_main
 import yaml
 
 import phbench.results as results
+from phbench.cli.main import main as phbench_main
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess, ProcessPool
 from phbench.sweep.runner import run_sweep

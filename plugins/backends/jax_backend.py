@@ -107,10 +107,16 @@ class JaxBackend(Backend):
             solver = _rk4_solver_class()()
             controller = diffrax.StepTo(ts=t)
             max_steps = len(t)
+            # The backsolve runs backwards over each interval of ts in turn, where
+            # StepTo(ts) (increasing, from t0 to t1) does not apply: there one constant
+            # step as long as the horizon, clipped to the interval, is one rk4 step per
+            # interval, as on the forward pass.
+            backward = {"stepsize_controller": diffrax.ConstantStepSize(), "dt0": t[0] - t[-1]}
         else:
             solver = diffrax.Dopri5()
             controller = diffrax.PIDController(rtol=rtol, atol=atol)
             max_steps = 1_000_000
+            backward = {}
         solution = diffrax.diffeqsolve(
             diffrax.ODETerm(f),
             solver,
@@ -121,7 +127,11 @@ class JaxBackend(Backend):
             args=args,
             saveat=diffrax.SaveAt(ts=t),
             stepsize_controller=controller,
-            adjoint=diffrax.BacksolveAdjoint() if adjoint else diffrax.RecursiveCheckpointAdjoint(),
+            adjoint=(
+                diffrax.BacksolveAdjoint(**backward)
+                if adjoint
+                else diffrax.RecursiveCheckpointAdjoint()
+            ),
             max_steps=max_steps,
         )
         return solution.ys
