@@ -12,10 +12,10 @@ import warnings
 from collections.abc import Sequence
 
 from phbench import __version__
-from phbench.cli import list_plugins, simulate, summary, sweep, validate
+from phbench.cli import fit_model, list_plugins, simulate, summary, sweep, validate
 from phbench.errors import PhbenchError
 
-COMMANDS = (list_plugins, simulate, sweep, validate, summary)
+COMMANDS = (list_plugins, simulate, fit_model, sweep, validate, summary)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,152 @@
+"""``phbench fit-model``: learn a structured pH model of a plant from step-excited data.
+
+Collects step-excited trajectories from the plant (``phbench.models.step_excitation``),
+fits a ``NeuralPH`` (``phbench.models.fit``), evaluates it against the plant
+(``phbench.models.evaluation``) and writes into the output folder (default
+``results/fit-model/<system>-<backend>/``):
+
+- ``model.npz``: the fitted parameters and settings (``phbench.models.save_model``);
+- ``history.parquet``: one row per epoch (train/validation loss, lr, seconds);
+- ``rollout_error.parquet``: Err(t) and the plain error, one row per t;
+- ``component_error.parquet``: M^-1, grad V, g, D errors per grid point;
+
+and prints a one-screen summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from phbench.backend import DTYPES
+from phbench.errors import PhbenchError
+from phbench.registry import default_registry
+
+DEFAULT_FOLDER = Path("results") / "fit-model"
+
+
+def _widths(text: str) -> tuple[int, ...]:
+    """'300,300,300' -> (300, 300, 300); a PhbenchError names a bad value."""
+    try:
+        widths = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise PhbenchError(f"layer widths must be comma-separated integers, got {text!r}") from None
+    if any(width < 1 for width in widths):
+        raise PhbenchError(f"layer widths must be positive, got {text!r}")
+    return widths
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "fit-model", help="learn a structured pH model of a system from trajectory data"
+    )
+    parser.add_argument("system", help="system plugin name (see `phbench list`)")
+    parser.add_argument("--backend", default="jax", help="backend plugin name (default jax)")
+    parser.add_argument("--dtype", default="float32", choices=DTYPES)
+    parser.add_argument("--device", default="cpu", help="cpu (default), cuda or gpu")
+    parser.add_argument("--task", default="swingup", help="task whose initial states to draw")
+    parser.add_argument("--trajectories", type=int, default=512, help="initial states")
+    parser.add_argument("--noise", type=float, default=0.0, help="measurement noise std")
+    parser.add_argument("--observation", default="momentum", choices=["momentum", "velocity"])
+    parser.add_argument("--epochs", type=int, default=100)
+    parser.add_argument("--batch-size", type=int, default=256)
+    parser.add_argument("--loss", default="derivative", choices=["derivative", "rollout"])
+    parser.add_argument("--optimizer", default="adam", choices=["adam", "radam"])
+    parser.add_argument("--lr", type=float, default=1e-3)
+    parser.add_argument("--damping", default="constant", choices=["constant", "state", "none"])
+    parser.add_argument("--mass-hidden", type=_widths, default=(300, 300, 300))
+    parser.add_argument("--potential-hidden", type=_widths, default=(50, 50))
+    parser.add_argument("--input-hidden", type=_widths, default=(400, 400))
+    parser.add_argument("--eval-states", type=int, default=512)
+    parser.add_argument("--eval-T", type=float, default=3.0, help="evaluation horizon (s)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, help=f"output folder (default {DEFAULT_FOLDER}/...)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from phbench.core import PortHamiltonian
+    from phbench.models import (
+        NeuralPH,
+        NeuralPHSettings,
+        TrainSettings,
+        fit,
+        init_params,
+        save_model,
+        step_excitation,
+    )
+    from phbench.models.evaluation import (
+        component_error_table,
+        component_summary,
+        q_grid,
+        relative_errors,
+        rollout_error_table,
+        rollouts,
+    )
+    from phbench.nn import tree_map
+    from phbench.simulate import sample_initial_states
+
+    for name in ("trajectories", "epochs", "batch_size", "eval_states"):
+        if getattr(args, name) < 1:
+            flag = "--" + name.replace("_", "-")
+            raise PhbenchError(f"{flag} must be at least 1, got {getattr(args, name)}")
+    registry = default_registry()
+    system = registry.system(args.system)
+    backend = registry.backend(args.backend, dtype=args.dtype, device=args.device)
+    task = system.task(args.task)
+    out = args.out or DEFAULT_FOLDER / f"{system.name}-{backend.name}"
+    settings = NeuralPHSettings(
+        mass_hidden=args.mass_hidden,
+        potential_hidden=args.potential_hidden,
+        input_hidden=args.input_hidden,
+        damping=args.damping,
+    )
+    train = TrainSettings(
+        loss=args.loss,
+        epochs=args.epochs,
+        batch_size=args.batch_size,
+        optimizer=args.optimizer,
+        lr=args.lr,
+        seed=args.seed,
+    )
+
+    plant = PortHamiltonian(system, backend)
+    data = step_excitation(
+        plant,
+        task,
+        args.trajectories,
+        seed=args.seed,
+        observation=args.observation,
+        noise_std=args.noise,
+    )
+    model = NeuralPH(system, settings, init_params(system, settings, args.seed))
+    result = fit(model, data, backend, train)
+    learned = PortHamiltonian(model.with_params(tree_map(backend.asarray, result.params)), backend)
+
+    z0 = backend.to_numpy(sample_initial_states(plant, task, args.eval_states, args.seed + 1))
+    ts, z, z_hat = rollouts(plant, learned, z0, args.eval_T, 0.01, data.observation)
+    errors = rollout_error_table(ts, *relative_errors(z, z_hat, system.periodic))
+    grid = q_grid(system, task.q_box, 41 if system.n == 1 else 21)
+    components, scale = component_error_table(plant, learned, grid)
+
+    out.mkdir(parents=True, exist_ok=True)
+    save_model(out / "model.npz", system.name, settings, result.params)
+    result.history.to_parquet(out / "history.parquet", index=False)
+    errors.to_parquet(out / "rollout_error.parquet", index=False)
+    components.to_parquet(out / "component_error.parquet", index=False)
+
+    last = errors.iloc[-1]
+    print(f"{system!r} on {backend!r}: {len(data)} trajectories ({args.observation})")
+    print(f"fit: {result.status} ({result.message}) in {result.seconds:.1f} s")
+    if len(result.history):
+        first = result.history.iloc[0]
+        print(f"validation loss {first['val_loss']:.4g} (epoch 1) -> {result.best_val_loss:.4g}")
+    print(
+        f"Err({last['t']:g} s) mean {last['err_mean']:.4f} "
+        f"[{last['err_lo']:.4f}, {last['err_hi']:.4f}]; plain {last['plain_mean']:.4f}"
+    )
+    print(f"component relative RMS errors (raw / aligned, scale c = {scale:.4f}):")
+    for _, row in component_summary(components).iterrows():
+        print(f"  {row['component']:>15} {row['raw_relative']:.4f} / {row['aligned_relative']:.4f}")
+    print(f"wrote {out}/")
+    return 0 if result.status != "diverged" else 1

@@ -1,0 +1,81 @@
+"""Saving and loading a ``NeuralPH``: parameters and settings in one ``.npz`` (no pickles).
+
+Layout: one array per parameter leaf, keyed by its path in the tree with ``/`` between
+the parts (``mass_inv/0/w``: layer 0's weight of the M^-1 network; integer parts are list
+indices), plus ``__settings__`` (the ``NeuralPHSettings`` as a JSON string) and
+``__system__`` (the true system's plugin name). Read with ``np.load(allow_pickle=False)``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from phbench.errors import PhbenchError
+from phbench.models.neural_ph import NeuralPHSettings
+
+SETTINGS_KEY = "__settings__"
+SYSTEM_KEY = "__system__"
+
+
+def flatten(tree: Any, prefix: str = "") -> dict[str, np.ndarray]:
+    """Path -> numpy leaf of a nested dict/list tree."""
+    if isinstance(tree, dict):
+        items: Any = tree.items()
+    elif isinstance(tree, list | tuple):
+        items = enumerate(tree)
+    else:
+        return {prefix: np.asarray(tree)}
+    flat: dict[str, np.ndarray] = {}
+    for key, value in items:
+        flat |= flatten(value, f"{prefix}/{key}" if prefix else str(key))
+    return flat
+
+
+def unflatten(flat: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The inverse of ``flatten``: integer path parts become list indices."""
+    root: dict[str, Any] = {}
+    for path, value in flat.items():
+        node = root
+        parts = path.split("/")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return _lists(root)
+
+
+def _lists(node: Any) -> Any:
+    if not isinstance(node, dict):
+        return node
+    if node and all(key.isdigit() for key in node):
+        return [_lists(node[str(i)]) for i in range(len(node))]
+    return {key: _lists(value) for key, value in node.items()}
+
+
+def save_model(path: Path, system_name: str, settings: NeuralPHSettings, params: Any) -> None:
+    """Write numpy ``params`` and the settings to ``path`` (.npz)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = flatten(params)
+    arrays[SETTINGS_KEY] = np.asarray(json.dumps(asdict(settings)))
+    arrays[SYSTEM_KEY] = np.asarray(system_name)
+    np.savez(path, **arrays)
+
+
+def load_model(path: Path) -> tuple[str, NeuralPHSettings, dict[str, Any]]:
+    """(system name, settings, numpy params) from a file written by ``save_model``."""
+    if not Path(path).is_file():
+        raise PhbenchError(f"no model file {str(path)!r}")
+    with np.load(path, allow_pickle=False) as data:
+        if SETTINGS_KEY not in data or SYSTEM_KEY not in data:
+            raise PhbenchError(f"{str(path)!r} is not a NeuralPH model file")
+        raw = json.loads(str(data[SETTINGS_KEY][()]))
+        flat = {key: data[key] for key in data.files if key not in (SETTINGS_KEY, SYSTEM_KEY)}
+        system_name = str(data[SYSTEM_KEY][()])
+    settings = NeuralPHSettings(
+        **{key: tuple(value) if isinstance(value, list) else value for key, value in raw.items()}
+    )
+    return system_name, settings, unflatten(flat)
