@@ -5,6 +5,7 @@ The public API that plugins and users import lives here; everything else is priv
 
 from phbench._hookspecs import hookimpl
 from phbench.backend import Backend
+from phbench.controller import Controller, ControllerSettings
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError, PluginError
 from phbench.registry import Registry, default_registry, load_registry
@@ -14,6 +15,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Backend",
+    "Controller",
+    "ControllerSettings",
     "Parameter",
     "PhbenchError",
     "PluginError",

@@ -12,10 +12,18 @@ import warnings
 from collections.abc import Sequence
 
 from phbench import __version__
-from phbench.cli import fit_model, list_plugins, simulate, summary, sweep, validate
+from phbench.cli import (
+    fit_model,
+    list_plugins,
+    simulate,
+    summary,
+    sweep,
+    train_policy,
+    validate,
+)
 from phbench.errors import PhbenchError
 
-COMMANDS = (list_plugins, simulate, fit_model, sweep, validate, summary)
+COMMANDS = (list_plugins, simulate, fit_model, train_policy, sweep, validate, summary)
 
 
 def build_parser() -> argparse.ArgumentParser:

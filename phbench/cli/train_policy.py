@@ -1,0 +1,124 @@
+"""``phbench train-policy``: train a controller on the exact plant, evaluate it, save it.
+
+The policy cost of the task (``phbench.policy.costs``) is minimized by backpropagation
+through rk4 rollouts of the plant (``phbench.policy.training``); the gain baselines
+(``pd_plus``, ``eb_pbc``) first search a coarse gain grid (``phbench.policy.baselines``).
+Writes ``params.npz`` (one array per parameter, keys like ``potential/0/w``; no pickles) and
+``episodes.parquet`` (one row per test episode on the true plant, T_eval = 5 s by default) into
+``--out``, and prints a one-screen summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from phbench.backend import DTYPES
+from phbench.controller import DAMPINGS
+from phbench.errors import PhbenchError
+from phbench.registry import default_registry
+
+DEFAULT_FOLDER = Path("results") / "train-policy"
+GAIN_CONTROLLERS = ("pd_plus", "eb_pbc")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "train-policy", help="train a controller on the exact plant and evaluate it"
+    )
+    parser.add_argument("system", help="system plugin name (see `phbench list`)")
+    parser.add_argument("controller", help="controller plugin name (see `phbench list`)")
+    parser.add_argument("--task", default="swingup", help="regulation or swingup (default)")
+    parser.add_argument("--backend", default="jax", help="backend plugin name (default jax)")
+    parser.add_argument("--dtype", default="float64", choices=DTYPES)
+    parser.add_argument("--iters", type=int, default=200, help="optimizer steps")
+    parser.add_argument("--batch", type=int, default=64, help="initial states per step")
+    parser.add_argument("--horizon", type=float, default=3.0, help="training horizon T (s)")
+    parser.add_argument("--lr", type=float, help="learning rate (default 1e-3 nets, 0.1 gains)")
+    parser.add_argument("--eta", type=float, default=1e-3, help="effort weight")
+    parser.add_argument("--no-dissipation", action="store_true", help="drop L_diss")
+    parser.add_argument("--adjoint", action="store_true", help="gradients by the adjoint")
+    parser.add_argument("--damping", default="tz", choices=DAMPINGS, help="oes: K*(t,z)/K*(z)/K")
+    parser.add_argument("--test", type=int, default=200, help="test initial states")
+    parser.add_argument("--eval-T", type=float, default=5.0, help="evaluation horizon (s)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, help=f"output folder (default {DEFAULT_FOLDER}/..)")
+    parser.set_defaults(run=run)
+
+
+def flatten(tree: Any, prefix: str = "") -> dict[str, np.ndarray]:
+    """A nested dict/list of arrays as {"a/0/w": array}."""
+    if isinstance(tree, dict):
+        items = tree.items()
+    elif isinstance(tree, list | tuple):
+        items = ((str(index), value) for index, value in enumerate(tree))
+    else:
+        return {prefix: np.asarray(tree)}
+    flat: dict[str, np.ndarray] = {}
+    for key, value in items:
+        flat |= flatten(value, f"{prefix}/{key}" if prefix else str(key))
+    return flat
+
+
+def run(args: argparse.Namespace) -> int:
+    from phbench.controller import ControllerSettings
+    from phbench.core import PortHamiltonian
+    from phbench.optim import OptimizerSettings
+    from phbench.policy.baselines import grid_search
+    from phbench.policy.costs import CostSettings
+    from phbench.policy.evaluation import evaluate_controller, summarize
+    from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
+
+    if args.test < 1:
+        raise PhbenchError(f"--test must be at least 1, got {args.test}")
+    registry = default_registry()
+    system = registry.system(args.system)
+    task = system.task(args.task)
+    factory = registry.info("controller", args.controller).factory
+    backend = registry.backend(args.backend, dtype=args.dtype)
+    ph = PortHamiltonian(system, backend)
+    is_gain = args.controller in GAIN_CONTROLLERS
+    lr = args.lr if args.lr is not None else (0.1 if is_gain else 1e-3)
+    controller = factory(ControllerSettings(damping=args.damping))
+    settings = PolicySettings(
+        horizon=args.horizon,
+        batch=args.batch,
+        iters=args.iters,
+        adjoint=args.adjoint,
+        seed=args.seed,
+        optimizer=OptimizerSettings(name="adam", lr=lr, weight_decay=1e-4),
+        cost=CostSettings(eta=args.eta, dissipation=not args.no_dissipation),
+    )
+    objective = PolicyObjective(controller, ph, task, settings)
+    params = controller.init_params(np.random.default_rng(args.seed), ph, task)
+    if is_gain:
+        params, _ = grid_search(objective, params)
+    result = train_policy(objective, params)
+    episodes = evaluate_controller(
+        controller, result.params, ph, task, count=args.test, horizon=args.eval_T
+    )
+
+    out = args.out or DEFAULT_FOLDER / f"{system.name}-{args.task}-{args.controller}"
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez(out / "params.npz", **flatten(result.params))
+    episodes.to_parquet(out / "episodes.parquet", index=False)
+
+    summary = summarize(episodes)
+    print(f"{controller.name} on {system!r} ({args.task}), {backend!r}")
+    first = f"{result.losses[0]:.5g}" if result.losses else "-"
+    last = f"{result.losses[-1]:.5g}" if result.losses else "-"
+    print(
+        f"{args.iters} steps x {args.batch} states, T = {args.horizon:g} s, lr {lr:g}: "
+        f"loss {first} -> {last} in {result.wall_s:.1f} s"
+    )
+    if is_gain:
+        for key in ("log_kp", "log_kd"):
+            print(f"{key[4:]} = " + " ".join(f"{v:.4g}" for v in np.exp(result.params[key])))
+    print(f"evaluation on the true plant, {args.test} test states, T = {args.eval_T:g} s:")
+    for key, value in summary.items():
+        print(f"  {key:22s} {value:.5g}")
+    print(f"-> {out}/params.npz, {out}/episodes.parquet")
+    return 0

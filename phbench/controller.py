@@ -1,0 +1,206 @@
+"""What a controller plugin provides: trainable parameters and a feedback law u(t, z).
+
+A controller is written once against the array namespace ``xp`` of the backend and works
+on ANY port-Hamiltonian model bound in a ``PortHamiltonian`` ``ph``: the true plant, a
+perturbed plant or a learned model (it only uses ``ph``'s F, G, H, V, g and M^-1). Its
+parameters are a nested dict/list tree created in numpy (the same numbers on every backend
+for a seed) and converted by ``Backend.parameters``.
+
+Shapes: t a scalar (s), z (B, 2n) = (q, p), u (B, m).
+
+Passivity-based controllers (``passive = True``) also give their desired closed-loop energy
+H_d(z) (J), used by the dissipation regularizer (paper eq. diss_regu) and by the passivity
+checks (Lemma 1, eq. Hd-dot-lemma).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from phbench.core import PortHamiltonian
+from phbench.errors import PhbenchError
+from phbench.system import Task
+
+Array = Any
+Damping = Literal["tz", "z", "constant"]
+DAMPINGS: tuple[str, ...] = ("tz", "z", "constant")
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Architecture and initial values of a controller (each plugin reads what it uses).
+
+    Attributes:
+        hidden: width of every hidden layer of the networks (64 in the paper).
+        kappa: lower bound of the injected damping, K* >= kappa I (N m s/rad for a torque
+            input); Lemma 1 needs kappa > 0.
+        damping: the damping-injection variant of ``oes``: ``tz`` for K*(t, z), ``z`` for
+            K*(z), ``constant`` for a constant diagonal K (the paper's damping ablation).
+        kp, kd: initial per-joint gains of the gain controllers (``pd_plus``, ``eb_pbc``).
+    """
+
+    hidden: int = 64
+    kappa: float = 0.01
+    damping: Damping = "tz"
+    kp: float = 1.0
+    kd: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.hidden < 1:
+            raise PhbenchError(f"hidden width must be >= 1, got {self.hidden!r}")
+        if not self.kappa > 0:
+            raise PhbenchError(f"kappa must be positive, got {self.kappa!r}")
+        if self.damping not in DAMPINGS:
+            raise PhbenchError(
+                f"damping must be one of {', '.join(DAMPINGS)}, got {self.damping!r}"
+            )
+        if not (self.kp > 0 and self.kd > 0):
+            raise PhbenchError(f"initial gains must be positive, got kp={self.kp}, kd={self.kd}")
+
+
+class Controller(ABC):
+    """Base class of controller plugins.
+
+    Subclasses set the class attributes and implement ``init_params`` and ``control`` (and
+    ``desired_energy`` when passive); they do not override the concrete methods here. The
+    settings are fixed at construction, ``Controller(settings)``, because ``init_params``
+    and ``control`` must agree on them (e.g. on kappa and the damping variant).
+
+    Class attributes:
+        name: the plugin name.
+        passive: whether the closed loop is passive by construction with respect to
+            ``desired_energy`` (on a fully actuated model).
+    """
+
+    name: ClassVar[str]
+    passive: ClassVar[bool]
+
+    def __init__(self, settings: ControllerSettings | None = None) -> None:
+        self.settings = settings if settings is not None else ControllerSettings()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.settings!r})"
+
+    @abstractmethod
+    def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
+        """The initial parameters: a nested dict/list of numpy arrays."""
+
+    @abstractmethod
+    def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        """The input u(t, z) of shape (B, m) for states z (B, 2n) of the model ``ph``."""
+
+    def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        """The desired closed-loop energy H_d(z), shape (B,), for passive controllers."""
+        raise PhbenchError(f"controller {self.name!r} is not passivity-based (no H_d)")
+
+    def desired_energy_rate(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """dH_d/dt = grad H_d . f(z, u(t, z)) along the closed loop of ``ph``, shape (B,)."""
+        grad_hd = ph.backend.grad(lambda x: self.desired_energy(x, params, ph, task), z)
+        field = ph.dynamics(z, self.control(t, z, params, ph, task))
+        return ph.xp.sum(grad_hd * field, axis=-1)
+
+
+# -- helpers shared by the plugins ------------------------------------------------------
+def periodic_flags(ph: PortHamiltonian) -> tuple[bool, ...]:
+    """Per coordinate, whether the model is 2 pi-periodic in q_i (``system.periodic``;
+    a model that does not declare it is treated as non-periodic)."""
+    return tuple(getattr(ph.system, "periodic", (False,) * ph.n))
+
+
+def wrap_error(xp: Any, error: Array, periodic: tuple[bool, ...]) -> Array:
+    """Wrap the periodic columns of an error (B, k) to (-pi, pi]; others unchanged.
+
+    ``periodic`` may be shorter than k (the q-part of a state error): later columns
+    are never wrapped.
+    """
+    columns = [
+        xp.atan2(xp.sin(error[:, i]), xp.cos(error[:, i]))
+        if i < len(periodic) and periodic[i]
+        else error[:, i]
+        for i in range(error.shape[1])
+    ]
+    return xp.stack(columns, axis=-1)
+
+
+def configuration_features(xp: Any, q: Array, periodic: tuple[bool, ...]) -> Array:
+    """Network inputs from q (B, n): (cos q_i, sin q_i) for periodic q_i, else q_i."""
+    columns = []
+    for i, flag in enumerate(periodic):
+        columns += [xp.cos(q[:, i]), xp.sin(q[:, i])] if flag else [q[:, i]]
+    return xp.stack(columns, axis=-1)
+
+
+def configuration_width(periodic: tuple[bool, ...]) -> int:
+    """Width of ``configuration_features``: n plus one per periodic coordinate."""
+    return len(periodic) + sum(periodic)
+
+
+def state_features(xp: Any, t: Array | None, z: Array, periodic: tuple[bool, ...]) -> Array:
+    """Network inputs from (t, z): configuration features of q, then p, then t if given.
+
+    With no periodic coordinate this is the paper's (2n + 1)-dimensional (q, p, t).
+    """
+    n = len(periodic)
+    parts = [configuration_features(xp, z[:, :n], periodic), z[:, n:]]
+    if t is not None:
+        parts.append(t * xp.ones_like(z[:, :1]))
+    return xp.concat(parts, axis=-1)
+
+
+def state_width(periodic: tuple[bool, ...], with_time: bool) -> int:
+    """Width of ``state_features``."""
+    return configuration_width(periodic) + len(periodic) + int(with_time)
+
+
+def target_error(xp: Any, ph: PortHamiltonian, q: Array, task: Task) -> Array:
+    """q - q* (B, n), wrapped to (-pi, pi] in the periodic coordinates."""
+    target = ph.backend.asarray(np.asarray(task.target_q, dtype=float))
+    return wrap_error(xp, q - target, periodic_flags(ph))
+
+
+def matvec(matrix: Array, vector: Array) -> Array:
+    """Batched A x: (B, r, c) @ (B, c) -> (B, r)."""
+    return (matrix @ vector[:, :, None])[:, :, 0]
+
+
+def left_pseudo_inverse_apply(xp: Any, matrix: Array, vector: Array) -> Array:
+    """A^+ x = (A^T A)^-1 A^T x for full-column-rank A (B, r, c) and x (B, r): (B, c)."""
+    transpose = xp.matrix_transpose(matrix)
+    return xp.linalg.solve(transpose @ matrix, matvec(transpose, vector)[:, :, None])[:, :, 0]
+
+
+def gain_params(settings: ControllerSettings, proportional: int, derivative: int) -> Any:
+    """Log-gains of a gain controller: kp = exp(log_kp) > 0 (k entries), kd likewise."""
+    return {
+        "log_kp": np.full(proportional, np.log(settings.kp)),
+        "log_kd": np.full(derivative, np.log(settings.kd)),
+    }
+
+
+def quadratic_shaped_energy(z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+    """H_d = 1/2 p^T M^-1 p + 1/2 (q - q*)^T Kp (q - q*), shape (B,), in J.
+
+    The desired energy of the gain controllers: the natural potential cancelled and
+    replaced by a quadratic one with diagonal Kp = diag(exp(log_kp)) at q*.
+    """
+    q, _ = ph.split(z)
+    error = target_error(ph.xp, ph, q, task)
+    spring = 0.5 * ph.xp.sum(ph.xp.exp(params["log_kp"]) * error**2, axis=-1)
+    return ph.kinetic_energy(z) + spring
+
+
+def potential_gradient(ph: PortHamiltonian, q: Array) -> Array:
+    """dV/dq of the model's potential, shape (B, n)."""
+    return ph.backend.grad(lambda x: ph.system.potential(ph.xp, x), q)
+
+
+def require_fully_actuated(name: str, ph: PortHamiltonian) -> None:
+    """Raise unless m = n (the controller inverts g or needs the matching PDE to hold)."""
+    if ph.m != ph.n:
+        raise PhbenchError(f"controller {name!r} needs a fully actuated model (m = n)")

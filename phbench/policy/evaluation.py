@@ -1,0 +1,102 @@
+"""Evaluation of a controller on the TRUE plant: one row per test episode.
+
+A seeded set of test initial states (default 200, seed ``TEST_SEED``, disjoint from the
+training seeds 0, 1, ...) is drawn from the task distribution ON THE PLANT and integrated
+in closed loop over T_eval = 5 s (rk4, dt = 0.02 s by default) with the effort integrals
+as extra state coordinates. The controller is computed from the model it was designed on
+(``model``; the plant itself by default), the state evolves under the plant.
+
+Columns of the episode table (units for torque inputs):
+
+- ``episode``; ``q0_i``, ``qdot0_i``: the initial state (rad, rad/s);
+- ``effort_u2`` = int_0^T |u|_2^2 dt (N^2 m^2 s), ``effort_l1`` = int_0^T |u|_1 dt
+  (N m s), ``mean_abs_u`` = effort_l1 / (T m) (N m): three definitions of effort, as the
+  paper's "control effort" is not defined exactly;
+- ``terminal_error`` = |z_T - z*| (q-part wrapped in periodic coordinates; p in kg m^2/s);
+- ``position_error`` = |q_T - q*| (rad), ``success`` = position_error < 0.05 rad.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from phbench.backend import Method, time_grid
+from phbench.controller import Controller
+from phbench.core import PortHamiltonian
+from phbench.nn import tree_map
+from phbench.policy.costs import state_error
+from phbench.simulate import sample_initial_states
+from phbench.system import Task
+
+Array = Any
+TEST_SEED = 2_000_003
+SUCCESS_RAD = 0.05
+
+
+def evaluate_controller(
+    controller: Controller,
+    params: Any,
+    plant: PortHamiltonian,
+    task: Task,
+    *,
+    model: PortHamiltonian | None = None,
+    count: int = 200,
+    seed: int = TEST_SEED,
+    horizon: float = 5.0,
+    dt: float = 0.02,
+    method: Method = "rk4",
+) -> Any:
+    """The episode table (pandas) of ``controller`` with numpy ``params`` on ``plant``."""
+    import pandas as pd
+
+    design = model if model is not None else plant
+    backend, xp, n = plant.backend, plant.xp, plant.n
+    ts = time_grid(horizon, dt)
+
+    def closed_loop(t: Array, x: Array, args: Any) -> Array:
+        z = x[:, : 2 * n]
+        u = controller.control(t, z, args, design, task)
+        efforts = xp.stack([xp.sum(u**2, axis=-1), xp.sum(xp.abs(u), axis=-1)], axis=-1)
+        return xp.concat([plant.dynamics(z, u), efforts], axis=-1)
+
+    def rollout(x0: Array, args: Any) -> Array:
+        return backend.odeint(closed_loop, x0, ts, args=args, method=method)[-1]
+
+    z0 = sample_initial_states(plant, task, count, seed)
+    x0 = xp.concat([z0, xp.zeros_like(z0[:, :2])], axis=-1)
+    final = backend.jit(rollout)(x0, tree_map(backend.asarray, params))
+    z_final = final[:, : 2 * n]
+    error = backend.to_numpy(state_error(plant, z_final, task))
+    start = backend.to_numpy(z0)
+    qdot0 = backend.to_numpy(plant.velocity(z0))
+    integrals = backend.to_numpy(final[:, 2 * n :])
+    columns: dict[str, Any] = {"episode": np.arange(count)}
+    for i in range(n):
+        columns[f"q0_{i + 1}"] = start[:, i]
+    for i in range(n):
+        columns[f"qdot0_{i + 1}"] = qdot0[:, i]
+    position_error = np.linalg.norm(error[:, :n], axis=-1)
+    columns |= {
+        "effort_u2": integrals[:, 0],
+        "effort_l1": integrals[:, 1],
+        "mean_abs_u": integrals[:, 1] / (horizon * plant.m),
+        "terminal_error": np.linalg.norm(error, axis=-1),
+        "position_error": position_error,
+        "success": position_error < SUCCESS_RAD,
+    }
+    return pd.DataFrame(columns)
+
+
+def summarize(episodes: Any) -> dict[str, float]:
+    """Means of the effort and error columns, median terminal error and success rate."""
+    return {
+        "effort_u2": float(episodes["effort_u2"].mean()),
+        "effort_l1": float(episodes["effort_l1"].mean()),
+        "mean_abs_u": float(episodes["mean_abs_u"].mean()),
+        "terminal_error": float(episodes["terminal_error"].mean()),
+        "terminal_error_median": float(episodes["terminal_error"].median()),
+        "position_error": float(episodes["position_error"].mean()),
+        "success_rate": float(episodes["success"].mean()),
+    }

@@ -1,0 +1,183 @@
+"""Policy optimization by backpropagation through rollouts of a pH model (paper Section 3,
+phi-step; Section 5 training details).
+
+Each iteration draws a batch of B initial states from the task distribution
+(``sample_initial_states``, seed ``seed + iteration``; the batch shape never changes, so
+JAX compiles the training step once), integrates the closed loop of the MODEL ``ph``
+(true, perturbed or learned) with ``backend.odeint`` over [0, T] on the grid of step dt,
+with the effort integral as an extra state coordinate,
+
+    d/dt (z, c) = (f(z, u(t, z)), r(u(t, z))),   r = |u|_1 (regulation) or |u|^2 (swing-up),
+
+and takes one optimizer step on
+
+    L_u = mean_i L(z_T^i) + eta mean_i c_T^i + L_diss     (``phbench.policy.costs``).
+
+Gradients are by direct backpropagation through the rk4 steps (default) or by the
+continuous adjoint (``adjoint=True``). Defaults: rk4, dt = 0.02 s, T = 3 s, B = 512,
+Adam, lr 1e-3 (networks), weight decay 1e-4.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from phbench.backend import Method, time_grid
+from phbench.controller import Controller
+from phbench.core import PortHamiltonian
+from phbench.errors import PhbenchError
+from phbench.nn import tree_map
+from phbench.optim import OptimizerSettings
+from phbench.policy.costs import (
+    CostSettings,
+    dissipation_penalty,
+    running_cost,
+    state_error,
+    terminal_cost,
+)
+from phbench.simulate import sample_initial_states
+from phbench.system import Task
+
+Array = Any
+
+
+@dataclass(frozen=True)
+class PolicySettings:
+    """Attributes:
+    horizon: training horizon T (s).
+    dt: rk4 step and output interval (s).
+    batch: initial states per iteration.
+    iters: optimizer steps.
+    method: ``rk4`` (default) or ``dopri5``.
+    adjoint: gradients by the continuous adjoint instead of backpropagation.
+    seed: seed of the first batch of initial states (iteration k uses seed + k).
+    optimizer: Adam/RAdam settings.
+    cost: the task cost and regularizer.
+    """
+
+    horizon: float = 3.0
+    dt: float = 0.02
+    batch: int = 512
+    iters: int = 500
+    method: Method = "rk4"
+    adjoint: bool = False
+    seed: int = 0
+    optimizer: OptimizerSettings = field(
+        default_factory=lambda: OptimizerSettings(name="adam", lr=1e-3, weight_decay=1e-4)
+    )
+    cost: CostSettings = field(default_factory=CostSettings)
+
+    def __post_init__(self) -> None:
+        if self.batch < 1 or self.iters < 0:
+            raise PhbenchError(f"batch must be >= 1 and iters >= 0, got {self.batch}, {self.iters}")
+        time_grid(self.horizon, self.dt)
+
+
+class PolicyObjective:
+    """The policy cost L_u(params, z0) of a controller on a model, for one task.
+
+    Arguments:
+        controller: the controller whose parameters are optimized.
+        ph: the model the rollouts integrate (its backend does the autodiff).
+        task: target and initial-state distribution.
+        settings: horizon, grid, solver and cost.
+    """
+
+    def __init__(
+        self, controller: Controller, ph: PortHamiltonian, task: Task, settings: PolicySettings
+    ) -> None:
+        self.controller = controller
+        self.ph = ph
+        self.task = task
+        self.settings = settings
+        self.ts = time_grid(settings.horizon, settings.dt)
+        self.regularize = settings.cost.dissipation and controller.passive
+
+    def closed_loop(self, t: Array, x: Array, params: Any) -> Array:
+        """The augmented field d/dt (z, c), shape (B, 2n + 1)."""
+        ph, xp = self.ph, self.ph.xp
+        z = x[:, : 2 * ph.n]
+        u = self.controller.control(t, z, params, ph, self.task)
+        effort = running_cost(xp, self.task, u)
+        return xp.concat([ph.dynamics(z, u), effort[:, None]], axis=-1)
+
+    def rollout(self, params: Any, z0: Array) -> Array:
+        """(z, c) at every time of the grid, shape (T, B, 2n + 1), with c(0) = 0."""
+        xp = self.ph.xp
+        x0 = xp.concat([z0, xp.zeros_like(z0[:, :1])], axis=-1)
+        solver = self.settings
+        return self.ph.backend.odeint(
+            self.closed_loop,
+            x0,
+            self.ts,
+            args=params,
+            method=solver.method,
+            adjoint=solver.adjoint,
+        )
+
+    def loss(self, params: Any, z0: Array) -> Array:
+        """L_u for the initial states z0 (B, 2n): a scalar array."""
+        ph, xp, cost = self.ph, self.ph.xp, self.settings.cost
+        traj = self.rollout(params, z0)
+        final = traj[-1]
+        value = xp.mean(terminal_cost(ph, final[:, : 2 * ph.n], self.task, cost))
+        value = value + cost.eta * xp.mean(final[:, -1])
+        if self.regularize:
+            steps, batch, _ = traj.shape
+            states = xp.reshape(traj[:, :, : 2 * ph.n], (steps * batch, 2 * ph.n))
+            times = ph.backend.asarray(np.repeat(self.ts, batch)[:, None])
+            rate = self.controller.desired_energy_rate(times, states, params, ph, self.task)
+            error = state_error(ph, states, self.task)
+            value = value + dissipation_penalty(rate, error, xp, cost)
+        return value
+
+    def initial_states(self, iteration: int) -> Array:
+        """The batch of initial states of an iteration, (B, 2n), drawn on the model."""
+        return sample_initial_states(
+            self.ph, self.task, self.settings.batch, self.settings.seed + iteration
+        )
+
+    @cached_property
+    def compiled_loss(self) -> Callable[[Any, Array], Array]:
+        """``loss`` compiled by the backend (jax.jit, once; unchanged on torch)."""
+        return self.ph.backend.jit(self.loss)
+
+    def evaluate(self, params: Any, z0: Array) -> float:
+        """L_u of numpy parameters on the initial states z0, without training."""
+        backend = self.ph.backend
+        return float(backend.to_numpy(self.compiled_loss(tree_map(backend.asarray, params), z0)))
+
+
+@dataclass
+class TrainingResult:
+    """Attributes:
+    params: the trained parameters (numpy tree).
+    losses: the loss before each step.
+    wall_s: wall-clock seconds of the optimization (JAX: including compilation).
+    """
+
+    params: Any
+    losses: list[float]
+    wall_s: float
+
+
+def train_policy(objective: PolicyObjective, params: Any) -> TrainingResult:
+    """Minimize the objective from the numpy parameters ``params``; returns numpy params."""
+    backend = objective.ph.backend
+    settings = objective.settings
+    optimizer = backend.optimizer(objective.loss, backend.parameters(params), settings.optimizer)
+    losses: list[float] = []
+    start = time.perf_counter()
+    for iteration in range(settings.iters):
+        loss = optimizer.step(objective.initial_states(iteration))
+        if not np.isfinite(loss):
+            raise PhbenchError(f"policy loss became {loss} at iteration {iteration}")
+        losses.append(loss)
+    wall_s = time.perf_counter() - start
+    return TrainingResult(backend.parameters_to_numpy(optimizer.params), losses, wall_s)

@@ -1,0 +1,63 @@
+"""``eb_pbc``: the standard EB-PBC baseline, per-joint gains (paper Section 5, 2-link study).
+
+Cancel the natural potential, impose a quadratic one at q* and inject constant damping on
+the passive output y = g^T dH/dp (eqs. u-EB and u-DI with H_a = -V + 1/2 e^T Kp e):
+
+    u = g^+ (dV/dq - Kp (q - q*)) - Kd g^T dH/dp,   g^+ = (g^T g)^-1 g^T,
+
+Kp = diag(e^log_kp) (n x n), Kd = diag(e^log_kd) (m x m), with the model's own V, g and H;
+q - q* is wrapped in the periodic coordinates. On a fully actuated model
+
+    H_d = 1/2 p^T M^-1 p + 1/2 (q - q*)^T Kp (q - q*),
+    dH_d/dt = -dH/dp^T (D + g Kd g^T) dH/dp <= 0.
+
+It differs from ``pd_plus`` only where g is not the identity (damping on y instead of
+qdot, g^+ instead of g^-1). Needs m = n (the matching PDE).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from phbench import hookimpl
+from phbench.controller import (
+    Controller,
+    gain_params,
+    left_pseudo_inverse_apply,
+    potential_gradient,
+    quadratic_shaped_energy,
+    require_fully_actuated,
+    target_error,
+)
+from phbench.core import PortHamiltonian
+from phbench.system import Task
+
+Array = Any
+
+
+class StandardEBPBC(Controller):
+    name = "eb_pbc"
+    passive = True
+
+    def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
+        require_fully_actuated(self.name, ph)
+        return gain_params(self.settings, ph.n, ph.m)
+
+    def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        xp = ph.xp
+        q, _ = ph.split(z)
+        error = target_error(xp, ph, q, task)
+        shaping = potential_gradient(ph, q) - xp.exp(params["log_kp"]) * error
+        g = ph.system.input_matrix(xp, q)
+        injection = xp.exp(params["log_kd"]) * ph.passive_output(z)
+        return left_pseudo_inverse_apply(xp, g, shaping) - injection
+
+    def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        return quadratic_shaped_energy(z, params, ph, task)
+
+
+@hookimpl
+def phbench_controllers() -> list[type[Controller]]:
+    return [StandardEBPBC]

@@ -1,0 +1,41 @@
+"""``neural``: an unstructured neural policy u = pi(t, z), no passivity by construction.
+
+pi: (2n + 1) -> 64 softplus -> 64 softplus -> m (linear output), input (q, p, t) with
+periodic q_i as (cos q_i, sin q_i), the same features as the injected damping K*(t, z) of
+``oes``. The last layer starts at zero, so training starts from the natural dynamics
+(u = 0). u in the model's input units (N m for torques).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from phbench import hookimpl
+from phbench.controller import Controller, periodic_flags, state_features, state_width
+from phbench.core import PortHamiltonian
+from phbench.nn import mlp_apply, mlp_init
+from phbench.system import Task
+
+Array = Any
+ACTIVATIONS = ("softplus", "softplus", "linear")
+
+
+class NeuralPolicy(Controller):
+    name = "neural"
+    passive = False
+
+    def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
+        width = self.settings.hidden
+        inputs = state_width(periodic_flags(ph), with_time=True)
+        return {"policy": mlp_init(rng, [inputs, width, width, ph.m], zero_last=True)}
+
+    def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        features = state_features(ph.xp, t, z, periodic_flags(ph))
+        return mlp_apply(ph.xp, params["policy"], features, ACTIVATIONS)
+
+
+@hookimpl
+def phbench_controllers() -> list[type[Controller]]:
+    return [NeuralPolicy]

@@ -1,0 +1,64 @@
+"""``pd_plus``: potential compensation plus PD control, per-joint gains.
+
+    u = g(q)^-1 (dV/dq(q) - Kp (q - q*) - Kd qdot),   Kp = diag(e^log_kp), Kd = diag(e^log_kd)
+
+with the model's own V and g (``ph``); q - q* is wrapped in the periodic coordinates. With
+pdot = -dV/dq - D qdot + g u this leaves pdot = -Kp (q - q*) - (Kd + D) qdot: the natural
+potential is cancelled and replaced by 1/2 (q - q*)^T Kp (q - q*), so
+
+    H_d = 1/2 p^T M^-1 p + 1/2 (q - q*)^T Kp (q - q*),   dH_d/dt = -qdot^T (D + Kd) qdot <= 0.
+
+The paper (Section 5) prints u = -mgr sin q - kq + kp (q - q*) - kd qdot, with the signs of
+the compensation and of the proportional term flipped; the law above is the one that
+swings up (seed README, known typos). The gains are positive by the exp parametrization;
+units N m/rad and N m s/rad for torque inputs. Needs m = n (g invertible).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from phbench import hookimpl
+from phbench.controller import (
+    Controller,
+    gain_params,
+    potential_gradient,
+    quadratic_shaped_energy,
+    require_fully_actuated,
+    target_error,
+)
+from phbench.core import PortHamiltonian
+from phbench.system import Task
+
+Array = Any
+
+
+class PDPlus(Controller):
+    name = "pd_plus"
+    passive = True
+
+    def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
+        require_fully_actuated(self.name, ph)
+        return gain_params(self.settings, ph.n, ph.n)
+
+    def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        xp = ph.xp
+        q, _ = ph.split(z)
+        error = target_error(xp, ph, q, task)
+        torque = (
+            potential_gradient(ph, q)
+            - xp.exp(params["log_kp"]) * error
+            - xp.exp(params["log_kd"]) * ph.velocity(z)
+        )
+        g = ph.system.input_matrix(xp, q)
+        return xp.linalg.solve(g, torque[:, :, None])[:, :, 0]
+
+    def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        return quadratic_shaped_energy(z, params, ph, task)
+
+
+@hookimpl
+def phbench_controllers() -> list[type[Controller]]:
+    return [PDPlus]

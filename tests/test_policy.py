@@ -1,0 +1,132 @@
+"""Policy optimization: costs, a short training run, the gain grid, evaluation on the true
+plant (PD+ with the seed's gains swings the torsional pendulum up) and the CLI module."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from phbench import PortHamiltonian, default_registry
+from phbench.cli import train_policy as cli
+from phbench.controller import ControllerSettings
+from phbench.errors import PhbenchError
+from phbench.optim import OptimizerSettings
+from phbench.policy.baselines import grid_search
+from phbench.policy.costs import CostSettings, state_error, terminal_cost
+from phbench.policy.evaluation import evaluate_controller, summarize
+from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
+
+
+def bound(system: str) -> PortHamiltonian:
+    registry = default_registry()
+    return PortHamiltonian(registry.system(system), registry.backend("torch"))
+
+
+def pd_plus(kp: float = 1.0, kd: float = 1.0):  # type: ignore[no-untyped-def]
+    factory = default_registry().info("controller", "pd_plus").factory
+    return factory(ControllerSettings(kp=kp, kd=kd))
+
+
+def test_swingup_cost_is_terminal_quadratic_and_wraps_only_periodic_coordinates() -> None:
+    settings = CostSettings()
+    torsional, planar = bound("torsional"), bound("planar")
+    z = torsional.backend.asarray([[math.pi + 2 * math.pi + 0.1, 0.2]])
+    # torsional is not periodic: the error is 2 pi + 0.1; planar wraps it to 0.1
+    for ph, q_error in ((torsional, 2 * math.pi + 0.1), (planar, 0.1)):
+        task = ph.system.task("swingup")
+        cost = ph.backend.to_numpy(terminal_cost(ph, z, task, settings))
+        np.testing.assert_allclose(cost, [100 * q_error**2 + 10 * 0.2**2], rtol=1e-12)
+        error = ph.backend.to_numpy(state_error(ph, z, task))
+        np.testing.assert_allclose(error, [[q_error, 0.2]], rtol=1e-12)
+
+
+def test_regulation_cost_is_the_gaussian_negative_log_likelihood() -> None:
+    ph = bound("torsional")
+    settings = CostSettings(sigma2=1e-3)
+    z = ph.backend.asarray([[0.03, -0.04]])
+    cost = ph.backend.to_numpy(terminal_cost(ph, z, ph.system.task("regulation"), settings))
+    expected = 0.05**2 / (2e-3) + math.log(2 * math.pi * 1e-3)  # 2 coordinates: 2/2 log(...)
+    np.testing.assert_allclose(cost, [expected], rtol=1e-12)
+
+
+def test_a_short_training_run_lowers_the_cost() -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus()
+    settings = PolicySettings(
+        horizon=0.4, batch=8, iters=8, optimizer=OptimizerSettings(lr=0.2, weight_decay=0.0)
+    )
+    objective = PolicyObjective(controller, ph, task, settings)
+    params = controller.init_params(np.random.default_rng(0), ph, task)
+    result = train_policy(objective, params)
+    z0 = objective.initial_states(100)
+    assert objective.evaluate(result.params, z0) < 0.9 * objective.evaluate(params, z0)
+    assert len(result.losses) == 8
+
+
+def test_gain_grid_search_returns_the_best_grid_point() -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus()
+    objective = PolicyObjective(controller, ph, task, PolicySettings(horizon=0.2, batch=4))
+    template = controller.init_params(np.random.default_rng(0), ph, task)
+    best, rows = grid_search(objective, template, kp_grid=(3.0, 30.0), kd_grid=(0.5, 8.0))
+    assert len(rows) == 4
+    chosen = min(rows, key=lambda row: row["loss"])
+    np.testing.assert_allclose(np.exp(best["log_kp"]), [chosen["kp"]])
+    np.testing.assert_allclose(np.exp(best["log_kd"]), [chosen["kd"]])
+
+
+def test_pd_plus_with_the_seed_gains_swings_the_torsional_pendulum_up() -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus(kp=12.29, kd=6.30)
+    params = controller.init_params(np.random.default_rng(0), ph, task)
+    episodes = evaluate_controller(controller, params, ph, task, dt=0.05)  # 200 states, 5 s
+    assert len(episodes) == 200
+    summary = summarize(episodes)
+    assert summary["success_rate"] == 1.0
+    assert summary["terminal_error"] < 1e-3
+    np.testing.assert_allclose(episodes["mean_abs_u"], episodes["effort_l1"] / 5.0, rtol=1e-12)
+    assert (episodes["effort_u2"] > 0).all()
+
+
+def test_train_policy_cli_writes_params_and_episodes(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    parser = argparse.ArgumentParser()
+    cli.add_parser(parser.add_subparsers())
+    out = tmp_path / "run"
+    args = parser.parse_args(
+        [
+            "train-policy",
+            "torsional",
+            "neural",
+            "--backend",
+            "torch",
+            "--iters",
+            "2",
+            "--batch",
+            "4",
+            "--horizon",
+            "0.2",
+            "--test",
+            "5",
+            "--out",
+            str(out),
+        ]
+    )
+    assert args.run(args) == 0
+    with np.load(out / "params.npz", allow_pickle=False) as saved:
+        assert sorted(saved.files) == [f"policy/{k}/{a}" for k in range(3) for a in "bw"]
+    assert len(pd.read_parquet(out / "episodes.parquet")) == 5
+
+
+def test_train_policy_cli_rejects_an_unknown_task() -> None:
+    parser = argparse.ArgumentParser()
+    cli.add_parser(parser.add_subparsers())
+    args = parser.parse_args(["train-policy", "torsional", "oes", "--task", "nope"])
+    with pytest.raises(PhbenchError):
+        args.run(args)
