@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 from phbench import __version__
 from phbench.cli import (
+    colearn,
     fit_model,
     list_plugins,
     simulate,
@@ -23,7 +24,16 @@ from phbench.cli import (
 )
 from phbench.errors import PhbenchError
 
-COMMANDS = (list_plugins, simulate, fit_model, train_policy, sweep, validate, summary)
+COMMANDS = (
+    list_plugins,
+    simulate,
+    fit_model,
+    train_policy,
+    colearn,
+    sweep,
+    validate,
+    summary,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -30,7 +30,11 @@ Spec = dict[str, Any]
 Status = Literal["ok", "diverged"]
 
 #: Modules that define the built-in kinds; imported on first lookup.
-BUILTIN_MODULES: tuple[str, ...] = ("phbench.sweep.simulate_kind",)
+BUILTIN_MODULES: tuple[str, ...] = (
+    "phbench.sweep.simulate_kind",
+    "phbench.sweep.policy_kind",
+    "phbench.sweep.colearn_kind",
+)
 
 
 class ExperimentOptions(BaseModel):

@@ -1,0 +1,187 @@
+"""The steps of co-learning (paper Section 3, Fig. 1): data, theta-step, phi-step, joint.
+
+Data of the theta-step. The step-excited pool (Phase 0, ``step_excitation``: trajectories
+of ``step_horizon`` s under constant inputs) is fixed; after each phi-step the TRUE plant
+is rolled out under the current policy (``collect``) and the policy-excited trajectories
+are cut into consecutive, non-overlapping windows of the step trajectories' length L
+samples, which accumulate in a policy-excited pool. The theta-step data is every window of
+that pool (P of them) plus S = min(round(P (1 - mix) / mix), all) step trajectories drawn
+without replacement, so a fraction ``mix`` of the trajectories is policy-excited (mix = 0:
+step data only; mix = 1: policy data only).
+
+theta-step: ``phbench.models.training.fit`` warm-started from the current parameters,
+policy frozen. phi-step: ``phbench.policy.training.train_policy`` warm-started on the
+updated model PortHamiltonian(NeuralPH(theta), backend), model frozen; passive controllers
+get the dissipation regularizer of ``PolicySettings.cost``.
+
+Joint (the naive end-to-end ablation): one optimizer over (theta, phi) minimising
+
+    L(theta, phi) = mean_batch || zdot - f_theta(z, u) ||^2 + L_u(phi; f_theta)
+
+per step, a minibatch of derivative examples of the theta-step data with a batch of
+initial states; the policy gradient reaches theta through the model rollout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from phbench.backend import Backend
+from phbench.controller import Controller
+from phbench.core import PortHamiltonian
+from phbench.errors import PhbenchError
+from phbench.models.data import Dataset
+from phbench.models.losses import derivative_loss
+from phbench.models.neural_ph import NeuralPH
+from phbench.models.training import TrainSettings, examples, minibatches
+from phbench.nn import tree_map
+from phbench.policy.baselines import grid_search
+from phbench.policy.training import PolicyObjective, PolicySettings, TrainingResult, train_policy
+from phbench.system import Task
+
+
+def bind(model: NeuralPH, params: Any, backend: Backend) -> PortHamiltonian:
+    """The model with numpy ``params`` as a PortHamiltonian on ``backend`` (frozen)."""
+    return PortHamiltonian(model.with_params(tree_map(backend.asarray, params)), backend)
+
+
+def windows(data: Dataset, length: int) -> Dataset:
+    """Consecutive non-overlapping windows of ``length`` samples: (N floor(T / L), L, .)."""
+    count, steps, _ = data.z.shape
+    per = steps // length
+    if per < 1:
+        raise PhbenchError(f"trajectories of {steps} samples are shorter than {length}")
+
+    def cut(array: np.ndarray) -> np.ndarray:
+        return array[:, : per * length].reshape(count * per, length, array.shape[-1])
+
+    return Dataset(data.t[:length], cut(data.z), cut(data.zdot), cut(data.u), data.observation)
+
+
+def concatenate(parts: list[Dataset]) -> Dataset:
+    """The trajectories of datasets with the same time grid, in order."""
+    first = parts[0]
+    return Dataset(
+        first.t,
+        np.concatenate([part.z for part in parts]),
+        np.concatenate([part.zdot for part in parts]),
+        np.concatenate([part.u for part in parts]),
+        first.observation,
+    )
+
+
+def mixture(step: Dataset, policy: Dataset | None, mix: float, seed: int) -> Dataset:
+    """All policy windows plus the step trajectories that make them a fraction ``mix``."""
+    if policy is None or len(policy) == 0 or mix == 0:
+        return step
+    if mix == 1:
+        return policy
+    wanted = min(len(step), round(len(policy) * (1 - mix) / mix))
+    chosen = np.sort(np.random.default_rng(seed).choice(len(step), wanted, replace=False))
+    return concatenate([step.subset(chosen), policy]) if wanted else policy
+
+
+def is_gain_controller(params: Any) -> bool:
+    """Whether the parameters are the two log-gain vectors of ``pd_plus`` / ``eb_pbc``."""
+    return isinstance(params, dict) and set(params) == {"log_kp", "log_kd"}
+
+
+def initial_policy(
+    controller: Controller,
+    design: PortHamiltonian,
+    task: Task,
+    settings: PolicySettings,
+    seed: int,
+    gain_grid: bool,
+) -> Any:
+    """phi_0: ``init_params`` from ``seed``; gain controllers then take the best point of
+    the coarse gain grid on ``design`` (``phbench.policy.baselines``) when ``gain_grid``."""
+    params = controller.init_params(np.random.default_rng(seed), design, task)
+    if gain_grid and is_gain_controller(params):
+        params, _ = grid_search(PolicyObjective(controller, design, task, settings), params)
+    return params
+
+
+def phi_step(
+    controller: Controller,
+    design: PortHamiltonian,
+    task: Task,
+    settings: PolicySettings,
+    params: Any,
+    iteration: int,
+) -> TrainingResult:
+    """Re-optimize the policy on ``design`` from ``params``; iteration k draws its batches
+    from seeds seed + k iters, ..., so no two iterations train on the same states."""
+    shifted = replace(settings, seed=settings.seed + iteration * settings.iters)
+    return train_policy(PolicyObjective(controller, design, task, shifted), params)
+
+
+def joint_step(
+    model: NeuralPH,
+    controller: Controller,
+    task: Task,
+    backend: Backend,
+    data: Dataset,
+    params: dict[str, Any],
+    settings: PolicySettings,
+    model_batch: int,
+    iteration: int,
+) -> tuple[dict[str, Any], list[float]]:
+    """``settings.iters`` steps of the joint loss on {"model": theta, "policy": phi}.
+
+    Returns the numpy parameters and the joint loss before each step.
+    """
+    z, zdot, u = examples(data, TrainSettings(loss="derivative"))
+    shifted = replace(settings, seed=settings.seed + iteration * settings.iters)
+    states = PolicyObjective(controller, bind(model, params["model"], backend), task, shifted)
+
+    def loss(tree: dict[str, Any], z: Any, zdot: Any, u: Any, z0: Any) -> Any:
+        ph = PortHamiltonian(model.with_params(tree["model"]), backend)
+        fidelity = backend.xp.mean(derivative_loss(ph, z, zdot, u, data.observation))
+        return fidelity + PolicyObjective(controller, ph, task, shifted).loss(tree["policy"], z0)
+
+    optimizer = backend.optimizer(loss, backend.parameters(params), settings.optimizer)
+    batch = min(model_batch, z.shape[0])
+    rng = np.random.default_rng(shifted.seed)
+    losses: list[float] = []
+    while len(losses) < settings.iters:
+        for index in minibatches(z.shape[0], batch, rng):
+            if len(losses) == settings.iters:
+                break
+            arrays = (backend.asarray(a[index]) for a in (z, zdot, u))
+            value = optimizer.step(*arrays, states.initial_states(len(losses)))
+            if not np.isfinite(value):
+                raise PhbenchError(f"joint loss became {value} at step {len(losses)}")
+            losses.append(value)
+    return backend.parameters_to_numpy(optimizer.params), losses
+
+
+def curve_rows(iteration: int, phase: str, history: pd.DataFrame | list[float]) -> pd.DataFrame:
+    """Curve rows: ``iteration``, ``phase``, ``step``, ``loss``, ``val_loss``.
+
+    A fit's history gives one row per epoch (train and validation loss); a list of policy
+    or joint losses one row per optimizer step (no validation loss).
+    """
+    if isinstance(history, pd.DataFrame):
+        frame = pd.DataFrame(
+            {
+                "step": history["epoch"].to_numpy(int),
+                "loss": history["train_loss"].to_numpy(float),
+                "val_loss": history["val_loss"].to_numpy(float),
+            }
+        )
+    else:
+        frame = pd.DataFrame(
+            {
+                "step": np.arange(1, len(history) + 1),
+                "loss": np.asarray(history, dtype=float),
+                "val_loss": np.nan,
+            }
+        )
+    frame.insert(0, "phase", phase)
+    frame.insert(0, "iteration", iteration)
+    return frame

@@ -1,0 +1,100 @@
+"""The ``colearn`` experiment kind: the co-learning loop, or a fixed paradigm for reference.
+
+``paradigm: learned`` (default) runs ``phbench.colearn.loop.colearn`` (Phase 0 and ``rounds``
+outer iterations; ``mode: joint`` for the naive end-to-end ablation); ``exact`` and
+``perturbed`` train on a known plant as the ``policy`` kind does, so one config can sweep
+the paradigms. Every option of ``policy`` applies (``iters`` is the policy steps per
+phi-step). Tables: ``episodes`` (final policy on the true plant), ``curves`` (loss per
+step of every phase), ``model_error`` (per phase and distribution) and ``iterations`` (the
+policy summary per phase); a diverged model fit marks the run ``diverged``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field
+
+from phbench.sweep.experiments import ExperimentResult, experiment
+from phbench.sweep.policy_kind import PolicyOptions, resolve, result_tables
+
+
+class ColearnOptions(PolicyOptions):
+    """Options of ``colearn``: those of ``policy`` plus the loop's (times in s)."""
+
+    paradigm: Literal["exact", "perturbed", "learned"] = "learned"  # type: ignore[assignment]
+    mode: Literal["alternating", "joint"] = "alternating"
+    rounds: int = Field(3, ge=0, description="K, outer iterations of Phase 1")
+    warmup_states: int = Field(64, ge=1, description="step-excitation initial states")
+    step_horizon: float = Field(0.15, gt=0)
+    policy_trajectories: int = Field(32, ge=1, description="policy rollouts per iteration")
+    policy_horizon: float = Field(1.5, gt=0)
+    mix: float = Field(0.5, ge=0, le=1, description="policy-excited fraction of theta data")
+    model_hidden: int = Field(64, ge=1, description="width of every NeuralPH hidden layer")
+    model_layers: int = Field(2, ge=1, description="hidden layers of every NeuralPH network")
+    warmup_epochs: int = Field(100, ge=1)
+    refit_epochs: int = Field(30, ge=1)
+    model_batch: int = Field(256, ge=1)
+    model_lr: float = Field(1e-3, gt=0)
+
+    def colearn_settings(self, seed: int) -> Any:
+        from phbench.colearn.loop import ColearnSettings
+        from phbench.models.neural_ph import NeuralPHSettings
+        from phbench.models.training import TrainSettings
+
+        widths = (self.model_hidden,) * self.model_layers
+        model = NeuralPHSettings(mass_hidden=widths, potential_hidden=widths, input_hidden=widths)
+
+        def fit(epochs: int) -> TrainSettings:
+            return TrainSettings(
+                epochs=epochs, batch_size=self.model_batch, lr=self.model_lr, seed=seed
+            )
+
+        return ColearnSettings(
+            iters=self.rounds,
+            mode=self.mode,
+            warmup_states=self.warmup_states,
+            step_horizon=self.step_horizon,
+            policy_trajectories=self.policy_trajectories,
+            policy_horizon=self.policy_horizon,
+            mix=self.mix,
+            model=model,
+            warmup_fit=fit(self.warmup_epochs),
+            refit=fit(self.refit_epochs),
+            policy=self.policy_settings(seed),
+            gain_grid=self.gain_grid,
+            records=self.record_settings(),
+            seed=seed,
+        )
+
+
+def run_options(
+    options: ColearnOptions, system: Any, task: Any, backend: Any, seed: int, report: Any = None
+) -> Any:
+    """The ``ColearnResult`` of one run of any paradigm."""
+    from phbench.colearn.loop import colearn, train_on_plant
+
+    controller = options.make_controller()
+    if options.paradigm == "learned":
+        settings = options.colearn_settings(seed)
+        return colearn(system, controller, task, backend, settings, report)
+    return train_on_plant(
+        system,
+        options.design_system(system),
+        controller,
+        task,
+        backend,
+        options.policy_settings(seed),
+        options.record_settings(),
+        seed=seed,
+        gain_grid=options.gain_grid,
+        report=report,
+    )
+
+
+@experiment("colearn", options=ColearnOptions, version="1")
+def run_colearn(spec: dict[str, Any]) -> ExperimentResult:
+    """Co-learn a pH model and a controller (or train on a known plant); evaluate on the truth."""
+    options = ColearnOptions.model_validate(spec["experiment"]["options"])
+    system, task, backend = resolve(spec)
+    return result_tables(run_options(options, system, task, backend, spec["seed"]))

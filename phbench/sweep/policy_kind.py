@@ -1,0 +1,165 @@
+"""The ``policy`` experiment kind: train a controller on a known plant, evaluate on the truth.
+
+The design model is the exact plant (``paradigm: exact``) or the plant with relative
+parameter errors (``perturbed``, ``perturbation`` by role or parameter name, default the
+seed's sensitivity study; ``phbench.colearn.paradigms``). The policy is trained on it
+(``phbench.policy.training``, gain controllers from the best point of the gain grid) and
+evaluated on the TRUE plant of the run (``phbench.policy.evaluation``; the controller
+computes u from its design model).
+
+Tables: ``episodes`` (one row per test episode), ``curves`` (the policy loss per step),
+``model_error`` (the design model against the truth) and ``iterations`` (the summary row);
+the summary (mean effort, terminal error, success rate, final loss) also goes to ``metrics``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field, model_validator
+
+from phbench.backend import time_grid
+from phbench.errors import PhbenchError
+from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+
+
+class PolicyOptions(ExperimentOptions):
+    """Options of ``policy`` (``base.options`` of a sweep config); times in s."""
+
+    controller: str = Field(description="controller plugin name")
+    paradigm: Literal["exact", "perturbed"] = "exact"
+    perturbation: dict[str, float] | None = Field(
+        None, description="relative errors by role or parameter (default: the seed's)"
+    )
+    hidden: int = Field(64, ge=1, description="controller hidden width")
+    kappa: float = Field(0.01, gt=0, description="damping floor of oes")
+    damping: Literal["tz", "z", "constant"] = "tz"
+    iters: int = Field(200, ge=0, description="policy optimizer steps (per phi-step)")
+    batch: int = Field(64, ge=1, description="initial states per step")
+    horizon: float = Field(3.0, gt=0, description="training horizon T")
+    dt: float = Field(0.02, gt=0, description="rk4 step of policy training")
+    lr: float | None = Field(None, gt=0, description="default 1e-3 networks, 0.1 gains")
+    eta: float = Field(1e-3, ge=0, description="effort weight")
+    dissipation: bool = True
+    lambda_diss: float = Field(1.0, ge=0)
+    rho: float = Field(1e-3, ge=0)
+    gain_grid: bool = Field(True, description="gain controllers start from the gain grid")
+    test: int = Field(200, ge=1, description="test initial states on the true plant")
+    eval_horizon: float = Field(5.0, gt=0)
+    eval_dt: float = Field(0.02, gt=0)
+    record_states: int = Field(8, ge=1, description="initial states of the model records")
+    record_horizon: float = Field(0.5, gt=0, description="horizon of the model records")
+
+    @model_validator(mode="after")
+    def _whole_steps(self) -> PolicyOptions:
+        for key, horizon, dt in (
+            ("horizon", self.horizon, self.dt),
+            ("eval_horizon", self.eval_horizon, self.eval_dt),
+            ("record_horizon", self.record_horizon, 0.01),
+        ):
+            try:
+                time_grid(horizon, dt)
+            except PhbenchError as error:
+                raise ValueError(f"{key}: {error}") from None
+        return self
+
+    def policy_settings(self, seed: int) -> Any:
+        from phbench.optim import OptimizerSettings
+        from phbench.policy.costs import CostSettings
+        from phbench.policy.training import PolicySettings
+
+        gains = self.controller in ("pd_plus", "eb_pbc")
+        lr = self.lr if self.lr is not None else (0.1 if gains else 1e-3)
+        return PolicySettings(
+            horizon=self.horizon,
+            dt=self.dt,
+            batch=self.batch,
+            iters=self.iters,
+            seed=seed,
+            optimizer=OptimizerSettings(name="adam", lr=lr, weight_decay=1e-4),
+            cost=CostSettings(
+                eta=self.eta,
+                dissipation=self.dissipation,
+                lambda_diss=self.lambda_diss,
+                rho=self.rho,
+            ),
+        )
+
+    def record_settings(self) -> Any:
+        from phbench.colearn.records import RecordSettings
+
+        return RecordSettings(
+            states=self.record_states,
+            horizon=self.record_horizon,
+            test=self.test,
+            eval_horizon=self.eval_horizon,
+            eval_dt=self.eval_dt,
+        )
+
+    def make_controller(self) -> Any:
+        from phbench.controller import ControllerSettings
+        from phbench.registry import default_registry
+
+        factory = default_registry().info("controller", self.controller).factory
+        return factory(
+            ControllerSettings(hidden=self.hidden, kappa=self.kappa, damping=self.damping)
+        )
+
+    def design_system(self, system: Any) -> Any:
+        """The plant the policy is trained on: ``system`` itself or its perturbed copy."""
+        from phbench.colearn.paradigms import SEED_PERTURBATION, perturbed_system
+
+        if self.paradigm == "exact":
+            return system
+        errors = self.perturbation if self.perturbation is not None else SEED_PERTURBATION
+        return perturbed_system(system, errors)
+
+
+def resolve(spec: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """(system, task, backend) of a resolved run spec."""
+    from phbench.registry import default_registry
+
+    registry = default_registry()
+    system = registry.system(spec["system"]["name"], **spec["system"]["parameters"])
+    backend = registry.backend(
+        spec["backend"]["name"], dtype=spec["backend"]["dtype"], device=spec["backend"]["device"]
+    )
+    return system, system.task(spec["task"]), backend
+
+
+def result_tables(result: Any) -> ExperimentResult:
+    """The tables and metrics of a ``ColearnResult`` (summary of its last record)."""
+    last = result.iterations.iloc[-1]
+    metrics = {
+        key: float(last[key])
+        for key in result.iterations.columns
+        if key not in ("iteration", "phase", "seconds")
+    }
+    tables = {
+        "episodes": result.episodes,
+        "curves": result.curves,
+        "model_error": result.model_error,
+        "iterations": result.iterations,
+    }
+    return ExperimentResult(tables, metrics, result.status, result.message)
+
+
+@experiment("policy", options=PolicyOptions, version="1")
+def run_policy(spec: dict[str, Any]) -> ExperimentResult:
+    """Train a controller on the exact or perturbed plant; evaluate it on the true plant."""
+    from phbench.colearn.loop import train_on_plant
+
+    options = PolicyOptions.model_validate(spec["experiment"]["options"])
+    system, task, backend = resolve(spec)
+    result = train_on_plant(
+        system,
+        options.design_system(system),
+        options.make_controller(),
+        task,
+        backend,
+        options.policy_settings(spec["seed"]),
+        options.record_settings(),
+        seed=spec["seed"],
+        gain_grid=options.gain_grid,
+    )
+    return result_tables(result)

@@ -1,0 +1,170 @@
+"""The co-learning loop: records per phase, policy-excited data from the true plant,
+perturbed paradigms, evaluation on the true plant, and the CLI module."""
+
+from __future__ import annotations
+
+import argparse
+import io
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from phbench import PortHamiltonian, default_registry
+from phbench.cli import colearn as cli
+from phbench.colearn.loop import ColearnSettings, colearn, train_on_plant
+from phbench.colearn.paradigms import SEED_PERTURBATION, parameter_errors, perturbed_system
+from phbench.colearn.progress import PhaseProgress
+from phbench.colearn.records import RecordSettings, policy_of
+from phbench.colearn.steps import mixture, windows
+from phbench.controller import ControllerSettings
+from phbench.errors import PhbenchError
+from phbench.models import NeuralPHSettings, TrainSettings, collect, step_excitation
+from phbench.optim import OptimizerSettings
+from phbench.policy.evaluation import evaluate_controller
+from phbench.policy.training import PolicySettings
+from phbench.simulate import sample_initial_states
+
+REGISTRY = default_registry()
+TINY_MODEL = NeuralPHSettings(mass_hidden=(8,), potential_hidden=(8,), input_hidden=(8,))
+TINY_RECORDS = RecordSettings(states=2, horizon=0.1, test=4, eval_horizon=0.4)
+TINY_POLICY = PolicySettings(horizon=0.2, batch=4, iters=2, optimizer=OptimizerSettings(lr=0.01))
+TINY = ColearnSettings(
+    iters=2,
+    warmup_states=4,
+    policy_trajectories=2,
+    policy_horizon=0.3,
+    model=TINY_MODEL,
+    warmup_fit=TrainSettings(epochs=2, batch_size=32),
+    refit=TrainSettings(epochs=1, batch_size=32),
+    policy=TINY_POLICY,
+    records=TINY_RECORDS,
+)
+
+
+def controller(name: str = "oes"):  # type: ignore[no-untyped-def]
+    return REGISTRY.info("controller", name).factory(ControllerSettings(hidden=8))
+
+
+@pytest.fixture(scope="module")
+def torch_backend():  # type: ignore[no-untyped-def]
+    return REGISTRY.backend("torch")
+
+
+def test_loop_records_every_phase_of_every_iteration(torch_backend) -> None:  # type: ignore[no-untyped-def]
+    system = REGISTRY.system("torsional")
+    stream = io.StringIO()
+    result = colearn(
+        system,
+        controller(),
+        system.task("swingup"),
+        torch_backend,
+        TINY,
+        PhaseProgress(TINY.phases(), TINY.iters, stream),
+    )
+    phases = [("warmup", 0), ("theta", 1), ("phi", 1), ("theta", 2), ("phi", 2)]
+    assert (
+        list(zip(result.iterations["phase"], result.iterations["iteration"], strict=True)) == phases
+    )
+    errors = result.model_error
+    assert len(errors) == 2 * len(phases)
+    assert set(errors["distribution"]) == {"step", "policy"}
+    assert np.isfinite(errors[["derivative_error", "err_mean"]].to_numpy()).all()
+    assert {"effort_u2", "terminal_error", "success_rate"} <= set(result.iterations)
+    assert set(zip(result.curves["phase"], result.curves["iteration"], strict=True)) == set(phases)
+    assert len(result.episodes) == TINY_RECORDS.test
+    assert len(stream.getvalue().splitlines()) == len(phases)
+    assert "phi" in stream.getvalue() and "left" in stream.getvalue()
+
+
+def test_joint_mode_has_one_phase_per_iteration(torch_backend) -> None:  # type: ignore[no-untyped-def]
+    system = REGISTRY.system("torsional")
+    settings = replace(TINY, iters=1, mode="joint")
+    result = colearn(system, controller("pd_plus"), system.task("swingup"), torch_backend, settings)
+    assert result.iterations["phase"].tolist() == ["warmup", "joint"]
+    assert result.curves.query("phase == 'joint'")["step"].max() == TINY_POLICY.iters
+
+
+def test_policy_excited_data_is_the_true_closed_loop(torch_backend) -> None:  # type: ignore[no-untyped-def]
+    system = REGISTRY.system("torsional")
+    task = system.task("swingup")
+    plant = PortHamiltonian(system, torch_backend)
+    design = PortHamiltonian(perturbed_system(system, SEED_PERTURBATION), torch_backend)
+    oes = controller()
+    params = oes.init_params(np.random.default_rng(3), design, task)
+    params["potential"][-1]["w"] = np.full_like(params["potential"][-1]["w"], 0.5)
+    policy = policy_of(oes, params, design, task)
+    z0 = sample_initial_states(plant, task, 3, 7)
+    data = collect(plant, policy, z0, 0.2, 0.01)
+    # a direct rk4 rollout of the true plant under the same zero-order-held feedback
+    z = z0
+    for k in range(len(data.t)):
+        u = policy(float(data.t[k]), z)
+        np.testing.assert_allclose(data.z[:, k], z.detach().numpy(), atol=1e-12)
+        np.testing.assert_allclose(data.u[:, k], u.detach().numpy(), atol=1e-12)
+        f = lambda t, x, v: plant.dynamics(x, v)  # noqa: E731
+        z = torch_backend.odeint(f, z, [0.0, 0.01], args=u)[-1]
+    assert np.abs(data.u).max() > 0
+    # the mixture keeps every policy window and the asked fraction of them
+    step = step_excitation(plant, task, 4, horizon=0.1)
+    cut = windows(data, len(step.t))
+    assert len(cut) == 3 * (len(data.t) // len(step.t))
+    mixed = mixture(step, cut, 0.5, 0)
+    assert len(mixed) == 2 * len(cut)
+    np.testing.assert_array_equal(mixed.z[-len(cut) :], cut.z)
+
+
+def test_perturbed_parameters_differ_by_the_stated_relative_errors() -> None:
+    torsional = REGISTRY.system("torsional")
+    perturbed = perturbed_system(torsional, SEED_PERTURBATION)
+    expected = {"stiffness": 0.1256, "friction": 0.0817, "inertia": 0.1131, "gravity": 0.1644}
+    for name, value in torsional.values.items():
+        relative = perturbed.values[name] / value - 1
+        assert relative == pytest.approx(expected.get(name, 0.0), abs=1e-12)
+    two_link = REGISTRY.system("two_link")
+    errors = parameter_errors(two_link, SEED_PERTURBATION)
+    assert errors["stiffness2"] == 0.1256 and errors["inertia1"] == 0.1131
+    assert parameter_errors(REGISTRY.system("planar"), {"mass": 0.1}) == {"mass": 0.1}
+    with pytest.raises(PhbenchError, match="neither"):
+        perturbed_system(torsional, {"wingspan": 0.1})
+
+
+def test_fixed_paradigms_are_evaluated_on_the_true_plant(torch_backend) -> None:  # type: ignore[no-untyped-def]
+    system = REGISTRY.system("torsional")
+    task = system.task("swingup")
+    design_system = perturbed_system(system, SEED_PERTURBATION)
+    pd_plus = controller("pd_plus")
+    result = train_on_plant(
+        system, design_system, pd_plus, task, torch_backend, TINY_POLICY, TINY_RECORDS
+    )
+    plant = PortHamiltonian(system, torch_backend)
+    design = PortHamiltonian(design_system, torch_backend)
+    on_truth = evaluate_controller(
+        pd_plus, result.policy_params, plant, task, model=design, count=4, horizon=0.4
+    )
+    pd.testing.assert_frame_equal(result.episodes, on_truth)
+    on_model = evaluate_controller(
+        pd_plus, result.policy_params, design, task, model=design, count=4, horizon=0.4
+    )
+    assert not np.allclose(result.episodes["terminal_error"], on_model["terminal_error"])
+    assert (result.model_error["derivative_error"] > 0).all()  # the design model is wrong
+
+
+def test_cli_writes_records_and_parameters(tmp_path: Path) -> None:
+    parser = argparse.ArgumentParser()
+    cli.add_parser(parser.add_subparsers())
+    args = parser.parse_args(
+        ["colearn", "torsional", "pd_plus", "--iters", "1", "--policy-iters", "1", "--batch",
+         "2", "--horizon", "0.2", "--warmup-epochs", "1", "--refit-epochs", "1", "--test", "2",
+         "--warmup-states", "2", "--model-hidden", "4",
+         "--out", str(tmp_path)]
+    )  # fmt: skip
+    assert args.run(args) == 0
+    iterations = pd.read_parquet(tmp_path / "iterations.parquet")
+    assert iterations["phase"].tolist() == ["warmup", "theta", "phi"]
+    for name in ("model_error", "curves", "episodes"):
+        assert len(pd.read_parquet(tmp_path / f"{name}.parquet"))
+    assert set(np.load(tmp_path / "policy.npz")) == {"log_kp", "log_kd"}
+    assert "__settings__" in np.load(tmp_path / "model.npz")
