@@ -10,7 +10,10 @@ What is measured, per plant and backend:
    decay 1e-4, cosine annealing to 1e-6 over ``--epochs`` epochs (early stopping with
    patience ``--patience``), 20 % of the trajectories for validation, minibatches of
    ``--batch-size``. Network widths: the paper's (M^-1 300-300-300, g 400-400, V 50-50,
-   tanh) unless ``--width-scale`` shrinks them; constant softplus-diagonal damping.
+   tanh) unless ``--width-scale`` shrinks them; constant softplus-diagonal damping; the
+   default structure of ``NeuralPHSettings`` (non-periodic angles enter the networks as
+   (cos q, sin q), plus the learned joint spring 1/2 k q^2 in V; ``--raw-angles`` and
+   ``--no-spring`` give q/pi features, the latter also without the spring).
    ``train_s`` is the wall time of the fit (JAX compilation included).
 3. Evaluation: 512 fresh initial states (seed 12345) rolled out unforced for 3 s (rk4,
    dt = 0.01 s) on the plant and on the model: the mean and the 2.5-97.5 % band of
@@ -75,6 +78,8 @@ def run_case(system_name: str, backend_name: str, args: argparse.Namespace) -> d
     data = step_excitation(plant, task, args.trajectories, seed=args.seed)
     defaults = NeuralPHSettings()
     settings = NeuralPHSettings(
+        spring=args.spring,
+        raw_angles=args.raw_angles,
         mass_hidden=scaled(defaults.mass_hidden, args.width_scale),
         potential_hidden=scaled(defaults.potential_hidden, args.width_scale),
         input_hidden=scaled(defaults.input_hidden, args.width_scale),
@@ -114,6 +119,16 @@ def run_case(system_name: str, backend_name: str, args: argparse.Namespace) -> d
         "first_val_loss": float(result.history["val_loss"].iloc[0]),
         "best_val_loss": result.best_val_loss,
         "scale_c": scale,
+        "stiffness": " ".join(f"{k:.4f}" for k in model.with_params(result.params).stiffness()),
+        "damping_diag": " ".join(
+            f"{d:.4f}"
+            for d in model.with_params(result.params)
+            .damping(np, np.zeros((1, system.n)))[0]
+            .diagonal()
+        ),
+        "true_damping_diag": " ".join(
+            f"{d:.4f}" for d in system.damping(np, np.zeros((1, system.n)))[0].diagonal()
+        ),
     }
     for t in EVAL_TIMES:
         k = int(np.argmin(np.abs(ts - t)))
@@ -149,6 +164,8 @@ def report(rows: Sequence[dict[str, Any]], command: str) -> str:
         "grad V raw/aligned",
         "g raw/aligned",
         "c",
+        "spring k",
+        "D learned (true)",
     ]
     lines = []
     for r in rows:
@@ -168,6 +185,8 @@ def report(rows: Sequence[dict[str, Any]], command: str) -> str:
                 f"{r['grad_potential_raw']:.3f}/{r['grad_potential_aligned']:.3f}",
                 f"{r['input_matrix_raw']:.3f}/{r['input_matrix_aligned']:.3f}",
                 f"{r['scale_c']:.3f}",
+                r["stiffness"] or "-",
+                f"{r['damping_diag']} ({r['true_damping_diag']})",
             ]
         )
     return "\n\n".join(
@@ -176,7 +195,9 @@ def report(rows: Sequence[dict[str, Any]], command: str) -> str:
             markdown_table(header, lines),
             "Err = mean over 512 unforced 3 s rollouts of ||z - z_hat|| / ||z + z_hat||; "
             "the 97.5 % quantile in brackets; plain = ||z - z_hat|| / ||z||. Component "
-            "errors: relative RMS on the q grid, raw / after the scale c is fitted out.",
+            "errors: relative RMS on the q grid, raw / after the scale c is fitted out. "
+            "spring k: the learned joint-spring stiffnesses (N m/rad; ``NeuralPHSettings.spring``,"
+            " on for non-periodic coordinates); D: the learned constant damping diagonal.",
         ]
     )
 
@@ -191,6 +212,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--patience", type=int, default=20)
     parser.add_argument("--width-scale", type=float, default=1.0)
+    parser.add_argument("--no-spring", dest="spring", action="store_false")
+    parser.add_argument("--raw-angles", action="store_true")
     parser.add_argument("--eval-states", type=int, default=512)
     parser.add_argument("--eval-T", type=float, default=3.0)
     parser.add_argument("--seed", type=int, default=0)

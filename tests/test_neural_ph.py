@@ -61,7 +61,7 @@ def test_known_components_come_from_the_truth(registry) -> None:  # type: ignore
     system = registry.system("two_link")
     settings = NeuralPHSettings(mass_hidden=(8,), known=("mass_inv", "damping"))
     params = init_params(system, settings, seed=0)
-    assert set(params) == {"potential", "input_matrix"}
+    assert set(params) == {"potential", "input_matrix", "spring"}
     model = NeuralPH(system, settings, params)
     q = np.random.default_rng(1).normal(size=(5, 2))
     np.testing.assert_allclose(model.mass_inv(np, q), system.mass_inv(np, q))
@@ -153,3 +153,69 @@ def test_model_file_round_trip(registry, tmp_path) -> None:  # type: ignore[no-u
         np.testing.assert_array_equal(a, b)
     with pytest.raises(PhbenchError, match=r"missing\.npz"):
         load_model(tmp_path / "missing.npz")
+
+
+def test_spring_prior_continues_the_potential_quadratically(registry) -> None:  # type: ignore[no-untyped-def]
+    """Non-periodic angles: networks of (cos q, sin q) only, plus 1/2 k q^2 with k > 0.
+
+    So V(q + 2 pi) - V(q) is exactly the spring's 1/2 k ((q + 2 pi)^2 - q^2), the anchor
+    still holds, and M^-1, g are 2 pi-periodic (the rigid-body structure of the plants).
+    """
+    system = registry.system("torsional")
+    model = NeuralPH(system, SMALL, init_params(system, SMALL, seed=5))
+    (k,) = model.stiffness()
+    assert k == pytest.approx(SMALL.initial_stiffness)
+    q = np.linspace(-9.0, 9.0, 13)[:, None]
+    shifted = q + 2 * np.pi
+    spring = 0.5 * k * (shifted[:, 0] ** 2 - q[:, 0] ** 2)
+    np.testing.assert_allclose(
+        model.potential(np, shifted) - model.potential(np, q), spring, atol=1e-9
+    )
+    for name in ("mass_inv", "input_matrix"):
+        fn = getattr(model, name)
+        np.testing.assert_allclose(fn(np, q), fn(np, shifted), atol=1e-12)
+    zero = np.zeros((1, 1))
+    assert model.potential(np, zero)[0] == pytest.approx(system.potential(np, zero)[0])
+    # two-link: one stiffness per joint; the planar pendulum (periodic) gets none
+    two_link = registry.system("two_link")
+    assert set(init_params(two_link, SMALL, seed=0)["spring"]) == {"raw"}
+    assert init_params(two_link, SMALL, seed=0)["spring"]["raw"].shape == (2,)
+    assert "spring" not in init_params(registry.system("planar"), SMALL, seed=0)
+    # without the prior, and with raw angle features, the old layout (q/pi, cos, sin)
+    plain = NeuralPHSettings(mass_hidden=(8,), spring=False, raw_angles=True)
+    params = init_params(system, plain, seed=0)
+    assert "spring" not in params and params["potential"][0]["w"].shape[0] == 3
+    assert NeuralPH(system, plain, params).stiffness().shape == (0,)
+    no_spring = NeuralPHSettings(mass_hidden=(8,), spring=False)
+    assert init_params(system, no_spring, seed=0)["potential"][0]["w"].shape[0] == 3
+
+
+def test_spring_settings_are_checked() -> None:
+    for field_name in ("coordinate_scale", "initial_stiffness", "scalar_gain"):
+        with pytest.raises(PhbenchError, match=field_name):
+            NeuralPHSettings(**{field_name: 0.0})
+
+
+def test_model_file_without_spring_settings_loads_as_the_earlier_model(registry, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import json
+    from dataclasses import asdict
+
+    system = registry.system("torsional")
+    legacy = NeuralPHSettings(
+        mass_hidden=(8,), spring=False, raw_angles=True, coordinate_scale=1.0, scalar_gain=1.0
+    )
+    params = init_params(system, legacy, seed=0)
+    fields = {k: v for k, v in asdict(legacy).items() if k not in ("spring", "raw_angles")}
+    fields = {k: v for k, v in fields.items() if k not in ("coordinate_scale", "scalar_gain")}
+    arrays = flatten(params) | {
+        "__settings__": np.asarray(json.dumps(fields)),
+        "__system__": np.asarray(system.name),
+    }
+    np.savez(tmp_path / "old.npz", **arrays)
+    _, settings, loaded = load_model(tmp_path / "old.npz")
+    assert settings == legacy
+    q = np.linspace(-7.0, 7.0, 5)[:, None]
+    np.testing.assert_array_equal(
+        NeuralPH(system, settings, loaded).potential(np, q),
+        NeuralPH(system, legacy, params).potential(np, q),
+    )

@@ -54,6 +54,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--optimizer", default="adam", choices=["adam", "radam"])
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--damping", default="constant", choices=["constant", "state", "none"])
+    parser.add_argument(
+        "--no-spring",
+        dest="spring",
+        action="store_false",
+        help="no learned joint spring 1/2 k q^2 in V for non-periodic coordinates",
+    )
+    parser.add_argument(
+        "--raw-angles",
+        action="store_true",
+        help="feed non-periodic angles to the networks as q/pi too, not only (cos q, sin q)",
+    )
     parser.add_argument("--mass-hidden", type=_widths, default=(300, 300, 300))
     parser.add_argument("--potential-hidden", type=_widths, default=(50, 50))
     parser.add_argument("--input-hidden", type=_widths, default=(400, 400))
@@ -100,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
         potential_hidden=args.potential_hidden,
         input_hidden=args.input_hidden,
         damping=args.damping,
+        spring=args.spring,
+        raw_angles=args.raw_angles,
     )
     train = TrainSettings(
         loss=args.loss,
@@ -148,5 +161,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"component relative RMS errors (raw / aligned, scale c = {scale:.4f}):")
     for _, row in component_summary(components).iterrows():
         print(f"  {row['component']:>15} {row['raw_relative']:.4f} / {row['aligned_relative']:.4f}")
+    stiffness = model.with_params(result.params).stiffness()
+    if len(stiffness):
+        print("learned spring stiffness: " + " ".join(f"{k:.4f}" for k in stiffness))
     print(f"wrote {out}/")
     return 0 if result.status != "diverged" else 1

@@ -4,6 +4,8 @@ Layout: one array per parameter leaf, keyed by its path in the tree with ``/`` b
 the parts (``mass_inv/0/w``: layer 0's weight of the M^-1 network; integer parts are list
 indices), plus ``__settings__`` (the ``NeuralPHSettings`` as a JSON string) and
 ``__system__`` (the true system's plugin name). Read with ``np.load(allow_pickle=False)``.
+A file written before the spring prior existed (its settings lack ``spring``) is read with
+the settings of that model: no spring, raw angle features, q unscaled, scalar gain 1.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from phbench.models.neural_ph import NeuralPHSettings
 
 SETTINGS_KEY = "__settings__"
 SYSTEM_KEY = "__system__"
+LEGACY_SETTINGS = {"spring": False, "raw_angles": True, "coordinate_scale": 1.0, "scalar_gain": 1.0}
 
 
 def flatten(tree: Any, prefix: str = "") -> dict[str, np.ndarray]:
@@ -73,6 +76,8 @@ def load_model(path: Path) -> tuple[str, NeuralPHSettings, dict[str, Any]]:
         if SETTINGS_KEY not in data or SYSTEM_KEY not in data:
             raise PhbenchError(f"{str(path)!r} is not a NeuralPH model file")
         raw = json.loads(str(data[SETTINGS_KEY][()]))
+        if "spring" not in raw:
+            raw |= LEGACY_SETTINGS
         flat = {key: data[key] for key in data.files if key not in (SETTINGS_KEY, SYSTEM_KEY)}
         system_name = str(data[SYSTEM_KEY][()])
     settings = NeuralPHSettings(

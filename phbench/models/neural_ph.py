@@ -7,18 +7,33 @@ the vector field f_theta(z, u) = F_theta grad H_theta + G_theta u exactly as for
 
 - M^-1(q) = L(q)^T L(q) + eps I, L(q) the (n, n) reshaped output of an MLP: symmetric and
   positive definite (every eigenvalue >= eps) for any parameters;
-- V(q) = V_theta(q) - V_theta(0) + V_true(0): an MLP anchored at q = 0 to the known value
-  of the true potential (this removes the additive offset that the dynamics cannot see);
+- V(q) = V_theta(q) - V_theta(0) + V_true(0) + 1/2 q_s^T S q_s: an MLP anchored at q = 0 to
+  the known value of the true potential (this removes the additive offset that the dynamics
+  cannot see), plus, with ``spring`` on (the default), a learned joint spring: q_s the
+  non-periodic coordinates, S = diag(softplus(gain s)) positive definite for any parameters.
+  This is a structural prior (elastic joints with rest angle 0, the torsional and two-link
+  plants): a bounded tanh network cannot continue a quadratic potential beyond the states
+  it was trained on, while the quadratic term does, so rollouts that leave the training
+  box (a spring-loaded pendulum started at |q| = 2 pi swings out to |q| ~ 8.5 rad) keep the
+  right restoring torque. Periodic coordinates get no spring term;
 - g(q): the (n, m) reshaped output of an MLP;
-- D(q), by ``damping``: ``"constant"``, diag(softplus(d)) with a learned vector d (n,);
+- D(q), by ``damping``: ``"constant"``, diag(softplus(gain d)), a learned vector d (n,);
   ``"state"``, L_D(q)^T L_D(q) with L_D the (n, n) reshaped output of an MLP; ``"none"``,
   D = 0. Each is symmetric positive semidefinite for any parameters.
 
 Network inputs (features of q, shape (B, k)): a periodic coordinate (``system.periodic``)
-enters as (cos q_i, sin q_i) only, which makes the model exactly 2 pi-periodic in it; a
-non-periodic coordinate enters as q_i itself, followed by (cos q_i, sin q_i) when it is an
-angle (``system.angles``) and ``angle_features`` is on (the default: gravity terms are then
-linear in the features while a spring term stays a function of q_i).
+enters as (cos q_i, sin q_i) only, which makes the model exactly 2 pi-periodic in it. A
+non-periodic angle (``system.angles``; periodic rigid-body dynamics plus a joint spring)
+enters, with ``angle_features`` on (the default), as (cos q_i, sin q_i), preceded by
+q_i / ``coordinate_scale`` only when ``raw_angles`` is on (default off) or ``spring`` is
+off (then only q_i can carry the non-periodic part). With the default,
+M^-1, g, D and the network part of V are 2 pi-periodic in every angle, as the rigid-body
+terms (inertia, input geometry, gravity) of a linkage are, and the only non-periodic part of
+the model is the learned spring: the model then has the true plants' structure outside the
+states it was trained on, where a network of q_i would extrapolate arbitrarily. Any other
+non-periodic coordinate (or an angle with ``angle_features`` off) enters as
+q_i / ``coordinate_scale`` (default pi, so the +-2 pi task box maps to +-2 and tanh units
+are not saturated at initialisation).
 
 Default sizes are the paper's (Section 5, NN architectures): M^-1 300-300-300 tanh, g
 400-400 tanh, V 50-50 tanh. Components named in ``known`` are not learned: the model calls
@@ -30,6 +45,7 @@ backend for a seed; backend arrays once converted by ``Backend.parameters``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -55,7 +71,19 @@ class NeuralPHSettings:
         damping: ``constant`` (softplus diagonal), ``state`` (L_D^T L_D) or ``none``.
         initial_damping: the diagonal of D at initialisation for ``constant`` (N m s/rad).
         eps: the floor eps of M^-1 = L^T L + eps I.
-        angle_features: add (cos q_i, sin q_i) for non-periodic angle coordinates.
+        angle_features: (cos q_i, sin q_i) as features of non-periodic angle coordinates.
+        raw_angles: q_i / coordinate_scale as a feature of non-periodic angle coordinates
+            too (only with ``angle_features``; without it the angle itself is the feature;
+            implied when ``spring`` is off).
+        coordinate_scale: a non-periodic q_i enters the networks as q_i / coordinate_scale.
+        spring: add the learned joint spring 1/2 sum_i softplus(s_i) q_i^2 over the
+            non-periodic coordinates to V (no effect on a plant without any).
+        initial_stiffness: the stiffness at initialisation (N m/rad).
+        scalar_gain: the constant damping diagonal and the spring stiffnesses are
+            softplus(scalar_gain * raw) of their raw parameters: Adam moves every parameter
+            by about lr per step whatever its gradient, so without a gain these few scalars,
+            on which the whole fit depends (a wrong stiffness leaves a residual that a
+            periodic network cannot absorb), need thousands of steps to move by 1.
         known: components taken from the true system instead of learned (names from
             ``mass_inv``, ``potential``, ``input_matrix``, ``damping``).
     """
@@ -69,6 +97,11 @@ class NeuralPHSettings:
     initial_damping: float = 0.05
     eps: float = 1e-3
     angle_features: bool = True
+    raw_angles: bool = False
+    coordinate_scale: float = math.pi
+    spring: bool = True
+    initial_stiffness: float = 0.1
+    scalar_gain: float = 10.0
     known: tuple[str, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
@@ -93,6 +126,14 @@ class NeuralPHSettings:
             raise PhbenchError(f"eps must be positive, got {self.eps!r}")
         if not self.initial_damping > 0:
             raise PhbenchError(f"initial_damping must be positive, got {self.initial_damping!r}")
+        if not self.scalar_gain > 0:
+            raise PhbenchError(f"scalar_gain must be positive, got {self.scalar_gain!r}")
+        if not self.coordinate_scale > 0:
+            raise PhbenchError(f"coordinate_scale must be positive, got {self.coordinate_scale!r}")
+        if not self.initial_stiffness > 0:
+            raise PhbenchError(
+                f"initial_stiffness must be positive, got {self.initial_stiffness!r}"
+            )
 
     def learned(self) -> tuple[str, ...]:
         """The components with parameters (D = 0 has none)."""
@@ -100,12 +141,23 @@ class NeuralPHSettings:
         return tuple(name for name in COMPONENTS if name not in skip)
 
 
-def feature_count(system: System, angle_features: bool) -> int:
+def feature_count(system: System, settings: NeuralPHSettings) -> int:
     """Width k of the network input phi(q) (see the module docstring)."""
-    count = 0
-    for periodic, angle in zip(system.periodic, system.angles, strict=True):
-        count += 2 if periodic else (3 if angle and angle_features else 1)
-    return count
+    return sum(
+        {"raw": 1, "trig": 2}[kind]
+        for periodic, angle in zip(system.periodic, system.angles, strict=True)
+        for kind in _feature_kinds(periodic, angle, settings)
+    )
+
+
+def _feature_kinds(periodic: bool, angle: bool, settings: NeuralPHSettings) -> tuple[str, ...]:
+    """The features of one coordinate: ``raw`` (q_i / scale) and/or ``trig`` (cos, sin)."""
+    if periodic:
+        return ("trig",)
+    if angle and settings.angle_features:
+        # without the spring, only a feature of q_i itself can carry the non-periodicity
+        return ("raw", "trig") if settings.raw_angles or not settings.spring else ("trig",)
+    return ("raw",)
 
 
 def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[str, Any]:
@@ -113,11 +165,13 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
 
     Keys (only for learned components): ``mass_inv``, ``potential``, ``input_matrix``: MLP
     layer lists; ``damping``: an MLP layer list (``state``) or {"raw": (n,)} with
-    softplus(raw) = initial_damping (``constant``).
+    softplus(scalar_gain raw) = initial_damping (``constant``); ``spring`` (with V learned,
+    ``spring`` on and a non-periodic coordinate): {"raw": (n_s,)} with softplus(scalar_gain
+    raw) = initial_stiffness.
     """
     rng = np.random.default_rng(seed)
     n, m = system.n, system.m
-    k = feature_count(system, settings.angle_features)
+    k = feature_count(system, settings)
     shapes = {
         "mass_inv": (k, *settings.mass_hidden, n * n),
         "potential": (k, *settings.potential_hidden, 1),
@@ -127,11 +181,23 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
     params: dict[str, Any] = {}
     for name in settings.learned():
         if name == "damping" and settings.damping == "constant":
-            raw = np.log(np.expm1(settings.initial_damping))
+            raw = np.log(np.expm1(settings.initial_damping)) / settings.scalar_gain
             params[name] = {"raw": np.full(n, raw)}
         else:
             params[name] = mlp_init(rng, shapes[name])
+    springs = spring_count(system, settings)
+    if springs:
+        raw = np.log(np.expm1(settings.initial_stiffness)) / settings.scalar_gain
+        params["spring"] = {"raw": np.full(springs, raw)}
     return params
+
+
+def spring_count(system: System, settings: NeuralPHSettings) -> int:
+    """Number of learned spring stiffnesses: the non-periodic coordinates, if V is learned
+    and ``spring`` is on."""
+    if not settings.spring or "potential" not in settings.learned():
+        return 0
+    return sum(not periodic for periodic in system.periodic)
 
 
 class NeuralPH:
@@ -145,7 +211,8 @@ class NeuralPH:
     """
 
     def __init__(self, system: System, settings: NeuralPHSettings, params: dict[str, Any]) -> None:
-        missing = [name for name in settings.learned() if name not in params]
+        required = list(settings.learned()) + (["spring"] if spring_count(system, settings) else [])
+        missing = [name for name in required if name not in params]
         if missing:
             raise PhbenchError(f"parameters lack the component {missing[0]!r}")
         self.system = system
@@ -184,9 +251,10 @@ class NeuralPH:
         columns = []
         for i, (periodic, angle) in enumerate(zip(self.periodic, self.angles, strict=True)):
             qi = q[:, i : i + 1]
-            if not periodic:
-                columns.append(qi)
-            if periodic or (angle and self.settings.angle_features):
+            kinds = _feature_kinds(periodic, angle, self.settings)
+            if "raw" in kinds:
+                columns.append(qi / self.settings.coordinate_scale)
+            if "trig" in kinds:
                 columns += [xp.cos(qi), xp.sin(qi)]
         return xp.concat(columns, axis=-1)
 
@@ -207,12 +275,26 @@ class NeuralPH:
         return self._square_factor(xp, "mass_inv", q) + self.settings.eps * eye
 
     def potential(self, xp: Any, q: Array) -> Array:
-        """V(q) = V_theta(q) - V_theta(0) + V_true(0) in J: (B, n) -> (B,)."""
+        """V(q) = V_theta(q) - V_theta(0) + V_true(0) + spring in J: (B, n) -> (B,)."""
         if "potential" in self.settings.known:
             return self.system.potential(xp, q)
         raw = self._net(xp, "potential", q)[:, 0]
         zero = self._net(xp, "potential", xp.zeros_like(q[:1]))[0, 0]
-        return raw - zero + self.potential_at_zero
+        value = raw - zero + self.potential_at_zero
+        if "spring" in self.params:
+            raw_stiffness = self.settings.scalar_gain * self.params["spring"]["raw"]
+            stiffness = activation(xp, "softplus", raw_stiffness)
+            columns = [i for i, periodic in enumerate(self.periodic) if not periodic]
+            for j, i in enumerate(columns):
+                value = value + 0.5 * stiffness[j] * q[:, i] ** 2
+        return value
+
+    def stiffness(self) -> np.ndarray:
+        """The learned spring stiffnesses softplus(gain s) (n_s,), empty without a spring."""
+        if "spring" not in self.params:
+            return np.zeros(0)
+        raw = np.asarray(self.params["spring"]["raw"], dtype=float)
+        return np.logaddexp(self.settings.scalar_gain * raw, 0.0)
 
     def input_matrix(self, xp: Any, q: Array) -> Array:
         """g(q): (B, n) -> (B, n, m)."""
@@ -229,5 +311,6 @@ class NeuralPH:
             return 0.0 * eye
         if self.settings.damping == "state":
             return self._square_factor(xp, "damping", q)
-        diagonal = activation(xp, "softplus", self.params["damping"]["raw"])
+        raw = self.settings.scalar_gain * self.params["damping"]["raw"]
+        diagonal = activation(xp, "softplus", raw)
         return eye * diagonal[None, None, :]
