@@ -24,7 +24,8 @@ test: setup
 
 demo: setup
 	$(VENV)/bin/phbench list
-	$(VENV)/bin/phbench simulate two_link --backend jax --u 0.5 --T 5 --batch 4
+	$(VENV)/bin/phbench sweep configs/quick.yaml
+	$(VENV)/bin/phbench summary results/quick
 
 lint: setup
 	$(VENV)/bin/ruff check phbench plugins tests benchmarks

@@ -1,35 +1,28 @@
-# A small co-learning sweep: 2 controllers x 2 seeds = 4 runs of the learned paradigm on the
-# torsional swing-up (small networks, batches and iterations; a few minutes on 2 cores).
+# The main job of `make demo`: a small but real sweep, 2 controllers x 2 seeds = 4 runs.
+# Torsional swing-up; each controller is trained on the exact plant (pd_plus: a gain grid,
+# then 20 gradient steps; oes: 20 steps of its V* and K* networks, far from converged) and
+# evaluated on the true plant over 100 test states for 5 s. Measured here: 218 s with
+# --workers 2 on 2 cores.
 #   phbench validate configs/quick.yaml
-#   phbench sweep configs/quick.yaml --workers 2
+#   phbench sweep configs/quick.yaml
 #   phbench summary results/quick
 name: quick
 experiment:
-  kind: colearn
+  kind: policy
 base:
   system: {name: torsional}
   task: swingup
-  backend: {name: torch, dtype: float64}
+  backend: {name: jax, dtype: float64}
   options:
-    controller: oes
-    paradigm: learned
-    rounds: 1
-    warmup_states: 8
-    warmup_epochs: 10
-    refit_epochs: 5
-    model_hidden: 16
-    model_batch: 128
-    policy_trajectories: 8
-    policy_horizon: 0.6
-    hidden: 16
-    iters: 10
-    batch: 16
-    horizon: 1.0
-    test: 20
-    eval_horizon: 2.0
-    record_states: 4
-    record_horizon: 0.3
+    controller: pd_plus
+    paradigm: exact
+    iters: 20
+    batch: 32
+    horizon: 3.0
+    eta: 0.01
+    test: 100
+    eval_horizon: 5.0
 sweep:
   grid:
-    base.options.controller: [oes, pd_plus]
+    base.options.controller: [pd_plus, oes]
   seeds: [0, 1]
