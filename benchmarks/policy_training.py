@@ -80,6 +80,11 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--iters-gain", type=int, default=30)
     parser.add_argument("--lr-net", type=float, default=5e-3)
     parser.add_argument("--lr-gain", type=float, default=0.1)
+    parser.add_argument("--optimizer", default="adam", choices=["adam", "radam"])
+    parser.add_argument(
+        "--cosine", action="store_true", help="cosine-anneal the networks' lr to --final-lr"
+    )
+    parser.add_argument("--final-lr", type=float, default=1e-5)
     parser.add_argument("--etas", type=float, nargs="+", default=[1e-2, 1e-3])
     parser.add_argument("--test", type=int, default=200)
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
@@ -116,7 +121,13 @@ def run_case(
             horizon=args.horizon,
             batch=args.batch,
             iters=iters,
-            optimizer=OptimizerSettings(name="adam", lr=lr, weight_decay=1e-4),
+            optimizer=OptimizerSettings(
+                name=args.optimizer,
+                lr=lr,
+                weight_decay=1e-4,
+                steps=iters if args.cosine and not is_gain and iters > 0 else None,
+                final_lr=args.final_lr,
+            ),
             cost=CostSettings(eta=eta),
         )
         objective = PolicyObjective(controller, ph, task, settings)
@@ -174,7 +185,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     notes = (
         f"- command: `{command}`; total wall time {total:.0f} s\n"
         f"- {SYSTEM} {TASK} on the exact plant, backend {args.backend} (float64, CPU), "
-        f"batch {args.batch}, training horizon {args.horizon:g} s, rk4 dt 0.02 s; evaluation "
+        f"batch {args.batch}, training horizon {args.horizon:g} s, rk4 dt 0.02 s, "
+        f"{args.optimizer} (networks: lr {args.lr_net:g}"
+        f"{f' cosine to {args.final_lr:g}' if args.cosine else ''}); evaluation "
         f"on {args.test} test states, T_eval 5 s. The last row is pd_plus with the seed's "
         "gains (no training). Gain baselines: 4 x 3 grid, then gradient refinement."
     )

@@ -195,6 +195,27 @@ def quadratic_shaped_energy(z: Array, params: Any, ph: PortHamiltonian, task: Ta
     return ph.kinetic_energy(z) + spring
 
 
+def quadratic_shaped_energy_rate(
+    u: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+) -> Array:
+    """dH_d/dt of ``quadratic_shaped_energy`` along f(z, u), shape (B,), in W.
+
+    Without autodiff of H_d: H_d = H + 1/2 e^T Kp e - V, the power balance gives
+    dH/dt = u^T y - dH/dp^T D dH/dp, and d(1/2 e^T Kp e - V)/dt = (Kp e - dV/dq) . dH/dp
+    with dH/dp = qdot = M^-1 p (e = q - q* wrapped: de/dq = I).
+    """
+    xp = ph.xp
+    q, p = ph.split(z)
+    mass_inv = ph.system.mass_inv(xp, q)
+    dh_dp = 0.5 * ((mass_inv + xp.matrix_transpose(mass_inv)) @ p[:, :, None])[:, :, 0]
+    g = ph.system.input_matrix(xp, q)
+    output = (xp.matrix_transpose(g) @ dh_dp[:, :, None])[:, :, 0]
+    damping = ph.system.damping(xp, q)
+    dissipation = xp.sum(dh_dp * (damping @ dh_dp[:, :, None])[:, :, 0], axis=-1)
+    shaped = xp.exp(params["log_kp"]) * target_error(xp, ph, q, task) - potential_gradient(ph, q)
+    return xp.sum(u * output, axis=-1) - dissipation + xp.sum(shaped * dh_dp, axis=-1)
+
+
 def potential_gradient(ph: PortHamiltonian, q: Array) -> Array:
     """dV/dq of the model's potential, shape (B, n)."""
     return ph.backend.grad(lambda x: ph.system.potential(ph.xp, x), q)

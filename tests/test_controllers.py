@@ -8,7 +8,7 @@ import pytest
 
 from phbench import PortHamiltonian, default_registry
 from phbench.cli.train_policy import flatten
-from phbench.controller import ControllerSettings
+from phbench.controller import Controller, ControllerSettings, left_pseudo_inverse_apply
 from phbench.nn import tree_leaves, tree_map
 from phbench.policy.training import PolicyObjective, PolicySettings
 
@@ -43,7 +43,8 @@ def test_the_four_controllers_are_registered() -> None:
 
 
 def test_oes_shaping_term_reduces_to_the_input_channel_form() -> None:
-    """-G^+ F^T grad V* = -(g^T g)^-1 g^T dV*/dq, on a plant with g = 1.7 and D != 0."""
+    """u = -G^+ F^T grad_z V* - K* g^T dH/dp (grad V* and grad H by autodiff) equals the
+    controller's u (forward tangents, -(g^T g)^-1 g^T dV*/dq), on a plant with g = 1.7."""
     ph = bound("torsional")
     ph_gain = PortHamiltonian(_ScaledInput(ph.system, 1.7), ph.backend)
     oes = controller("oes")
@@ -53,8 +54,32 @@ def test_oes_shaping_term_reduces_to_the_input_channel_form() -> None:
     u = oes.control(t, z, params, ph_gain, task)
     q = z[:, :1]
     dvs = ph.backend.grad(lambda x: oes.added_potential(x, params, ph_gain), q)
-    expected = -dvs / 1.7 - oes.damping_gains(t, z, params, ph_gain) * ph_gain.passive_output(z)
+    grad_vs = ph.xp.concat([dvs, ph.xp.zeros_like(dvs)], axis=-1)
+    f_t_grad = (ph.xp.matrix_transpose(ph_gain.system_matrix(q)) @ grad_vs[:, :, None])[:, :, 0]
+    shaping = -left_pseudo_inverse_apply(ph.xp, ph_gain.full_input_matrix(q), f_t_grad)
+    expected = shaping - oes.damping_gains(t, z, params, ph_gain) * ph_gain.passive_output(z)
     np.testing.assert_allclose(ph.backend.to_numpy(u), ph.backend.to_numpy(expected), atol=1e-12)
+    reduced = -dvs / 1.7 - oes.damping_gains(t, z, params, ph_gain) * ph_gain.passive_output(z)
+    np.testing.assert_allclose(ph.backend.to_numpy(u), ph.backend.to_numpy(reduced), atol=1e-12)
+
+
+@pytest.mark.parametrize("system", ["torsional", "two_link"])
+def test_oes_fast_terms_equal_autodiff(system: str) -> None:
+    """The forward-tangent dV*/dq and the power-balance dH_d/dt equal the autodiff ones."""
+    ph = bound(system)
+    oes = controller("oes")
+    task = ph.system.task("swingup")
+    params = ph.backend.parameters(random_params("oes", ph))
+    t, z = random_states(ph, 200, seed=7)
+    q = z[:, : ph.n]
+    value, gradient = oes.potential_and_gradient(q, params, ph)
+    autodiff = ph.backend.grad(lambda x: oes.added_potential(x, params, ph), q)
+    to_numpy = ph.backend.to_numpy
+    np.testing.assert_allclose(to_numpy(value), to_numpy(oes.added_potential(q, params, ph)))
+    np.testing.assert_allclose(to_numpy(gradient), to_numpy(autodiff), rtol=1e-10, atol=1e-12)
+    rate = oes.desired_energy_rate(t, z, params, ph, task)
+    generic = Controller.desired_energy_rate(oes, t, z, params, ph, task)
+    np.testing.assert_allclose(to_numpy(rate), to_numpy(generic), rtol=1e-9, atol=1e-10)
 
 
 @pytest.mark.parametrize("system", ["torsional", "two_link"])
@@ -88,8 +113,11 @@ def test_gain_controllers_are_passive_on_the_exact_plant(name: str) -> None:
     law = controller(name)
     params = ph.backend.parameters(random_params(name, ph))
     t, z = random_states(ph, 2_000, seed=3)
-    rate = ph.backend.to_numpy(law.desired_energy_rate(t, z, params, ph, ph.system.task("swingup")))
+    task = ph.system.task("swingup")
+    rate = ph.backend.to_numpy(law.desired_energy_rate(t, z, params, ph, task))
     assert rate.max() <= 1e-9
+    generic = ph.backend.to_numpy(Controller.desired_energy_rate(law, t, z, params, ph, task))
+    np.testing.assert_allclose(rate, generic, rtol=1e-9, atol=1e-10)  # the power-balance form
 
 
 def test_pd_plus_cancels_the_potential_with_the_derived_signs() -> None:
@@ -105,18 +133,19 @@ def test_pd_plus_cancels_the_potential_with_the_derived_signs() -> None:
     np.testing.assert_allclose(pdot, -kp * (q - np.pi) - (kd + 0.01) * p, atol=1e-12)
 
 
-@pytest.mark.slow  # JAX compiles the gradient of a diffrax rollout for each controller
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_torch_and_jax_agree_on_u_and_on_the_cost_gradient(name: str) -> None:
+    """Two rk4 steps of a batch of 2 with width-4 networks (JAX compiles the gradient of a
+    diffrax rollout: kept tiny); u on 16 states."""
     values = {}
     for backend in ("torch", "jax"):
         ph = bound("two_link", backend)
         task = ph.system.task("swingup")
-        law = controller(name)
-        params = ph.backend.parameters(random_params(name, ph, seed=5))
+        law = controller(name, hidden=4)
+        params = ph.backend.parameters(random_params(name, ph, seed=5, hidden=4))
         t, z = random_states(ph, 16, seed=6)
         u = ph.backend.to_numpy(law.control(t[0, 0], z, params, ph, task))
-        settings = PolicySettings(horizon=0.1, batch=4, iters=1)
+        settings = PolicySettings(horizon=0.04, batch=2, iters=1)
         objective = PolicyObjective(law, ph, task, settings)
         values[backend] = (u, _loss_gradient(backend, objective, params))
     np.testing.assert_allclose(values["torch"][0], values["jax"][0], rtol=1e-8, atol=1e-10)

@@ -28,6 +28,7 @@ from phbench.controller import (
     left_pseudo_inverse_apply,
     potential_gradient,
     quadratic_shaped_energy,
+    quadratic_shaped_energy_rate,
     require_fully_actuated,
     target_error,
 )
@@ -56,6 +57,14 @@ class StandardEBPBC(Controller):
 
     def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
         return quadratic_shaped_energy(z, params, ph, task)
+
+    def desired_energy_rate(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """dH_d/dt along the closed loop, from the power balance (no autodiff of H_d)."""
+        return quadratic_shaped_energy_rate(
+            self.control(t, z, params, ph, task), z, params, ph, task
+        )
 
 
 @hookimpl

@@ -22,6 +22,14 @@ Networks (units: V* in J, K* in N m s/rad for torque inputs):
 
 Both last layers start at zero: V* = 0 and K* = (kappa + log 2) I, i.e. training starts from
 the natural dynamics with damping injection only.
+
+Speed (the rollout evaluates u at every rk4 stage and the regularizer at every saved state):
+dV*/dq is propagated forward through the V* network with its value (tangents of the n
+inputs, ``potential_and_gradient``), so no autodiff runs inside the field and the training
+gradient is first order; dH/dp = M^-1 p is used directly for the passive output; and
+dH_d/dt is evaluated from the power balance, dH/dt = u^T y - dH/dp^T D dH/dp, plus
+dV*/dt = dV*/dq . dH/dp, with the u, y and dV*/dq of the same call (no grad H, no second
+evaluation of u). Both equal the autodiff expressions (tested).
 """
 
 from __future__ import annotations
@@ -71,6 +79,40 @@ class OptimalEnergyShaping(Controller):
         features = configuration_features(ph.xp, q, periodic_flags(ph))
         return mlp_apply(ph.xp, params["potential"], features, POTENTIAL_ACTIVATIONS)[:, 0]
 
+    def potential_and_gradient(
+        self, q: Array, params: Any, ph: PortHamiltonian
+    ) -> tuple[Array, Array]:
+        """V*(q) (B,) and dV*/dq (B, n), by forward tangents through the network."""
+        xp = ph.xp
+        periodic = periodic_flags(ph)
+        n = len(periodic)
+        features = configuration_features(xp, q, periodic)
+        # d features / d q_i, one (B, d) array per coordinate i (2-D matmuls only)
+        tangents = []
+        for i in range(n):
+            columns = []
+            for j, flag in enumerate(periodic):
+                one = xp.ones_like(q[:, j]) if j == i else xp.zeros_like(q[:, j])
+                columns += [-xp.sin(q[:, j]) * one, xp.cos(q[:, j]) * one] if flag else [one]
+            tangents.append(xp.stack(columns, axis=-1))
+        h = features
+        for layer, name in zip(params["potential"], POTENTIAL_ACTIVATIONS, strict=True):
+            pre = h @ layer["w"] + layer["b"]
+            h = activation(xp, name, pre)
+            if name == "softplus":
+                slope = xp.exp(pre - h)  # sigmoid(pre) = e^(pre - softplus(pre))
+            elif name == "tanh":
+                slope = 1.0 - h**2
+            elif name == "linear":
+                slope = None
+            else:  # pragma: no cover - the architecture is fixed above
+                raise ValueError(name)
+            tangents = [
+                tangent @ layer["w"] if slope is None else slope * (tangent @ layer["w"])
+                for tangent in tangents
+            ]
+        return h[:, 0], xp.stack([tangent[:, 0] for tangent in tangents], axis=-1)
+
     def damping_gains(self, t: Array, z: Array, params: Any, ph: PortHamiltonian) -> Array:
         """The diagonal of K*(t, z) >= kappa, shape (B, m)."""
         xp = ph.xp
@@ -82,20 +124,38 @@ class OptimalEnergyShaping(Controller):
         return self.settings.kappa + mlp_apply(xp, params["damping"], features, DAMPING_ACTIVATIONS)
 
     def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        return self._control_terms(t, z, params, ph)[0]
+
+    def _control_terms(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian
+    ) -> tuple[Array, Array, Array, Array]:
+        """u (B, m), dV*/dq (B, n), dH/dp (B, n) and y = g^T dH/dp (B, m)."""
         xp = ph.xp
         q, p = ph.split(z)
-        dvs_dq = ph.backend.grad(lambda x: self.added_potential(x, params, ph), q)
-        grad_vs = xp.concat([dvs_dq, xp.zeros_like(p)], axis=-1)
-        f_transpose = xp.matrix_transpose(ph.system_matrix(q))
-        shaping = -left_pseudo_inverse_apply(
-            xp, ph.full_input_matrix(q), (f_transpose @ grad_vs[:, :, None])[:, :, 0]
-        )
-        return shaping - self.damping_gains(t, z, params, ph) * ph.passive_output(z)
+        _, dvs_dq = self.potential_and_gradient(q, params, ph)
+        mass_inv = ph.system.mass_inv(xp, q)
+        dh_dp = 0.5 * ((mass_inv + xp.matrix_transpose(mass_inv)) @ p[:, :, None])[:, :, 0]
+        g = ph.system.input_matrix(xp, q)
+        output = (xp.matrix_transpose(g) @ dh_dp[:, :, None])[:, :, 0]
+        # -G^+ F^T grad_z V* with grad_z V* = (dV*/dq, 0) is -(g^T g)^-1 g^T dV*/dq.
+        shaping = -left_pseudo_inverse_apply(xp, g, dvs_dq)
+        u = shaping - self.damping_gains(t, z, params, ph) * output
+        return u, dvs_dq, dh_dp, output
 
     def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
         """H_d = H + V*, shape (B,), in J."""
         q, _ = ph.split(z)
         return ph.hamiltonian(z) + self.added_potential(q, params, ph)
+
+    def desired_energy_rate(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """dH_d/dt = u^T y - dH/dp^T D dH/dp + dV*/dq . dH/dp (power balance), shape (B,)."""
+        xp = ph.xp
+        u, dvs_dq, dh_dp, output = self._control_terms(t, z, params, ph)
+        damping = ph.system.damping(xp, ph.split(z)[0])
+        dissipation = xp.sum(dh_dp * (damping @ dh_dp[:, :, None])[:, :, 0], axis=-1)
+        return xp.sum(u * output, axis=-1) - dissipation + xp.sum(dvs_dq * dh_dp, axis=-1)
 
 
 @hookimpl
