@@ -21,9 +21,9 @@ from phbench.policy.evaluation import evaluate_controller, summarize
 from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
 
 
-def bound(system: str) -> PortHamiltonian:
+def bound(system: str, **parameters: float) -> PortHamiltonian:
     registry = default_registry()
-    return PortHamiltonian(registry.system(system), registry.backend("torch"))
+    return PortHamiltonian(registry.system(system, **parameters), registry.backend("torch"))
 
 
 def pd_plus(kp: float = 1.0, kd: float = 1.0):  # type: ignore[no-untyped-def]
@@ -130,3 +130,17 @@ def test_train_policy_cli_rejects_an_unknown_task() -> None:
     args = parser.parse_args(["train-policy", "torsional", "oes", "--task", "nope"])
     with pytest.raises(PhbenchError):
         args.run(args)
+
+
+def test_episodes_that_blow_up_are_counted_as_diverged() -> None:
+    """pd_plus designed on a plant whose input gain is 1e4 times too small commands 1e4
+    times too much torque on the true plant: those episodes are flagged, not successes."""
+    plant = bound("planar")
+    design = bound("planar", gain=1e-4)
+    task = plant.system.task("regulation")
+    controller = pd_plus(kp=5.0, kd=2.0)
+    params = controller.init_params(np.random.default_rng(0), design, task)
+    episodes = evaluate_controller(controller, params, plant, task, model=design, count=8, dt=0.05)
+    summary = summarize(episodes)
+    assert summary["diverged_rate"] > 0.5
+    assert not (episodes["success"] & episodes["diverged"]).any()

@@ -13,7 +13,10 @@ Columns of the episode table (units for torque inputs):
   (N m s), ``mean_abs_u`` = effort_l1 / (T m) (N m): three definitions of effort, as the
   paper's "control effort" is not defined exactly;
 - ``terminal_error`` = |z_T - z*| (q-part wrapped in periodic coordinates; p in kg m^2/s);
-- ``position_error`` = |q_T - q*| (rad), ``success`` = position_error < 0.05 rad.
+- ``position_error`` = |q_T - q*| (rad), ``success`` = position_error < 0.05 rad;
+- ``diverged``: the closed loop blew up (a non-finite final state or effort, or
+  |z_T| > 1e3): such episodes are counted (``diverged_rate``), never silently averaged in
+  unnoticed.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from phbench.system import Task
 Array = Any
 TEST_SEED = 2_000_003
 SUCCESS_RAD = 0.05
+BLOW_UP = 1e3
 
 
 def evaluate_controller(
@@ -78,19 +82,25 @@ def evaluate_controller(
     for i in range(n):
         columns[f"qdot0_{i + 1}"] = qdot0[:, i]
     position_error = np.linalg.norm(error[:, :n], axis=-1)
+    final_state = backend.to_numpy(z_final)
+    finite = np.isfinite(final_state).all(axis=-1) & np.isfinite(integrals).all(axis=-1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        diverged = ~finite | (np.linalg.norm(np.nan_to_num(final_state), axis=-1) > BLOW_UP)
     columns |= {
         "effort_u2": integrals[:, 0],
         "effort_l1": integrals[:, 1],
         "mean_abs_u": integrals[:, 1] / (horizon * plant.m),
         "terminal_error": np.linalg.norm(error, axis=-1),
         "position_error": position_error,
-        "success": position_error < SUCCESS_RAD,
+        "success": (position_error < SUCCESS_RAD) & ~diverged,
+        "diverged": diverged,
     }
     return pd.DataFrame(columns)
 
 
 def summarize(episodes: Any) -> dict[str, float]:
-    """Means of the effort and error columns, median terminal error and success rate."""
+    """Means of the effort and error columns, median terminal error, success and
+    divergence rates."""
     return {
         "effort_u2": float(episodes["effort_u2"].mean()),
         "effort_l1": float(episodes["effort_l1"].mean()),
@@ -99,4 +109,5 @@ def summarize(episodes: Any) -> dict[str, float]:
         "terminal_error_median": float(episodes["terminal_error"].median()),
         "position_error": float(episodes["position_error"].mean()),
         "success_rate": float(episodes["success"].mean()),
+        "diverged_rate": float(episodes["diverged"].mean()),
     }
