@@ -87,3 +87,37 @@ def tree_leaves(tree: Any) -> list[Any]:
     if isinstance(tree, list | tuple):
         return [leaf for value in tree for leaf in tree_leaves(value)]
     return [tree]
+
+
+def flatten_tree(tree: Any, prefix: str = "") -> dict[str, np.ndarray]:
+    """A nested dict/list of arrays as {"a/0/w": numpy leaf} (the keys of an ``.npz``)."""
+    if isinstance(tree, dict):
+        items: Any = tree.items()
+    elif isinstance(tree, list | tuple):
+        items = enumerate(tree)
+    else:
+        return {prefix: np.asarray(tree)}
+    flat: dict[str, np.ndarray] = {}
+    for key, value in items:
+        flat |= flatten_tree(value, f"{prefix}/{key}" if prefix else str(key))
+    return flat
+
+
+def unflatten_tree(flat: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The inverse of ``flatten_tree``: integer path parts become list indices."""
+    root: dict[str, Any] = {}
+    for path, value in flat.items():
+        node = root
+        parts = path.split("/")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return _lists(root)
+
+
+def _lists(node: Any) -> Any:
+    if not isinstance(node, dict):
+        return node
+    if node and all(key.isdigit() for key in node):
+        return [_lists(node[str(i)]) for i in range(len(node))]
+    return {key: _lists(value) for key, value in node.items()}

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from phbench import PortHamiltonian, default_registry
-from phbench.cli.train_policy import flatten
 from phbench.controller import Controller, ControllerSettings, left_pseudo_inverse_apply
-from phbench.nn import tree_leaves, tree_map
+from phbench.nn import flatten_tree, tree_leaves, tree_map
 from phbench.policy.training import PolicyObjective, PolicySettings
 
 CONTROLLERS = ("oes", "pd_plus", "eb_pbc", "neural")
@@ -168,12 +167,12 @@ def _loss_gradient(backend: str, objective: PolicyObjective, params):  # type: i
             np.zeros(leaf.shape) if g is None else g.detach().numpy()
             for g, leaf in zip(grads, leaves, strict=True)
         ]
-        paths = flatten(objective.ph.backend.parameters_to_numpy(params))
+        paths = flatten_tree(objective.ph.backend.parameters_to_numpy(params))
         return dict(zip(paths, arrays, strict=True))
     import jax
 
     gradient = jax.jit(jax.grad(objective.loss))(params, z0)
-    return flatten(gradient)
+    return flatten_tree(gradient)
 
 
 class _ScaledInput:

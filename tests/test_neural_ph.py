@@ -8,9 +8,8 @@ import pytest
 from phbench import PhbenchError, PortHamiltonian, default_registry
 from phbench.models import NeuralPH, NeuralPHSettings, init_params, load_model, save_model
 from phbench.models.data import Dataset
-from phbench.models.io import flatten
 from phbench.models.training import TrainSettings, per_example_loss
-from phbench.nn import tree_leaves, tree_map
+from phbench.nn import flatten_tree, tree_leaves, tree_map
 
 SMALL = NeuralPHSettings(
     mass_hidden=(16, 16), potential_hidden=(16,), input_hidden=(16,), damping_hidden=(8,)
@@ -113,7 +112,7 @@ def _loss_and_grads(backend, model, data, settings):  # type: ignore[no-untyped-
         # of V: the anchor cancels it) as None; jax gives zeros.
         grads = tree_map(lambda leaf: leaf.grad if leaf.grad is not None else 0 * leaf, params)
         value = value.detach()
-    return float(value), flatten(tree_map(backend.to_numpy, grads))
+    return float(value), flatten_tree(tree_map(backend.to_numpy, grads))
 
 
 @pytest.mark.parametrize("observation", ["momentum", "velocity"])
@@ -207,7 +206,7 @@ def test_model_file_without_spring_settings_loads_as_the_earlier_model(registry,
     params = init_params(system, legacy, seed=0)
     fields = {k: v for k, v in asdict(legacy).items() if k not in ("spring", "raw_angles")}
     fields = {k: v for k, v in fields.items() if k not in ("coordinate_scale", "scalar_gain")}
-    arrays = flatten(params) | {
+    arrays = flatten_tree(params) | {
         "__settings__": np.asarray(json.dumps(fields)),
         "__system__": np.asarray(system.name),
     }

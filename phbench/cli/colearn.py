@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from phbench.backend import DTYPES
-from phbench.cli.train_policy import flatten
 from phbench.colearn.paradigms import PARADIGMS
+from phbench.nn import flatten_tree
 from phbench.registry import default_registry
 
 DEFAULT_FOLDER = Path("results") / "colearn"
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for name in ("iterations", "model_error", "curves", "episodes"):
         getattr(result, name).to_parquet(out / f"{name}.parquet", index=False)
-    np.savez(out / "policy.npz", **flatten(result.policy_params))
+    np.savez(out / "policy.npz", **flatten_tree(result.policy_params))
     if result.model_params is not None:
         settings = options.colearn_settings(args.seed).model
         save_model(out / "model.npz", system.name, settings, result.model_params)

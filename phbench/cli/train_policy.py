@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from phbench.backend import DTYPES
 from phbench.controller import DAMPINGS
 from phbench.errors import PhbenchError
+from phbench.nn import flatten_tree
 from phbench.registry import default_registry
 
 DEFAULT_FOLDER = Path("results") / "train-policy"
@@ -47,20 +47,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, help=f"output folder (default {DEFAULT_FOLDER}/..)")
     parser.set_defaults(run=run)
-
-
-def flatten(tree: Any, prefix: str = "") -> dict[str, np.ndarray]:
-    """A nested dict/list of arrays as {"a/0/w": array}."""
-    if isinstance(tree, dict):
-        items = tree.items()
-    elif isinstance(tree, list | tuple):
-        items = ((str(index), value) for index, value in enumerate(tree))
-    else:
-        return {prefix: np.asarray(tree)}
-    flat: dict[str, np.ndarray] = {}
-    for key, value in items:
-        flat |= flatten(value, f"{prefix}/{key}" if prefix else str(key))
-    return flat
 
 
 def run(args: argparse.Namespace) -> int:
@@ -103,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = args.out or DEFAULT_FOLDER / f"{system.name}-{args.task}-{args.controller}"
     out.mkdir(parents=True, exist_ok=True)
-    np.savez(out / "params.npz", **flatten(result.params))
+    np.savez(out / "params.npz", **flatten_tree(result.params))
     episodes.to_parquet(out / "episodes.parquet", index=False)
 
     summary = summarize(episodes)

@@ -19,50 +19,17 @@ import numpy as np
 
 from phbench.errors import PhbenchError
 from phbench.models.neural_ph import NeuralPHSettings
+from phbench.nn import flatten_tree, unflatten_tree
 
 SETTINGS_KEY = "__settings__"
 SYSTEM_KEY = "__system__"
 LEGACY_SETTINGS = {"spring": False, "raw_angles": True, "coordinate_scale": 1.0, "scalar_gain": 1.0}
 
 
-def flatten(tree: Any, prefix: str = "") -> dict[str, np.ndarray]:
-    """Path -> numpy leaf of a nested dict/list tree."""
-    if isinstance(tree, dict):
-        items: Any = tree.items()
-    elif isinstance(tree, list | tuple):
-        items = enumerate(tree)
-    else:
-        return {prefix: np.asarray(tree)}
-    flat: dict[str, np.ndarray] = {}
-    for key, value in items:
-        flat |= flatten(value, f"{prefix}/{key}" if prefix else str(key))
-    return flat
-
-
-def unflatten(flat: dict[str, np.ndarray]) -> dict[str, Any]:
-    """The inverse of ``flatten``: integer path parts become list indices."""
-    root: dict[str, Any] = {}
-    for path, value in flat.items():
-        node = root
-        parts = path.split("/")
-        for part in parts[:-1]:
-            node = node.setdefault(part, {})
-        node[parts[-1]] = value
-    return _lists(root)
-
-
-def _lists(node: Any) -> Any:
-    if not isinstance(node, dict):
-        return node
-    if node and all(key.isdigit() for key in node):
-        return [_lists(node[str(i)]) for i in range(len(node))]
-    return {key: _lists(value) for key, value in node.items()}
-
-
 def save_model(path: Path, system_name: str, settings: NeuralPHSettings, params: Any) -> None:
     """Write numpy ``params`` and the settings to ``path`` (.npz)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = flatten(params)
+    arrays = flatten_tree(params)
     arrays[SETTINGS_KEY] = np.asarray(json.dumps(asdict(settings)))
     arrays[SYSTEM_KEY] = np.asarray(system_name)
     np.savez(path, **arrays)
@@ -83,4 +50,4 @@ def load_model(path: Path) -> tuple[str, NeuralPHSettings, dict[str, Any]]:
     settings = NeuralPHSettings(
         **{key: tuple(value) if isinstance(value, list) else value for key, value in raw.items()}
     )
-    return system_name, settings, unflatten(flat)
+    return system_name, settings, unflatten_tree(flat)
