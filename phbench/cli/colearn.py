@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from phbench.backend import DTYPES
+from phbench.cli.arguments import add_run_arguments
 from phbench.colearn.paradigms import PARADIGMS
 from phbench.nn import flatten_tree
 from phbench.registry import default_registry
@@ -27,11 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "colearn", help="co-learn a pH model and a controller; evaluate on the true plant"
     )
-    parser.add_argument("system", help="system plugin name (see `phbench list`)")
-    parser.add_argument("controller", help="controller plugin name (see `phbench list`)")
-    parser.add_argument("--task", default="swingup", help="regulation or swingup (default)")
-    parser.add_argument("--backend", default="torch", help="backend plugin name (default torch)")
-    parser.add_argument("--dtype", default="float64", choices=DTYPES)
+    add_run_arguments(parser, controller=True)
     parser.add_argument("--iters", type=int, default=3, help="K, outer iterations (default 3)")
     parser.add_argument("--paradigm", default="learned", choices=PARADIGMS)
     parser.add_argument("--mode", default="alternating", choices=("alternating", "joint"))
@@ -44,7 +40,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--model-hidden", type=int, default=64, help="NeuralPH layer width")
     parser.add_argument("--mix", type=float, default=0.5, help="policy-excited data fraction")
     parser.add_argument("--test", type=int, default=200, help="test initial states")
-    parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, help=f"output folder (default {DEFAULT_FOLDER}/..)")
     parser.set_defaults(run=run)
 
@@ -73,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     registry = default_registry()
     system = registry.system(args.system)
     task = system.task(args.task)
-    backend = registry.backend(args.backend, dtype=args.dtype)
+    backend = registry.backend(args.backend, dtype=args.dtype, device=args.device)
     learned = args.paradigm == "learned"
     phases = options.colearn_settings(args.seed).phases() if learned else 1
     progress = PhaseProgress(phases, args.iters if learned else 0)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from phbench.backend import DTYPES
+from phbench.cli.arguments import add_run_arguments
 from phbench.errors import PhbenchError
 from phbench.registry import default_registry
 
@@ -40,11 +40,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "fit-model", help="learn a structured pH model of a system from trajectory data"
     )
-    parser.add_argument("system", help="system plugin name (see `phbench list`)")
-    parser.add_argument("--backend", default="jax", help="backend plugin name (default jax)")
-    parser.add_argument("--dtype", default="float32", choices=DTYPES)
-    parser.add_argument("--device", default="cpu", help="cpu (default), cuda or gpu")
-    parser.add_argument("--task", default="swingup", help="task whose initial states to draw")
+    add_run_arguments(parser, dtype="float32")
     parser.add_argument("--trajectories", type=int, default=512, help="initial states")
     parser.add_argument("--noise", type=float, default=0.0, help="measurement noise std")
     parser.add_argument("--observation", default="momentum", choices=["momentum", "velocity"])
@@ -70,7 +66,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--input-hidden", type=_widths, default=(400, 400))
     parser.add_argument("--eval-states", type=int, default=512)
     parser.add_argument("--eval-T", type=float, default=3.0, help="evaluation horizon (s)")
-    parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, help=f"output folder (default {DEFAULT_FOLDER}/...)")
     parser.set_defaults(run=run)
 

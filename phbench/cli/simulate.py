@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from phbench.backend import DTYPES, METHODS, time_grid
+from phbench.backend import METHODS, time_grid
+from phbench.cli.arguments import add_run_arguments
 from phbench.errors import PhbenchError
 from phbench.registry import default_registry
 
@@ -23,13 +24,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "simulate", help="roll a system out under a constant input and write a trajectory table"
     )
-    parser.add_argument("system", help="system plugin name (see `phbench list`)")
-    parser.add_argument("--backend", default="torch", help="backend plugin name (default torch)")
-    parser.add_argument("--dtype", default="float64", choices=DTYPES)
-    parser.add_argument("--device", default="cpu", help="cpu (default), cuda or gpu")
-    parser.add_argument("--task", default="swingup", help="task whose initial states to draw")
+    add_run_arguments(parser, backend="torch")
     parser.add_argument("--batch", type=int, default=4, help="number of initial states")
-    parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--u", type=float, default=0.0, help="constant input on every channel")
     parser.add_argument("--T", type=float, default=5.0, help="horizon in seconds")
     parser.add_argument("--dt", type=float, default=0.01, help="step / output interval (s)")

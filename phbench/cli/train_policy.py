@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from phbench.backend import DTYPES
+from phbench.cli.arguments import add_run_arguments
 from phbench.controller import DAMPINGS
 from phbench.errors import PhbenchError
 from phbench.nn import flatten_tree
@@ -29,11 +29,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "train-policy", help="train a controller on the exact plant and evaluate it"
     )
-    parser.add_argument("system", help="system plugin name (see `phbench list`)")
-    parser.add_argument("controller", help="controller plugin name (see `phbench list`)")
-    parser.add_argument("--task", default="swingup", help="regulation or swingup (default)")
-    parser.add_argument("--backend", default="jax", help="backend plugin name (default jax)")
-    parser.add_argument("--dtype", default="float64", choices=DTYPES)
+    add_run_arguments(parser, controller=True)
     parser.add_argument("--iters", type=int, default=200, help="optimizer steps")
     parser.add_argument("--batch", type=int, default=64, help="initial states per step")
     parser.add_argument("--horizon", type=float, default=3.0, help="training horizon T (s)")
@@ -44,7 +40,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--damping", default="tz", choices=DAMPINGS, help="oes: K*(t,z)/K*(z)/K")
     parser.add_argument("--test", type=int, default=200, help="test initial states")
     parser.add_argument("--eval-T", type=float, default=5.0, help="evaluation horizon (s)")
-    parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, help=f"output folder (default {DEFAULT_FOLDER}/..)")
     parser.set_defaults(run=run)
 
@@ -64,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     system = registry.system(args.system)
     task = system.task(args.task)
     factory = registry.info("controller", args.controller).factory
-    backend = registry.backend(args.backend, dtype=args.dtype)
+    backend = registry.backend(args.backend, dtype=args.dtype, device=args.device)
     ph = PortHamiltonian(system, backend)
     is_gain = args.controller in GAIN_CONTROLLERS
     lr = args.lr if args.lr is not None else (0.1 if is_gain else 1e-3)
