@@ -81,8 +81,10 @@ def test_rerun_skips_finished_runs_and_never_duplicates(tmp_path: Path) -> None:
     first = sweep(data, tmp_path)
     again = sweep(data, tmp_path)
     assert again.cached == 2 and sum(again.counts.values()) == 0
-    retried = sweep(data, tmp_path, retry_failed=True)
+    retried = sweep(data, tmp_path, rerun="failed")
     assert retried.cached == 1 and retried.counts["failed"] == 1
+    forced = sweep(data, tmp_path, rerun="all")
+    assert forced.cached == 0 and forced.counts["ok"] == 1 and forced.counts["failed"] == 1
     tables = results.load(first.folder)
     assert len(tables["runs"]) == 2 and tables["runs"]["run_id"].is_unique
     assert len(tables["values"]) == 3

@@ -30,9 +30,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="worker processes (default: number of cores; 1 runs in this process)",
     )
     parser.add_argument("--scheduler", metavar="ADDRESS", help="join this Dask scheduler")
-    parser.add_argument(
+    rerun = parser.add_mutually_exclusive_group()
+    rerun.add_argument(
         "--retry-failed", action="store_true", help="run failed runs again (default: keep them)"
     )
+    rerun.add_argument("--force", action="store_true", help="run every run again")
     parser.set_defaults(run=run)
 
 
@@ -58,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(args.config)
     executor = make_executor(args.executor, args.workers, args.scheduler)
-    report = run_sweep(config, str(args.config), executor, args.results, args.retry_failed)
+    rerun = "all" if args.force else "failed" if args.retry_failed else "none"
+    report = run_sweep(config, str(args.config), executor, args.results, rerun)
     print(summary(report.folder))
     troubled = report.counts["failed"] + report.counts["lost"]
     if report.counts["lost"]:

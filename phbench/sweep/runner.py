@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TextIO
+from typing import Literal, TextIO
 
 from phbench import __version__
 from phbench.sweep.config import DEFAULT_RESULTS, SweepConfig
@@ -13,6 +13,8 @@ from phbench.sweep.expand import expand
 from phbench.sweep.progress import Progress
 from phbench.sweep.spec import RunSpec
 from phbench.sweep.store import Store
+
+Rerun = Literal["none", "failed", "all"]
 
 
 @dataclass
@@ -46,19 +48,20 @@ def run_sweep(
     source: str,
     executor: Executor,
     results: Path = DEFAULT_RESULTS,
-    retry_failed: bool = False,
+    rerun: Rerun = "none",
     stream: TextIO | None = None,
 ) -> SweepReport:
-    """Run every unfinished run of the sweep (failed ones too with ``retry_failed``)."""
+    """Run every unfinished run of the sweep; ``rerun="failed"`` runs failed ones again,
+    ``rerun="all"`` every run (their stored tables are replaced, never duplicated)."""
     runs = expand(config, source)
     store = Store(config.output_folder(source, results))
     store.write_manifest(manifest(config, runs))
     finished = store.finished()
-    if retry_failed:
-        for run in runs:
-            if finished.get(run.run_id) == "failed":
-                store.forget(run.run_id)
-                del finished[run.run_id]
+    for run in runs:
+        status = finished.get(run.run_id)
+        if status is not None and (rerun == "all" or (rerun == "failed" and status == "failed")):
+            store.forget(run.run_id)
+            del finished[run.run_id]
     todo = [run for run in runs if run.run_id not in finished]
     progress = Progress(len(runs), len(runs) - len(todo), stream)
     with executor:
