@@ -83,3 +83,29 @@ def test_rollout_benchmark_writes_csv_and_markdown(tmp_path: Path) -> None:
         assert float(row["min_s"]) <= float(row["median_s"]) <= float(row["max_s"])
         assert float(row["state_steps_per_s"]) > 0
         assert (row["compile_s"] != "") == (row["backend"] == "jax")
+
+
+def test_sweep_throughput_benchmark_writes_its_table(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "benchmarks.sweep_throughput",
+            "--runs",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    [table] = tmp_path.glob("sweep-throughput-*.csv")
+    with table.open() as handle:
+        [row] = list(csv.DictReader(handle))
+    assert row["workers"] == "1" and row["runs"] == "2" and float(row["runs_per_minute"]) > 0
+    assert (tmp_path / table.name.replace(".csv", ".md")).stat().st_size > 0
