@@ -1,13 +1,13 @@
 """Sweep throughput: finished runs per minute on small runs, with 1 and with 2 workers.
 
-The sweep is ``RUNS`` small ``simulate`` runs (planar pendulum on torch, a batch of 4 initial
-states, 2 s at dt = 0.01, one run per seed). ``--workers 1`` runs them in this process;
-``N > 1`` in a pool of N spawned processes, one thread each. Each measurement is a fresh
+The sweep is ``RUNS`` small ``simulate`` runs (planar pendulum on torch, a batch of 4
+initial states, ``--horizon`` s (default 10) at dt = 0.01, one run per seed).
+``--workers 1`` runs them in this process; ``N > 1`` in a pool of N spawned processes, one thread each. Each measurement is a fresh
 sweep into an empty folder, timed from the start of the sweep to its last stored run, so
 the pool's start-up (each worker imports torch) is included. The ratio of the two rates,
 measured in one run of this script, is the scaling from 1 to N workers.
 
-    python -m benchmarks.sweep_throughput [--runs 24] [--workers 1 2] [--out benchmarks/results]
+    python -m benchmarks.sweep_throughput [--runs 24] [--horizon 10] [--workers 1 2] [--out DIR]
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from phbench.sweep.executors import make_executor
 from phbench.sweep.runner import run_sweep
 
 
-def small_sweep(runs: int) -> dict[str, object]:
+def small_sweep(runs: int, horizon: float) -> dict[str, object]:
     """A sweep config of ``runs`` small simulate runs (one per seed)."""
     return {
         "name": "throughput",
@@ -39,15 +39,15 @@ def small_sweep(runs: int) -> dict[str, object]:
         "base": {
             "system": {"name": "planar"},
             "backend": {"name": "torch", "dtype": "float64"},
-            "options": {"batch": 4, "horizon": 2.0, "dt": 0.01},
+            "options": {"batch": 4, "horizon": horizon, "dt": 0.01},
         },
         "sweep": {"seeds": list(range(runs))},
     }
 
 
-def measure(runs: int, workers: int) -> float:
+def measure(runs: int, horizon: float, workers: int) -> float:
     """Seconds for a fresh sweep of ``runs`` small runs with ``workers`` workers."""
-    config = parse_config(small_sweep(runs), "throughput.yaml")
+    config = parse_config(small_sweep(runs, horizon), "throughput.yaml")
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
         report = run_sweep(
@@ -66,6 +66,7 @@ def measure(runs: int, workers: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=24)
+    parser.add_argument("--horizon", type=float, default=10.0)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     args = parser.parse_args()
@@ -73,12 +74,13 @@ def main() -> None:
     machine = provenance()
     rows = []
     for workers in args.workers:
-        seconds = measure(args.runs, workers)
+        seconds = measure(args.runs, args.horizon, workers)
         rows.append(
             machine
             | {
                 "workers": workers,
                 "runs": args.runs,
+                "horizon_s": args.horizon,
                 "seconds": f"{seconds:.2f}",
                 "runs_per_minute": f"{60 * args.runs / seconds:.1f}",
             }
@@ -97,7 +99,8 @@ def main() -> None:
         ],
     )
     command = "python -m benchmarks.sweep_throughput " + " ".join(
-        ["--runs", str(args.runs), "--workers", *map(str, args.workers)]
+        ["--runs", str(args.runs), "--horizon", str(args.horizon), "--workers"]
+        + [str(workers) for workers in args.workers]
     )
     write_markdown(
         args.out / f"{stem}.md",
