@@ -2,10 +2,11 @@
 
 The sweep is ``RUNS`` small ``simulate`` runs (planar pendulum on torch, a batch of 4
 initial states, ``--horizon`` s (default 10) at dt = 0.01, one run per seed).
-``--workers 1`` runs them in this process; ``N > 1`` in a pool of N spawned processes, one thread each. Each measurement is a fresh
-sweep into an empty folder, timed from the start of the sweep to its last stored run, so
-the pool's start-up (each worker imports torch) is included. The ratio of the two rates,
-measured in one run of this script, is the scaling from 1 to N workers.
+``--workers 1`` runs them in this process; ``N > 1`` in a pool of N spawned processes,
+one thread each. Each measurement is a fresh sweep into an empty folder, timed from the
+start of the sweep to its last stored run, so the pool's start-up (each worker imports
+torch) is included. The ratio of the two rates, measured in one run of this script, is the
+scaling from 1 to N workers.
 
     python -m benchmarks.sweep_throughput [--runs 24] [--horizon 10] [--workers 1 2] [--out DIR]
 """
