@@ -66,7 +66,8 @@ class Controller(ABC):
     """Base class of controller plugins.
 
     Subclasses set the class attributes and implement ``init_params`` and ``control`` (and
-    ``desired_energy`` when passive); they do not override the concrete methods here. The
+    ``desired_energy`` when passive); ``desired_energy_rate`` (autodiff of H_d) may be
+    replaced by an equal closed form, which the tests compare with the autodiff one. The
     settings are fixed at construction, ``Controller(settings)``, because ``init_params``
     and ``control`` must agree on them (e.g. on kappa and the damping variant).
 
@@ -219,6 +220,29 @@ def quadratic_shaped_energy_rate(
 def potential_gradient(ph: PortHamiltonian, q: Array) -> Array:
     """dV/dq of the model's potential, shape (B, n)."""
     return ph.backend.grad(lambda x: ph.system.potential(ph.xp, x), q)
+
+
+class GainController(Controller):
+    """Base of the fully actuated gain controllers (``pd_plus``, ``eb_pbc``): per-joint
+    log-gains, H_d = 1/2 p^T M^-1 p + 1/2 (q - q*)^T Kp (q - q*) and its rate from the power
+    balance. Subclasses implement ``control`` only."""
+
+    passive = True
+
+    def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
+        require_fully_actuated(self.name, ph)
+        return gain_params(self.settings, ph.n, ph.m)
+
+    def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
+        return quadratic_shaped_energy(z, params, ph, task)
+
+    def desired_energy_rate(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """dH_d/dt along the closed loop, from the power balance (no autodiff of H_d)."""
+        return quadratic_shaped_energy_rate(
+            self.control(t, z, params, ph, task), z, params, ph, task
+        )
 
 
 def require_fully_actuated(name: str, ph: PortHamiltonian) -> None:

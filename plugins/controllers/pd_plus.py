@@ -18,16 +18,11 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from phbench import hookimpl
 from phbench.controller import (
     Controller,
-    gain_params,
+    GainController,
     potential_gradient,
-    quadratic_shaped_energy,
-    quadratic_shaped_energy_rate,
-    require_fully_actuated,
     target_error,
 )
 from phbench.core import PortHamiltonian
@@ -36,13 +31,8 @@ from phbench.system import Task
 Array = Any
 
 
-class PDPlus(Controller):
+class PDPlus(GainController):
     name = "pd_plus"
-    passive = True
-
-    def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
-        require_fully_actuated(self.name, ph)
-        return gain_params(self.settings, ph.n, ph.n)
 
     def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
         xp = ph.xp
@@ -55,17 +45,6 @@ class PDPlus(Controller):
         )
         g = ph.system.input_matrix(xp, q)
         return xp.linalg.solve(g, torque[:, :, None])[:, :, 0]
-
-    def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
-        return quadratic_shaped_energy(z, params, ph, task)
-
-    def desired_energy_rate(
-        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
-    ) -> Array:
-        """dH_d/dt along the closed loop, from the power balance (no autodiff of H_d)."""
-        return quadratic_shaped_energy_rate(
-            self.control(t, z, params, ph, task), z, params, ph, task
-        )
 
 
 @hookimpl
