@@ -1,8 +1,11 @@
-"""Shared physics fixtures: pH systems bound to backends, and forward rollouts."""
+"""Shared physics fixtures: pH systems bound to backends, and forward rollouts.
+
+The plugin contract kit runs here over every registered system x controller x backend
+(``test_closed_loop[torsional-oes-jax]``, ...), as it does in any plugin package.
+"""
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from typing import Any
 
@@ -10,8 +13,9 @@ import numpy as np
 import pytest
 
 from phbench import Backend, PortHamiltonian, default_registry
-from phbench.simulate import constant_input_rollout
+from phbench.simulate import constant_input_rollout, no_graph
 
+pytest_plugins = ["phbench.testing.plugin"]
 MakePH = Callable[..., PortHamiltonian]
 Simulate = Callable[..., Any]
 
@@ -53,12 +57,7 @@ def simulate() -> Simulate:
     """
 
     def run(ph: PortHamiltonian, ts: np.ndarray, z0: Any, u: Any, **solver: Any) -> Any:
-        no_graph: contextlib.AbstractContextManager[Any] = contextlib.nullcontext()
-        if ph.backend.name == "torch":
-            import torch
-
-            no_graph = torch.no_grad()
-        with no_graph:
+        with no_graph(ph.backend):
             return constant_input_rollout(ph, ts, **solver)(z0, u)
 
     return run

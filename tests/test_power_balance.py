@@ -1,8 +1,12 @@
-"""The port-Hamiltonian structure at random states: power balance, SPD mass, PSD damping.
+"""The power balance under strong damping, and p = M(q) qdot against qdot = M^-1(q) p.
 
 For f = F grad H + G u with F = [[0, I], [-I, -D]], y = g^T dH/dp and d = dH/dp^T D dH/dp:
 
     dH/dt = grad H . f(z, u) = u^T y - d       for every z, u.
+
+The contract kit checks this (and M^-1 SPD, D PSD) on every system and backend with the
+declared parameter distributions (``test_power_balance[<system>-<backend>]``); here the
+same check runs with every friction drawn from U(0.2, 2), so that d is far from zero.
 """
 
 from __future__ import annotations
@@ -13,6 +17,8 @@ import numpy as np
 import pytest
 
 from phbench import PortHamiltonian, default_registry
+from phbench.testing.sampling import inputs, states
+from phbench.testing.system_checks import check_power_balance
 
 COUNT = 1_000
 MakePH = Callable[..., PortHamiltonian]
@@ -35,49 +41,28 @@ def ph(request: pytest.FixtureRequest, make_ph: MakePH, backend_name: str) -> Po
     return make_ph(request.param, backend_name, **sampled_parameters(request.param, seed=7))
 
 
-def random_states_and_inputs(ph: PortHamiltonian, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """z = (q, p) with q ~ U(-2 pi, 2 pi), p ~ U(-5, 5); u ~ U(-3, 3): (COUNT, 2n), (COUNT, m)."""
-    rng = np.random.default_rng(seed)
-    q = rng.uniform(-2 * np.pi, 2 * np.pi, size=(COUNT, ph.n))
-    p = rng.uniform(-5.0, 5.0, size=(COUNT, ph.n))
-    u = rng.uniform(-3.0, 3.0, size=(COUNT, ph.m))
-    return np.concatenate([q, p], axis=-1), u
-
-
-def test_power_balance(ph: PortHamiltonian) -> None:
-    """grad H . f(z, u) = u^T y - d to 1e-9 at 1,000 random (z, u), with d > 0 where D > 0."""
-    backend = ph.backend
-    z_np, u_np = random_states_and_inputs(ph, seed=0)
-    z, u = backend.asarray(z_np), backend.asarray(u_np)
-    rate = backend.to_numpy(ph.hamiltonian_rate(z, u))
-    supplied = np.sum(u_np * backend.to_numpy(ph.passive_output(z)), axis=-1)
-    dissipated = backend.to_numpy(ph.natural_dissipation(z))
-    np.testing.assert_allclose(rate, supplied - dissipated, rtol=0.0, atol=1e-9)
-    assert np.all(dissipated >= 0.0)
-    undamped = not np.any(backend.to_numpy(ph.system.damping(ph.xp, z[:, : ph.n])))
+def test_power_balance_with_strong_damping(ph: PortHamiltonian) -> None:
+    """The kit's power-balance check at ~1,000 states, with d > 1e-2 typically where D > 0."""
+    z = states(ph, count=COUNT // 2, seed=3)
+    check_power_balance(ph, z, inputs(z.shape[0], ph.m), "strong damping")
+    dissipated = ph.backend.to_numpy(ph.natural_dissipation(z))
+    undamped = not np.any(ph.backend.to_numpy(ph.system.damping(ph.xp, z[:, : ph.n])))
     assert undamped or np.median(dissipated) > 1e-2, "d is negligible: the check is vacuous"
 
 
-def test_mass_inverse_is_spd_and_damping_is_psd(ph: PortHamiltonian) -> None:
-    """M^-1(q) = M^-1(q)^T with eigenvalues > 0, D(q) = D(q)^T with eigenvalues >= 0."""
-    z, _ = random_states_and_inputs(ph, seed=1)
-    q = ph.backend.asarray(z[:, : ph.n])
-    for name, matrix, lowest in [
-        ("M^-1", ph.system.mass_inv(ph.xp, q), 1e-12),
-        ("D", ph.system.damping(ph.xp, q), 0.0),
-    ]:
-        value = ph.backend.to_numpy(matrix)
-        assert value.shape == (COUNT, ph.n, ph.n), name
-        np.testing.assert_allclose(value, np.swapaxes(value, -1, -2), rtol=1e-12, err_msg=name)
-        eigenvalues = np.linalg.eigvalsh(value)
-        assert np.min(eigenvalues) >= lowest, f"{name}: smallest eigenvalue {eigenvalues.min()}"
+def random_states(ph: PortHamiltonian, seed: int) -> np.ndarray:
+    """z = (q, p) with q ~ U(-2 pi, 2 pi), p ~ U(-5, 5): (COUNT, 2n)."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-2 * np.pi, 2 * np.pi, size=(COUNT, ph.n))
+    p = rng.uniform(-5.0, 5.0, size=(COUNT, ph.n))
+    return np.concatenate([q, p], axis=-1)
 
 
 def test_momentum_inverts_velocity(ph: PortHamiltonian) -> None:
     """p = M(q) qdot inverts qdot = M^-1(q) p: momentum(q, velocity(z)) = p, and
     velocity(state(q, qdot)) = qdot."""
     backend = ph.backend
-    z_np, _ = random_states_and_inputs(ph, seed=2)
+    z_np = random_states(ph, seed=2)
     z = backend.asarray(z_np)
     q = z[:, : ph.n]
     qdot = ph.velocity(z)

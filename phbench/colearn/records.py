@@ -22,7 +22,6 @@ int |u|^2 dt and int |u|_1 dt, mean / median terminal error, success rate).
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +29,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from phbench.backend import Backend, Method
+from phbench.backend import Method
 from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
@@ -39,7 +38,7 @@ from phbench.models.evaluation import relative_errors
 from phbench.models.losses import derivative_loss
 from phbench.nn import tree_map
 from phbench.policy.evaluation import evaluate_controller, summarize
-from phbench.simulate import sample_initial_states
+from phbench.simulate import no_graph, sample_initial_states
 from phbench.system import Task
 
 Array = Any
@@ -78,15 +77,6 @@ class RecordSettings:
     def __post_init__(self) -> None:
         if self.states < 1 or self.test < 1:
             raise PhbenchError("record states and test states must be >= 1")
-
-
-def no_graph(backend: Backend) -> contextlib.AbstractContextManager[Any]:
-    """``torch.no_grad()`` on torch (forward-only rollouts keep no graph); else nothing."""
-    if backend.library == "torch":
-        import torch
-
-        return torch.no_grad()
-    return contextlib.nullcontext()
 
 
 def policy_of(controller: Controller, params: Any, design: PortHamiltonian, task: Task) -> Policy:

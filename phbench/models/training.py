@@ -24,7 +24,6 @@ The algorithm is the same on every backend (only ``Backend`` calls are used):
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -42,6 +41,7 @@ from phbench.models.losses import derivative_loss, rollout_loss
 from phbench.models.neural_ph import NeuralPH
 from phbench.nn import tree_map
 from phbench.optim import OptimizerSettings
+from phbench.simulate import no_graph
 
 LOSSES: tuple[str, ...] = ("derivative", "rollout")
 STATUSES: tuple[str, ...] = ("completed", "early_stopped", "diverged")
@@ -180,7 +180,7 @@ def mean_loss(
     """The mean per-example loss over all examples, in fixed-size chunks (tail padded)."""
     size = data[0].shape[0]
     total = 0.0
-    with _no_grad(backend):
+    with no_graph(backend):
         for start in range(0, size, chunk):
             index = np.arange(start, start + chunk) % size
             values = backend.to_numpy(loss(params, *(backend.asarray(a[index]) for a in data)))
@@ -265,12 +265,3 @@ def _cosine_lr(settings: TrainSettings, step: int, steps: int) -> float:
     fraction = min(step, steps) / steps
     spread = settings.lr - settings.final_lr
     return settings.final_lr + spread * (1 + math.cos(math.pi * fraction)) / 2
-
-
-def _no_grad(backend: Backend) -> contextlib.AbstractContextManager[Any]:
-    """torch.no_grad() on the torch backend (no graph for validation); else nothing."""
-    if backend.library == "torch":
-        import torch
-
-        return torch.no_grad()
-    return contextlib.nullcontext()

@@ -9,14 +9,13 @@ state or an energy beyond ``divergence_threshold`` marks the run ``diverged``.
 
 from __future__ import annotations
 
-import contextlib
 from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
 from pydantic import Field, model_validator
 
-from phbench.backend import Backend, time_grid
+from phbench.backend import time_grid
 from phbench.errors import PhbenchError
 from phbench.registry import default_registry
 from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
@@ -40,15 +39,6 @@ class SimulateOptions(ExperimentOptions):
         except PhbenchError as error:
             raise ValueError(f"horizon: {error}") from None
         return self
-
-
-def _forward_only(backend: Backend) -> contextlib.AbstractContextManager[Any]:
-    """No autodiff graph of the whole rollout on torch (grad H per step still works)."""
-    if backend.name == "torch":
-        import torch
-
-        return torch.no_grad()
-    return contextlib.nullcontext()
 
 
 def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
@@ -79,7 +69,12 @@ def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
 def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     """Constant-input rollouts from the task's initial states; energy drift per episode."""
     from phbench.core import PortHamiltonian
-    from phbench.simulate import constant_input_rollout, sample_initial_states, trajectory_table
+    from phbench.simulate import (
+        constant_input_rollout,
+        no_graph,
+        sample_initial_states,
+        trajectory_table,
+    )
 
     options = SimulateOptions.model_validate(spec["experiment"]["options"])
     registry = default_registry()
@@ -91,7 +86,7 @@ def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     ts = time_grid(options.horizon, options.dt)
     z0 = sample_initial_states(ph, system.task(spec["task"]), options.batch, spec["seed"])
     u = backend.asarray(np.full((options.batch, system.m), options.u))
-    with _forward_only(backend):
+    with no_graph(backend):
         traj = constant_input_rollout(ph, ts, method=options.method)(z0, u)
         table = trajectory_table(ph, ts, traj, u)
     episodes = episode_table(table, system.n)

@@ -1,0 +1,27 @@
+"""The plugin contract kit: physics and interface checks for any registered plugin.
+
+One kit, three ways to run it:
+
+- pytest: the line ``pytest_plugins = ["phbench.testing.plugin"]`` in a package's
+  ``tests/conftest.py`` adds one test per case, e.g. ``test_closed_loop[duffing-oes-jax]``,
+  over the plugins of that package (``phbench.testing.plugin``);
+- the command line: ``phbench check-plugin NAME`` prints a pass/fail table;
+- Python: ``[run_case(case, registry) for case in contract_cases(registry, {"duffing"})]``.
+
+The checks are listed in ``CHECKS`` and documented in ``docs/plugins.md``; their physics
+lives in ``phbench.testing.system_checks`` and ``phbench.testing.controller_checks``.
+"""
+
+from phbench.testing.cases import CHECKS, Case, CheckResult, contract_cases, execute, run_case
+from phbench.testing.failures import ContractError, NotApplicableError
+
+__all__ = [
+    "CHECKS",
+    "Case",
+    "CheckResult",
+    "ContractError",
+    "NotApplicableError",
+    "contract_cases",
+    "execute",
+    "run_case",
+]

@@ -1,0 +1,220 @@
+"""The contract matrix: which check runs on which plugins, and how one case runs.
+
+A case is one check on one system (``torsional``), a system on a backend
+(``torsional-jax``) or a system, a controller and a backend (``torsional-oes-jax``).
+``contract_cases`` lists every case of the registry that involves a plugin under test, so
+a new system is checked on every backend and with every controller, a new controller on
+every system and a new backend with everything. ``execute`` runs one case (raising
+``ContractError`` or ``NotApplicableError``); ``run_case`` turns that into a ``CheckResult``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Collection
+from dataclasses import dataclass
+from functools import cache
+from typing import Literal
+
+from phbench.backend import Backend
+from phbench.core import PortHamiltonian
+from phbench.registry import Registry
+from phbench.testing import controller_checks, system_checks
+from phbench.testing.failures import ContractError, NotApplicableError, raised
+from phbench.testing.sampling import Plant, configurations, inputs, plants, states
+
+Scope = Literal["system", "backend", "parity", "controller"]
+Status = Literal["pass", "fail", "skip"]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One check on one combination of plugins (names as registered)."""
+
+    check: str
+    system: str
+    controller: str | None = None
+    backend: str | None = None
+
+    @property
+    def id(self) -> str:
+        """``system[-controller][-backend]``, e.g. ``torsional-oes-jax``."""
+        return "-".join(part for part in (self.system, self.controller, self.backend) if part)
+
+    @property
+    def test_name(self) -> str:
+        """The pytest name, e.g. ``test_closed_loop[torsional-oes-jax]``."""
+        return f"test_{self.check}[{self.id}]"
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """The outcome of one case: ``pass``, ``fail`` (with the reason) or ``skip`` (why)."""
+
+    case: Case
+    status: Status
+    reason: str
+    seconds: float
+
+
+# -- how each scope runs ------------------------------------------------------------------
+PlantCheck = Callable[[PortHamiltonian, str], None]
+
+
+def _mass_inverse(ph: PortHamiltonian, label: str) -> None:
+    system_checks.check_mass_inverse(ph, configurations(ph.system), label)
+
+
+def _damping(ph: PortHamiltonian, label: str) -> None:
+    system_checks.check_damping(ph, configurations(ph.system), label)
+
+
+def _input_matrix(ph: PortHamiltonian, label: str) -> None:
+    system_checks.check_input_matrix(ph, configurations(ph.system), label)
+
+
+def _finite(ph: PortHamiltonian, label: str) -> None:
+    system_checks.check_finite(ph, states(ph), label)
+
+
+def _power_balance(ph: PortHamiltonian, label: str) -> None:
+    z = states(ph)
+    system_checks.check_power_balance(ph, z, inputs(z.shape[0], ph.m), label)
+
+
+def _periodicity(ph: PortHamiltonian, label: str) -> None:
+    system_checks.check_periodicity(ph, configurations(ph.system), label)
+
+
+#: checks run on every plant (default and drawn parameters) of a system, per backend
+PLANT_CHECKS: dict[str, PlantCheck] = {
+    "mass_inverse_spd": _mass_inverse,
+    "damping_psd": _damping,
+    "input_matrix_rank": _input_matrix,
+    "finite_gradient": _finite,
+    "power_balance": _power_balance,
+    "periodicity": _periodicity,
+}
+
+#: check name -> (scope, what it verifies)
+CHECKS: dict[str, tuple[Scope, str]] = {
+    "declaration": ("system", "System subclass; n, m, angles, periodic, parameters, tasks"),
+    "tasks": ("system", "task names, q* of length n, finite boxes low < high"),
+    "parameters": ("system", "names, defaults inside U(low, high), reproducible valid draws"),
+    "mass_inverse_spd": ("backend", "M^-1(q) symmetric positive definite"),
+    "damping_psd": ("backend", "D(q) symmetric positive semidefinite"),
+    "input_matrix_rank": ("backend", "g(q) of full column rank"),
+    "finite_gradient": ("backend", "H, grad H and f(z, 0) finite"),
+    "power_balance": ("backend", "dH/dt = u^T y - d, by autodiff and finite differences"),
+    "periodicity": ("backend", "periodic flags match the 2 pi-periodicity of M^-1, V, g, D"),
+    "energy_conservation": ("backend", "H conserved by rk4 with D = 0, u = 0"),
+    "backend_parity": ("parity", "the same rk4 rollout on every backend (float64)"),
+    "controller_shapes": ("controller", "finite parameters, u (B, m), H_d (B,)"),
+    "controller_determinism": ("controller", "same seed, same parameters; same inputs, same u"),
+    "closed_loop": ("controller", "finite closed loop; dH_d/dt <= 0 when passive"),
+}
+
+
+@cache
+def _backend(factory: type[Backend]) -> Backend:
+    """One float64 CPU instance per backend class."""
+    return factory(dtype="float64")
+
+
+def backend(registry: Registry, name: str) -> Backend:
+    return _backend(registry.info("backend", name).factory)
+
+
+def _closed_loop_plant(factory: type) -> Plant:
+    """The plant with drawn parameters (the default one when none has a distribution)."""
+    return plants(factory, count=1)[-1]
+
+
+def execute(case: Case, registry: Registry) -> None:
+    """Run one case: returns, or raises ``ContractError``, ``NotApplicableError`` or what
+    the plugin raised."""
+    scope, _ = CHECKS[case.check]
+    factory = registry.info("system", case.system).factory
+    if case.check == "declaration":
+        system_checks.check_declaration(factory)
+    elif case.check == "tasks":
+        system_checks.check_tasks(factory)
+    elif case.check == "parameters":
+        system_checks.check_parameters(factory, plants(factory))
+    elif case.check == "energy_conservation":
+        system_checks.check_energy_conservation(factory(), backend(registry, case.backend))
+    elif case.check in PLANT_CHECKS:
+        for plant in plants(factory):
+            PLANT_CHECKS[case.check](
+                PortHamiltonian(plant.system, backend(registry, case.backend)), plant.label
+            )
+    elif scope == "parity":
+        names = registry.names("backend")
+        if len(names) < 2:
+            raise NotApplicableError(f"needs two backends, only {', '.join(names)} is registered")
+        system_checks.check_backend_parity(factory(), [backend(registry, n) for n in names])
+    else:
+        _execute_controller(case, registry, factory)
+
+
+def _execute_controller(case: Case, registry: Registry, system_factory: type) -> None:
+    controller = registry.info("controller", case.controller).factory  # type: ignore[arg-type]
+    chosen = backend(registry, case.backend)  # type: ignore[arg-type]
+    if case.check == "closed_loop":
+        plant = _closed_loop_plant(system_factory)
+        ph = PortHamiltonian(plant.system, chosen)
+        controller_checks.check_closed_loop(controller, ph, plant.label)
+        return
+    ph = PortHamiltonian(system_factory(), chosen)
+    if case.check == "controller_shapes":
+        controller_checks.check_shapes(controller, ph)
+    else:
+        controller_checks.check_determinism(controller, ph)
+
+
+def run_case(case: Case, registry: Registry) -> CheckResult:
+    """``execute`` with its outcome recorded; nothing a plugin raises escapes."""
+    start = time.perf_counter()
+    try:
+        execute(case, registry)
+        status: Status = "pass"
+        reason = ""
+    except NotApplicableError as error:
+        status, reason = "skip", str(error)
+    except ContractError as error:
+        status, reason = "fail", str(error)
+    except Exception as error:  # a plugin that raises fails its check, naming where
+        status, reason = "fail", raised(error)
+    return CheckResult(case, status, reason, time.perf_counter() - start)
+
+
+# -- the matrix ---------------------------------------------------------------------------
+def involved(case: Case, registry: Registry) -> set[str]:
+    """The plugins a case exercises (a parity case exercises every backend)."""
+    names = {case.system, case.controller, case.backend} - {None}
+    if CHECKS[case.check][0] == "parity":
+        names |= set(registry.names("backend"))
+    return names  # type: ignore[return-value]
+
+
+def contract_cases(registry: Registry, under_test: Collection[str] | None = None) -> list[Case]:
+    """Every case over the registry's systems x controllers x backends that involves at
+    least one plugin named in ``under_test`` (every case when it is None)."""
+    backends, controllers = registry.names("backend"), registry.names("controller")
+    by_scope: dict[Scope, list[str]] = {}
+    for name, (scope, _) in CHECKS.items():
+        by_scope.setdefault(scope, []).append(name)
+    cases: list[Case] = []
+    for system in registry.names("system"):
+        cases += [Case(check, system) for check in by_scope["system"] + by_scope["parity"]]
+        cases += [Case(check, system, backend=b) for b in backends for check in by_scope["backend"]]
+        cases += [
+            Case(check, system, controller, b)
+            for controller in controllers
+            for b in backends
+            for check in by_scope["controller"]
+        ]
+    if under_test is None:
+        return cases
+    wanted = set(under_test)
+    return [case for case in cases if involved(case, registry) & wanted]
