@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from phbench.cli.table import format_table
 from phbench.registry import default_registry
 
 
@@ -19,12 +20,10 @@ def run(args: argparse.Namespace) -> int:
     registry = default_registry()
     rows = [info for info in registry.all() if args.kind in (None, info.kind)]
     header = ("kind", "name", "distribution", "version", "entry point")
-    table = [header] + [
-        (info.kind, info.name, info.distribution, info.version, info.source) for info in rows
-    ]
-    widths = [max(len(row[i]) for row in table) for i in range(len(header))]
-    for row in table:
-        print(
-            "  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip()
+    print(
+        format_table(
+            header,
+            [(info.kind, info.name, info.distribution, info.version, info.source) for info in rows],
         )
+    )
     return 0

@@ -13,9 +13,11 @@ from collections.abc import Sequence
 
 from phbench import __version__
 from phbench.cli import (
+    check_plugin,
     colearn,
     fit_model,
     list_plugins,
+    new_plugin,
     simulate,
     summary,
     sweep,
@@ -33,6 +35,8 @@ COMMANDS = (
     sweep,
     validate,
     summary,
+    check_plugin,
+    new_plugin,
 )
 
 

@@ -1,0 +1,67 @@
+"""``phbench check-plugin NAME``: run the contract kit on installed plugins.
+
+Every case that involves a named plugin runs (a system on every backend and with every
+controller, a controller on every system, a backend with everything), and one table row
+per case says pass, fail (with the property and where it failed) or skip (why). Exit
+status 0 when nothing failed, 1 otherwise; an unknown name is a user error (status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from phbench.cli.table import format_table
+from phbench.errors import PluginError
+from phbench.registry import KINDS, Registry, default_registry
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    from phbench.testing.cases import CHECKS
+
+    parser = subparsers.add_parser(
+        "check-plugin", help="run the plugin contract kit and print a pass/fail table"
+    )
+    parser.add_argument("names", nargs="*", metavar="NAME", help="plugin names (phbench list)")
+    parser.add_argument("--all", action="store_true", help="every registered plugin")
+    parser.add_argument(
+        "--check", action="append", choices=sorted(CHECKS), help="only this check (repeatable)"
+    )
+    parser.set_defaults(run=run)
+
+
+def _known(registry: Registry, name: str) -> None:
+    if not any(name in registry.names(kind) for kind in KINDS):
+        known = ", ".join(sorted({n for kind in KINDS for n in registry.names(kind)}))
+        raise PluginError(f"no plugin named {name!r} (known: {known})")
+
+
+def run(args: argparse.Namespace) -> int:
+    from phbench.testing import contract_cases, run_case
+
+    registry = default_registry()
+    if not args.names and not args.all:
+        raise PluginError("name at least one plugin (see `phbench list`) or pass --all")
+    for name in args.names:
+        _known(registry, name)
+    cases = contract_cases(registry, None if args.all else args.names)
+    cases = [case for case in cases if args.check is None or case.check in args.check]
+    shown = "every plugin" if args.all else ", ".join(args.names)
+    print(f"checking {shown}: {len(cases)} cases", file=sys.stderr)
+    start = time.perf_counter()
+    results = []
+    for case in cases:
+        results.append(run_case(case, registry))
+        print({"pass": ".", "fail": "F", "skip": "s"}[results[-1].status], end="", file=sys.stderr)
+        sys.stderr.flush()
+    print(file=sys.stderr)
+    rows = [(r.case.check, r.case.id, r.status, f"{r.seconds:.2f}", r.reason) for r in results]
+    print(format_table(("check", "case", "result", "seconds", "reason"), rows))
+    counts = {status: sum(r.status == status for r in results) for status in ("pass", "fail")}
+    skipped = len(results) - counts["pass"] - counts["fail"]
+    print(
+        f"{counts['pass']} passed, {counts['fail']} failed, {skipped} skipped "
+        f"in {time.perf_counter() - start:.1f} s"
+    )
+    return 1 if counts["fail"] else 0
