@@ -11,12 +11,14 @@ export OMP_NUM_THREADS ?= 1
 
 setup: $(VENV)/.installed
 
-$(VENV)/.installed: pyproject.toml constraints.txt
+$(VENV)/.installed: pyproject.toml constraints.txt examples/duffing/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	# The CPU wheel first, so nothing later can pull a CUDA build of torch.
 	$(PY) -m pip install --quiet -c constraints.txt "torch==2.13.0"
 	$(PY) -m pip install --quiet -c constraints.txt -e ".[jax,dask,dev]"
+	# The example third-party plugin, installed as any outside package would be.
+	$(PY) -m pip install --quiet -c constraints.txt -e examples/duffing
 	touch $@
 
 test: setup
@@ -28,8 +30,8 @@ demo: setup
 	$(VENV)/bin/phbench summary results/quick
 
 lint: setup
-	$(VENV)/bin/ruff check phbench plugins tests benchmarks
-	$(VENV)/bin/ruff format --check phbench plugins tests benchmarks
+	$(VENV)/bin/ruff check phbench plugins tests benchmarks examples
+	$(VENV)/bin/ruff format --check phbench plugins tests benchmarks examples
 
 bench: setup
 	$(PY) -m benchmarks.rollout_throughput

@@ -29,7 +29,9 @@ def test_help_names_every_command() -> None:
 
 
 def test_list_shows_three_systems_and_two_backends() -> None:
+    """The built-ins (an installed third-party plugin, e.g. examples/duffing, may join)."""
     rows = [line.split() for line in phbench("list").stdout.splitlines()[1:]]
+    rows = [row for row in rows if row[2] == "phbench"]
     assert sorted(row[1] for row in rows if row[0] == "system") == [
         "planar",
         "torsional",

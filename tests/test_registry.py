@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-import textwrap
 import warnings
 from pathlib import Path
 
 import pytest
+from distributions import install_distribution, run_phbench
 
 from phbench import PluginError, hookimpl
 from phbench.registry import PluginLoadWarning, Registry, load_registry
@@ -48,31 +45,6 @@ def phbench_systems():
 '''
 
 BROKEN_PLUGIN = "raise RuntimeError('this plugin is broken on purpose')\n"
-
-
-def install_distribution(site: Path, name: str, version: str, modules: dict[str, str]) -> None:
-    """Install a throwaway distribution into ``site``: its modules and a dist-info folder
-    whose entry_points.txt registers each module in the ``phbench`` group."""
-    for module, source in modules.items():
-        (site / f"{module}.py").write_text(textwrap.dedent(source))
-    info = site / f"{name.replace('-', '_')}-{version}.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
-    entry_points = "\n".join(f"{module} = {module}" for module in modules)
-    (info / "entry_points.txt").write_text(f"[phbench]\n{entry_points}\n")
-    records = [f"{module}.py,," for module in modules] + [f"{info.name}/METADATA,,"]
-    (info / "RECORD").write_text("\n".join(records) + "\n")
-
-
-def run_phbench(site: Path, *args: str, env: dict[str, str] | None = None):
-    environment = {**os.environ, "PYTHONPATH": str(site), **(env or {})}
-    return subprocess.run(
-        [sys.executable, "-m", "phbench.cli.main", *args],
-        capture_output=True,
-        text=True,
-        env=environment,
-        timeout=120,
-    )
 
 
 @pytest.fixture

@@ -1,0 +1,177 @@
+"""Third-party plugins: the contract kit catches broken plugins, the example package is
+installed, listed, checked and swept, and ``phbench new-plugin`` writes a package whose own
+tests (the kit included) pass once installed.
+
+The kit itself runs over every registered plugin as this suite's matrix
+(``tests/conftest.py::test_closed_loop[torsional-oes-jax]``, ...).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import broken_plugins
+import pytest
+from distributions import install_distribution, run_phbench
+
+from phbench.registry import Registry
+from phbench.results import load
+from phbench.testing import CHECKS, Case, contract_cases, run_case
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def registry() -> Registry:
+    """The torch backend and the deliberately broken plugins, nothing else."""
+    registry = Registry()
+    registry.load_entry_points(["torch"])
+    registry.register(broken_plugins, "broken_plugins", "broken-plugins", "0")
+    return registry
+
+
+def _case(name: str, check: str) -> Case:
+    scope, _ = CHECKS[check]
+    backend = "torch" if scope in ("backend", "controller") else None
+    if scope == "controller":
+        return Case(check, "good_spring", controller=name, backend=backend)
+    return Case(check, name, backend=backend)
+
+
+@pytest.mark.parametrize("name", sorted(broken_plugins.EXPECTED))
+def test_each_defect_fails_the_check_that_names_it(registry: Registry, name: str) -> None:
+    check, phrase = broken_plugins.EXPECTED[name]
+    result = run_case(_case(name, check), registry)
+    assert result.status == "fail", result
+    assert phrase in result.reason, result.reason
+
+
+def test_the_correct_spring_passes(registry: Registry) -> None:
+    """Every system case of the correct plant passes (parity skipped: one backend)."""
+    results = [
+        run_case(case, registry)
+        for case in contract_cases(registry, {"good_spring"})
+        if case.controller is None
+    ]
+    assert {r.case.check for r in results} == set(CHECKS) - {
+        "controller_shapes",
+        "controller_determinism",
+        "closed_loop",
+    }
+    assert [(r.case.check, r.status, r.reason) for r in results if r.status == "fail"] == []
+    assert [r.case.check for r in results if r.status == "skip"] == ["backend_parity"]
+
+
+def test_check_plugin_names_the_failed_property_and_state(tmp_path: Path) -> None:
+    """The command prints a table row per case with the reason, and exits 1."""
+    source = Path(broken_plugins.__file__).read_text()
+    install_distribution(tmp_path, "broken-plugins", "0.1", {"broken_plugins": source})
+    result = run_phbench(
+        tmp_path,
+        *("check-plugin", "negative_mass", "kinked_spring"),
+        *("--check", "mass_inverse_spd", "--check", "finite_gradient"),
+        env={"PHBENCH_PLUGINS": "broken_plugins,torch"},
+    )
+    assert result.returncode == 1, result.stderr
+    rows = {tuple(line.split()[:3]): line for line in result.stdout.splitlines()}
+    failed = rows[("mass_inverse_spd", "negative_mass-torch", "fail")]
+    assert "M^-1(q) is not positive definite at q = (" in failed
+    assert "drawn parameters mass=-" in failed
+    failed = rows[("finite_gradient", "kinked_spring-torch", "fail")]
+    assert "grad H is not finite at q = (0), p = (0)" in failed
+    assert ("mass_inverse_spd", "kinked_spring-torch", "pass") in rows
+    assert result.stdout.splitlines()[-1].startswith("2 passed, 2 failed, 0 skipped")
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("check-plugin",), "name at least one plugin"),
+        (("check-plugin", "nosuch"), "no plugin named 'nosuch' (known: duffing, eb_pbc"),
+        (("new-plugin", "planar"), "a system named 'planar' is already installed"),
+        (("new-plugin", "Bad-Name"), "plugin name 'Bad-Name' must be lower case"),
+    ],
+)
+def test_user_errors_are_one_line(args: tuple[str, ...], message: str) -> None:
+    result = run_phbench(None, *args)
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"error: {message}"), result.stderr
+    assert len(result.stderr.splitlines()) == 1
+
+
+# -- the example package (installed by `make setup`) --------------------------------------
+def test_example_package_is_listed() -> None:
+    result = run_phbench(None, "list", "--kind", "system")
+    assert result.returncode == 0, result.stderr
+    rows = [line.split() for line in result.stdout.splitlines()]
+    expected = ["system", "duffing", "phbench-duffing", "0.1.0", "duffing"]
+    assert expected in rows, "examples/duffing is not installed: run `make setup`"
+
+
+def test_check_plugin_passes_on_the_example_package() -> None:
+    result = run_phbench(None, "check-plugin", "duffing")
+    assert result.returncode == 0, result.stdout + result.stderr
+    checked = {line.split()[0] for line in result.stdout.splitlines()[1:-1]}
+    assert checked == set(CHECKS)
+    assert " 0 failed, 0 skipped" in result.stdout.splitlines()[-1]
+
+
+def test_check_plugin_declarations_of_every_builtin() -> None:
+    """Every built-in's backend-free checks through the command (the physics of every
+    built-in is this suite's matrix)."""
+    checks = ("--check", "declaration", "--check", "tasks", "--check", "parameters")
+    result = run_phbench(None, "check-plugin", "--all", *checks)
+    assert result.returncode == 0, result.stdout
+    cases = {line.split()[1] for line in result.stdout.splitlines()[1:-1]}
+    assert {"planar", "torsional", "two_link", "duffing"} <= cases
+
+
+def test_example_sweeps_next_to_a_builtin(tmp_path: Path) -> None:
+    config = ROOT / "configs" / "plugin-example.yaml"
+    result = run_phbench(None, "sweep", str(config), "--workers", "1", "--results", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    runs = load(tmp_path / "plugin-example")["runs"]
+    assert sorted(set(runs["system.name"])) == ["duffing", "torsional"]
+    assert set(runs["status"]) == {"ok"}
+
+
+# -- the template --------------------------------------------------------------------------
+def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> None:
+    """Write the skeleton, pip-install it into a folder, run its pytest (kit + own test)."""
+    result = run_phbench(None, "new-plugin", "rotor", "--dir", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    package = tmp_path / "phbench-rotor"
+    assert (package / "tests" / "conftest.py").read_text().count("phbench.testing.plugin") == 1
+    site = tmp_path / "site"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(site),
+            str(package),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    tests = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"],
+        cwd=package,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(site)},
+        timeout=600,
+    )
+    assert tests.returncode == 0, tests.stdout[-3000:]
+    summary = tests.stdout.splitlines()[-1]
+    assert re.match(r"\d+ passed in ", summary) and int(summary.split()[0]) > len(CHECKS), summary
