@@ -28,6 +28,8 @@ demo: setup
 	$(VENV)/bin/phbench list
 	$(VENV)/bin/phbench sweep configs/quick.yaml
 	$(VENV)/bin/phbench summary results/quick
+	$(VENV)/bin/phbench plot results/quick
+	$(VENV)/bin/phbench report results/quick
 
 lint: setup
 	$(VENV)/bin/ruff check phbench plugins tests benchmarks examples

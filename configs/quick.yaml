@@ -6,6 +6,8 @@
 #   phbench validate configs/quick.yaml
 #   phbench sweep configs/quick.yaml
 #   phbench summary results/quick
+#   phbench plot results/quick      # figures: results/quick/figures
+#   phbench report results/quick    # tables and report.md: results/quick/report
 name: quick
 experiment:
   kind: policy

@@ -18,6 +18,8 @@ from phbench.cli import (
     fit_model,
     list_plugins,
     new_plugin,
+    plot,
+    report,
     simulate,
     summary,
     sweep,
@@ -35,6 +37,8 @@ COMMANDS = (
     sweep,
     validate,
     summary,
+    report,
+    plot,
     check_plugin,
     new_plugin,
 )

@@ -5,8 +5,9 @@ outer iterations; ``mode: joint`` for the naive end-to-end ablation); ``exact`` 
 ``perturbed`` train on a known plant as the ``policy`` kind does, so one config can sweep
 the paradigms. Every option of ``policy`` applies (``iters`` is the policy steps per
 phi-step). Tables: ``episodes`` (final policy on the true plant), ``curves`` (loss per
-step of every phase), ``model_error`` (per phase and distribution) and ``iterations`` (the
-policy summary per phase); a diverged model fit marks the run ``diverged``.
+step of every phase), ``model_error`` (per phase and distribution), ``iterations`` (the
+policy summary per phase) and the figure tables of ``policy``; a diverged model fit marks
+the run ``diverged`` (its figure tables then leave the model out).
 """
 
 from __future__ import annotations
@@ -67,6 +68,16 @@ class ColearnOptions(PolicyOptions):
             seed=seed,
         )
 
+    def design_model(self, system: Any, result: Any, backend: Any, seed: int) -> Any:
+        """The learned model (or the known one of ``exact`` / ``perturbed``), bound."""
+        if self.paradigm != "learned":
+            return super().design_model(system, result, backend, seed)
+        from phbench.colearn.steps import bind
+        from phbench.models.neural_ph import NeuralPH
+
+        model = NeuralPH(system, self.colearn_settings(seed).model, result.model_params)
+        return bind(model, result.model_params, backend)
+
 
 def run_options(
     options: ColearnOptions, system: Any, task: Any, backend: Any, seed: int, report: Any = None
@@ -92,9 +103,10 @@ def run_options(
     )
 
 
-@experiment("colearn", options=ColearnOptions, version="1")
+@experiment("colearn", options=ColearnOptions, version="2")
 def run_colearn(spec: dict[str, Any]) -> ExperimentResult:
     """Co-learn a pH model and a controller (or train on a known plant); evaluate on the truth."""
     options = ColearnOptions.model_validate(spec["experiment"]["options"])
     system, task, backend = resolve(spec)
-    return result_tables(run_options(options, system, task, backend, spec["seed"]))
+    result = run_options(options, system, task, backend, spec["seed"])
+    return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))

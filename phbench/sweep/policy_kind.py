@@ -10,6 +10,9 @@ computes u from its design model).
 Tables: ``episodes`` (one row per test episode), ``curves`` (the policy loss per step),
 ``model_error`` (the design model against the truth) and ``iterations`` (the summary row);
 the summary (mean effort, terminal error, success rate, final loss) also goes to ``metrics``.
+The report figures' tables (``trajectories``, ``parameters`` and, for a design model that is
+not the plant, ``rollout_error`` and ``model_components``) come from
+``phbench.sweep.figure_data``.
 """
 
 from __future__ import annotations
@@ -49,6 +52,9 @@ class PolicyOptions(ExperimentOptions):
     eval_dt: float = Field(0.02, gt=0)
     record_states: int = Field(8, ge=1, description="initial states of the model records")
     record_horizon: float = Field(0.5, gt=0, description="horizon of the model records")
+    saved_trajectories: int = Field(
+        16, ge=0, description="test episodes whose closed-loop trajectories are saved"
+    )
 
     @model_validator(mode="after")
     def _whole_steps(self) -> PolicyOptions:
@@ -114,6 +120,27 @@ class PolicyOptions(ExperimentOptions):
         errors = self.perturbation if self.perturbation is not None else SEED_PERTURBATION
         return perturbed_system(system, errors)
 
+    def design_model(self, system: Any, result: Any, backend: Any, seed: int) -> Any:
+        """The design model of a finished run as a ``PortHamiltonian``; None when exact."""
+        from phbench.core import PortHamiltonian
+
+        if self.paradigm == "exact":
+            return None
+        return PortHamiltonian(self.design_system(system), backend)
+
+    def figure_tables(
+        self, system: Any, task: Any, backend: Any, result: Any, seed: int
+    ) -> dict[str, Any]:
+        """The tables of ``phbench.sweep.figure_data`` for a finished run."""
+        from phbench.core import PortHamiltonian
+        from phbench.sweep.figure_data import FigureSettings, figure_tables
+
+        design = self.design_model(system, result, backend, seed) if result.status == "ok" else None
+        sizes = FigureSettings(self.saved_trajectories, self.test, self.eval_horizon, self.eval_dt)
+        plant = PortHamiltonian(system, backend)
+        controller = self.make_controller()
+        return figure_tables(controller, result.policy_params, plant, design, task, sizes)
+
 
 def resolve(spec: dict[str, Any]) -> tuple[Any, Any, Any]:
     """(system, task, backend) of a resolved run spec."""
@@ -127,8 +154,9 @@ def resolve(spec: dict[str, Any]) -> tuple[Any, Any, Any]:
     return system, system.task(spec["task"]), backend
 
 
-def result_tables(result: Any) -> ExperimentResult:
-    """The tables and metrics of a ``ColearnResult`` (summary of its last record)."""
+def result_tables(result: Any, figures: dict[str, Any]) -> ExperimentResult:
+    """The tables and metrics of a ``ColearnResult`` (summary of its last record), plus the
+    figure tables ``figures``."""
     last = result.iterations.iloc[-1]
     metrics = {
         key: float(last[key])
@@ -140,11 +168,11 @@ def result_tables(result: Any) -> ExperimentResult:
         "curves": result.curves,
         "model_error": result.model_error,
         "iterations": result.iterations,
-    }
+    } | figures
     return ExperimentResult(tables, metrics, result.status, result.message)
 
 
-@experiment("policy", options=PolicyOptions, version="1")
+@experiment("policy", options=PolicyOptions, version="2")
 def run_policy(spec: dict[str, Any]) -> ExperimentResult:
     """Train a controller on the exact or perturbed plant; evaluate it on the true plant."""
     from phbench.colearn.loop import train_on_plant
@@ -162,4 +190,4 @@ def run_policy(spec: dict[str, Any]) -> ExperimentResult:
         seed=spec["seed"],
         gain_grid=options.gain_grid,
     )
-    return result_tables(result)
+    return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))

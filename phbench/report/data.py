@@ -1,0 +1,169 @@
+"""The tables of a sweep folder and the groups of runs a report compares.
+
+A report groups the runs by spec columns of the ``runs`` table (``--by``). A column may be
+named in full (``experiment.options.rho``) or by a short name: ``NAME`` matches the column
+``NAME``, ``NAME.name`` (``system`` -> ``system.name``) or the one column ending in
+``.NAME`` (``controller`` -> ``experiment.options.controller``). The default is the sweep's
+swept columns without ``seed`` (so seeds are pooled), or the controller when nothing was
+swept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from phbench.errors import PhbenchError
+from phbench.sweep.store import Store
+
+CONTROLLER = "experiment.options.controller"
+SEED = "seed"
+
+
+@dataclass(frozen=True)
+class Group:
+    """Runs that share the values of the grouping columns.
+
+    Attributes:
+        values: the grouping columns' values, in the order of ``by``.
+        label: a short text for legends and table rows, e.g. ``oes, rho=0.01``.
+        run_ids: the group's runs, finished ones of every status.
+        controller: the controller plugin of the group, when it has exactly one.
+    """
+
+    values: tuple[object, ...]
+    label: str
+    run_ids: tuple[str, ...]
+    controller: str | None
+
+
+@dataclass
+class Results:
+    """A sweep folder's tables over its finished runs (``phbench.results.load``).
+
+    Attributes:
+        folder: the results folder.
+        tables: table name -> DataFrame; ``runs`` has one row per run.
+        swept: the swept columns of the sweep (``sweep.json``) present in ``runs``.
+    """
+
+    folder: Path
+    tables: dict[str, pd.DataFrame]
+    swept: list[str]
+
+    @property
+    def runs(self) -> pd.DataFrame:
+        return self.tables["runs"]
+
+    def table(self, name: str) -> pd.DataFrame | None:
+        """The table ``name``, or None when no run wrote it."""
+        return self.tables.get(name)
+
+    def row(self, run_id: str) -> pd.Series:
+        """The ``runs`` row of one run."""
+        return self.runs.set_index("run_id").loc[run_id]
+
+
+def load_results(folder: Path) -> Results:
+    """The finished runs of the sweep in ``folder``; an error when there are none."""
+    store = Store(Path(folder))
+    if not store.root.is_dir():
+        raise PhbenchError(f"{folder}: no such results folder")
+    tables = store.load()
+    if "runs" not in tables or tables["runs"].empty:
+        raise PhbenchError(f"{folder}: no finished runs")
+    manifest = store.manifest() or {}
+    swept = [column for column in manifest.get("swept", []) if column in tables["runs"]]
+    return Results(Path(folder), tables, swept)
+
+
+def short_name(column: str) -> str:
+    """The short name of a spec column: ``system.name`` -> ``system``, else the last part."""
+    parts = column.split(".")
+    return parts[-2] if parts[-1] == "name" and len(parts) > 1 else parts[-1]
+
+
+def resolve_column(runs: pd.DataFrame, name: str) -> str:
+    """The ``runs`` column that ``name`` means (see the module); an error names candidates."""
+    if name in runs.columns:
+        return name
+    if f"{name}.name" in runs.columns:
+        return f"{name}.name"
+    matches = [column for column in runs.columns if column.endswith(f".{name}")]
+    if len(matches) == 1:
+        return matches[0]
+    if matches:
+        raise PhbenchError(f"--by {name!r} is ambiguous: {', '.join(sorted(matches))}")
+    spec = [c for c in runs.columns if c.split(".")[0] in ("system", "experiment", "backend")]
+    known = sorted({short_name(column) for column in spec} | {"task", SEED})
+    raise PhbenchError(f"--by {name!r}: no such spec column (known: {', '.join(known)})")
+
+
+def grouping(results: Results, names: list[str] | None) -> list[str]:
+    """The full grouping columns of ``--by`` names, or the default (see the module)."""
+    if names is not None:
+        columns = [resolve_column(results.runs, name) for name in names]
+        return list(dict.fromkeys(columns))
+    swept = [column for column in results.swept if column != SEED]
+    if swept:
+        return swept
+    return [CONTROLLER] if CONTROLLER in results.runs.columns else []
+
+
+def _text(value: object) -> str:
+    if isinstance(value, float | np.floating):
+        return f"{float(value):g}"
+    return str(value)
+
+
+def group_label(columns: list[str], values: tuple[object, ...]) -> str:
+    """``oes, rho=0.01``: text values bare, numbers as ``name=value``; ``all`` when empty."""
+    parts = [
+        _text(value) if isinstance(value, str) else f"{short_name(column)}={_text(value)}"
+        for column, value in zip(columns, values, strict=True)
+    ]
+    return ", ".join(parts) or "all"
+
+
+def groups(results: Results, by: list[str]) -> list[Group]:
+    """The groups of runs by the columns ``by``, sorted by their values."""
+    runs = results.runs
+    if not by:
+        return [Group((), "all", tuple(runs["run_id"]), _controller(runs))]
+    found = []
+    for values, frame in runs.groupby(by, sort=True, dropna=False):
+        key = values if isinstance(values, tuple) else (values,)
+        label = group_label(by, key)
+        found.append(Group(key, label, tuple(frame["run_id"]), _controller(frame)))
+    return found
+
+
+def _controller(runs: pd.DataFrame) -> str | None:
+    if CONTROLLER not in runs.columns:
+        return None
+    names = runs[CONTROLLER].dropna().unique()
+    return str(names[0]) if len(names) == 1 else None
+
+
+def representative(results: Results, group: Group, table: str) -> str | None:
+    """The run of ``group`` with the lowest seed that has rows in ``table`` (None: none)."""
+    frame = results.table(table)
+    if frame is None:
+        return None
+    present = set(frame["run_id"]) & set(group.run_ids)
+    if not present:
+        return None
+    runs = results.runs[results.runs["run_id"].isin(present)]
+    order = runs.sort_values([SEED, "run_id"] if SEED in runs else ["run_id"])
+    return str(order["run_id"].iloc[0])
+
+
+def rows_of(results: Results, table: str, run_id: str) -> pd.DataFrame:
+    """The rows of ``table`` of one run (empty when the run wrote none)."""
+    frame = results.table(table)
+    if frame is None:
+        return pd.DataFrame()
+    return frame[frame["run_id"] == run_id]

@@ -1,0 +1,128 @@
+"""``phbench report``'s files: the comparison table as Markdown, LaTeX, CSV, and ``report.md``.
+
+Written to the output folder (default ``FOLDER/report``): ``table.md``, ``table.tex``
+(booktabs), ``table.csv`` (every number of ``phbench.report.tables.comparison_table``, full
+precision) for the formats asked, and always ``report.md``: the Markdown table, the
+definitions behind it and every figure that ``phbench plot`` listed in the index of its
+folder (``figures.json``), embedded by a path relative to the report.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from phbench.errors import PhbenchError
+from phbench.report.bootstrap import RESAMPLES
+from phbench.report.data import Results, short_name
+from phbench.report.tables import comparison_table, latex_table, markdown_table
+
+FORMATS: tuple[str, ...] = ("md", "tex", "csv")
+FIGURE_INDEX = "figures.json"
+
+
+def check_formats(formats: list[str]) -> list[str]:
+    """The formats, checked against ``FORMATS``."""
+    unknown = [name for name in formats if name not in FORMATS]
+    if unknown or not formats:
+        raise PhbenchError(
+            f"--format {','.join(unknown) or '(empty)'!s}: known formats are {', '.join(FORMATS)}"
+        )
+    return list(dict.fromkeys(formats))
+
+
+def figure_entries(figures: Path) -> list[dict[str, Any]]:
+    """The index entries (file, kind, caption) of ``figures`` whose PNG exists."""
+    index = figures / FIGURE_INDEX
+    if not index.is_file():
+        return []
+    try:
+        entries = json.loads(index.read_text())
+    except (OSError, ValueError) as error:
+        raise PhbenchError(f"{index}: cannot read ({error})") from None
+    return [
+        entry
+        for entry in entries
+        if Path(entry["png"]).name == entry["png"] and (figures / entry["png"]).is_file()
+    ]
+
+
+def _definitions(resamples: int, seed: int) -> str:
+    return (
+        "Every episode is a test state of the task run in closed loop on the TRUE plant. "
+        "Effort: ∫₀ᵀ |u|² dt; terminal error: ‖z_T − z*‖ (periodic angles wrapped); both over "
+        "the episodes that did not diverge (`div. ep.` counts those). Success: ‖q_T − q*‖ < "
+        "0.05 rad, over every episode (a diverged one is never a success). 95 % CI: "
+        f"percentile bootstrap of the mean, {resamples} resamples (runs with replacement, "
+        f"then the episodes of each drawn run; seed {seed}). Bold: the best of each column "
+        "(lowest effort and error, highest success). `failed` runs have no episodes; "
+        "`diverged` runs are kept.\n"
+    )
+
+
+def report_markdown(
+    results: Results,
+    by: list[str],
+    table: pd.DataFrame,
+    figures: Path,
+    out: Path,
+    *,
+    resamples: int,
+    seed: int,
+) -> str:
+    """The text of ``report.md``."""
+    counts = results.runs["status"].value_counts()
+    status = ", ".join(f"{name} {counts.get(name, 0)}" for name in ("ok", "failed", "diverged"))
+    grouped = ", ".join(f"`{short_name(column)}`" for column in by) or "nothing (one group)"
+    lines = [
+        f"# Report: {results.folder.name}",
+        "",
+        f"{len(results.runs)} runs ({status}) grouped by {grouped}; "
+        f"{int(table['episodes'].sum())} test episodes.",
+        "",
+        markdown_table(table, by),
+        _definitions(resamples, seed),
+        "## Figures",
+        "",
+    ]
+    entries = figure_entries(figures)
+    if not entries:
+        lines.append(f"No figures yet: run `phbench plot {results.folder}`.")
+    for entry in entries:
+        link = Path(os.path.relpath(figures / entry["png"], out)).as_posix()
+        lines += [f"### {entry['title']}", "", f"![{entry['title']}]({link})", ""]
+        lines += [entry["caption"], ""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_report(
+    results: Results,
+    by: list[str],
+    formats: list[str],
+    out: Path,
+    figures: Path,
+    *,
+    resamples: int = RESAMPLES,
+    seed: int = 0,
+) -> tuple[pd.DataFrame, list[Path]]:
+    """(comparison table, written files): the table files of ``formats`` and ``report.md``."""
+    table = comparison_table(results, by, resamples=resamples, seed=seed)
+    out.mkdir(parents=True, exist_ok=True)
+    texts = {"md": lambda: markdown_table(table, by), "tex": lambda: latex_table(table, by)}
+    written = []
+    for name in check_formats(formats):
+        path = out / f"table.{name}"
+        if name == "csv":
+            table.to_csv(path, index=False)
+        else:
+            path.write_text(texts[name]())
+        written.append(path)
+    report = out / "report.md"
+    report.write_text(
+        report_markdown(results, by, table, figures, out, resamples=resamples, seed=seed)
+    )
+    return table, [*written, report]

@@ -1,0 +1,109 @@
+"""``phbench plot``'s figure kinds and the driver that draws and indexes them.
+
+Each kind (``KINDS``) draws what the store holds for it and nothing otherwise (a sweep
+without a learned model has no ``model_fit``). ``plot`` writes ``<stem>.png`` and
+``<stem>.pdf`` per figure into the output folder and the index ``figures.json``: one entry
+per figure, ``kind``, ``png``, ``pdf``, ``title``, ``caption``, ``width_in`` and
+``height_in`` (``report.md`` embeds the figures from it). A run of some kinds only replaces
+their entries and keeps the others'.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+
+from phbench.errors import PhbenchError
+from phbench.report import control_figures, model_figures, result_figures
+from phbench.report.context import Context, Drawn
+from phbench.report.data import Results, groups
+from phbench.report.document import FIGURE_INDEX
+from phbench.report.style import RC, save
+from phbench.sweep.store import write_json
+
+
+@dataclass(frozen=True)
+class FigureKind:
+    """A figure kind: its name (``--kind``), what it needs, and its drawing function."""
+
+    name: str
+    needs: str
+    draw: Callable[[Context], list[Drawn]]
+
+
+KINDS: tuple[FigureKind, ...] = (
+    FigureKind("phase", "saved trajectories", control_figures.phase_portraits),
+    FigureKind("potential", "a passive controller's parameters", control_figures.shaped_potentials),
+    FigureKind("damping", "a learned damping K* (oes)", control_figures.damping_snapshots),
+    FigureKind("distributions", "test episodes", result_figures.distributions),
+    FigureKind("model_error", "a design model that is not the plant", model_figures.model_error),
+    FigureKind("model_fit", "a 1-link design model that is not the plant", model_figures.model_fit),
+    FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),
+    FigureKind("sensitivity", "a swept numeric column", result_figures.sensitivity),
+)
+KIND_NAMES: tuple[str, ...] = tuple(kind.name for kind in KINDS)
+
+
+def check_kinds(names: list[str] | None) -> list[FigureKind]:
+    """The kinds named (all when None), in ``KINDS`` order; an error names the known ones."""
+    if names is None:
+        return list(KINDS)
+    unknown = [name for name in names if name not in KIND_NAMES]
+    if unknown or not names:
+        raise PhbenchError(
+            f"--kind {','.join(unknown) or '(empty)'}: known kinds are {', '.join(KIND_NAMES)}"
+        )
+    return [kind for kind in KINDS if kind.name in names]
+
+
+def _entries(out: Path) -> list[dict[str, Any]]:
+    index = out / FIGURE_INDEX
+    try:
+        return json.loads(index.read_text()) if index.is_file() else []
+    except (OSError, ValueError):
+        return []
+
+
+def plot(
+    results: Results, by: list[str], kinds: list[FigureKind], out: Path
+) -> tuple[list[dict[str, Any]], list[str]]:
+    """Draw ``kinds``; (index entries of the new figures, ``kind: why`` of those that drew
+    nothing: what they need, or the error that stopped them). The index
+    ``out/figures.json`` keeps other kinds' entries."""
+    context = Context(results, by, groups(results, by))
+    entries, skipped = [], []
+    with plt.rc_context(RC):
+        for kind in kinds:
+            try:
+                drawn = kind.draw(context)
+            except PhbenchError as error:
+                skipped.append(f"{kind.name}: {error}")
+                continue
+            if not drawn:
+                skipped.append(f"{kind.name}: needs {kind.needs}")
+            for figure in drawn:
+                width, height = figure.figure.get_size_inches()
+                png, pdf = save(figure.figure, out, figure.stem)
+                entries.append(
+                    {
+                        "kind": kind.name,
+                        "png": png.name,
+                        "pdf": pdf.name,
+                        "title": figure.title,
+                        "caption": figure.caption,
+                        "width_in": float(width),
+                        "height_in": float(height),
+                    }
+                )
+    names = {kind.name for kind in kinds}
+    kept = [entry for entry in _entries(out) if entry.get("kind") not in names]
+    order = {name: i for i, name in enumerate(KIND_NAMES)}
+    index = sorted(kept + entries, key=lambda entry: order.get(entry["kind"], len(order)))
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / FIGURE_INDEX, index)
+    return entries, skipped

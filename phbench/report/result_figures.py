@@ -1,0 +1,193 @@
+"""Figures of the compared numbers: distributions, sensitivity to a swept scalar, convergence.
+
+- ``distributions``: box plots per group of the effort int |u|^2 dt and the terminal error
+  |z_T - z*| of the test episodes that did not diverge (log axis when a panel spans more
+  than a factor ``LOG_SPAN``); whiskers at 1.5 IQR, outliers as points.
+- ``sensitivity``: for every numeric swept column but the seed, the success rate and the
+  mean effort against its value (log axis when the values span a factor ``LOG_X_SPAN``),
+  one line per group of the other grouping columns, with the 95 % bootstrap intervals of
+  ``phbench.report.tables`` as error bars.
+- ``convergence``: per group, mean over its runs at each outer iteration of co-learning:
+  the policy on the true plant (success rate, mean effort, mean terminal error, after the
+  warm-up and each phi- or joint phase; ``iterations``) and the model's mean Err on the
+  step-excited (solid) and closed-loop (dotted) record data (after the warm-up and each
+  theta- or joint phase; ``model_error``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from phbench.report.context import Context, Drawn
+from phbench.report.data import SEED, Group, groups, short_name
+from phbench.report.style import COLUMN, Look, figure, looks
+from phbench.report.tables import comparison_table
+
+LOG_SPAN = 100.0
+LOG_X_SPAN = 10.0
+POLICY_PHASES = ("warmup", "phi", "joint")
+MODEL_PHASES = ("warmup", "theta", "joint")
+
+
+def _log_if_wide(ax: Any, values: np.ndarray, axis: str = "y", span: float = LOG_SPAN) -> None:
+    """A log scale on ``axis`` when the positive values span more than a factor ``span``."""
+    finite = values[np.isfinite(values)]
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() >= span:
+        (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
+
+
+def distributions(context: Context) -> list[Drawn]:
+    episodes = context.results.table("episodes")
+    if episodes is None:
+        return []
+    kept = episodes[~episodes["diverged"].astype(bool)]
+    present = [g for g in context.groups if kept["run_id"].isin(g.run_ids).any()]
+    if not present:
+        return []
+    fig, axes = figure(COLUMN, 2.6, columns=2)
+    panels = (("effort_u2", r"effort $\int |u|^2 dt$"), ("terminal_error", r"$|z_T - z^*|$"))
+    for ax, (column, label) in zip(axes[0], panels, strict=True):
+        data = [kept.loc[kept["run_id"].isin(g.run_ids), column].to_numpy() for g in present]
+        boxes = ax.boxplot(data, patch_artist=True, widths=0.6, flierprops={"markersize": 1.5})
+        for patch, group in zip(boxes["boxes"], present, strict=True):
+            patch.set_facecolor(context.look(group).colour)
+            patch.set_alpha(0.6)
+        for median in boxes["medians"]:
+            median.set_color("black")
+        ax.set_xticks(range(1, len(present) + 1), [g.label for g in present], rotation=30)
+        ax.set_ylabel(label)
+        _log_if_wide(ax, np.concatenate(data))
+    return [
+        Drawn(
+            "distributions",
+            "Effort and terminal error per group",
+            "Test episodes on the true plant that did not diverge, all runs of each group "
+            "(boxes: quartiles, line: median, whiskers: 1.5 IQR).",
+            fig,
+        )
+    ]
+
+
+def _swept_scalars(context: Context) -> list[str]:
+    runs = context.results.runs
+    found = []
+    for column in context.results.swept:
+        if column == SEED or not pd.api.types.is_numeric_dtype(runs[column]):
+            continue
+        if pd.api.types.is_bool_dtype(runs[column]) or runs[column].nunique() < 2:
+            continue
+        found.append(column)
+    return found
+
+
+def _errorbars(
+    ax: Any, frame: pd.DataFrame, x: str, columns: tuple[str, str, str], look: Look, **extra: Any
+) -> None:
+    """``columns`` (value, low, high) of ``frame`` against ``x``, bars from low to high."""
+    scale = 100.0 if columns[0] == "success_rate" else 1.0
+    mid, low, high = (scale * frame[column].to_numpy(dtype=float) for column in columns)
+    spread = np.nan_to_num(np.stack([mid - low, high - mid]))
+    ax.errorbar(frame[x], mid, yerr=spread, capsize=2, **look.line(True), **extra)
+
+
+def sensitivity(context: Context) -> list[Drawn]:
+    results, drawn = context.results, []
+    if results.table("episodes") is None:
+        return []
+    for column in _swept_scalars(context):
+        rest = [c for c in context.by if c != column]
+        table = comparison_table(results, [*rest, column])
+        lines = groups(results, rest)
+        style = looks(lines)
+        fig, axes = figure(COLUMN, 3.2, rows=2, sharex=True)
+        for line in lines:
+            mine = table
+            for name, value in zip(rest, line.values, strict=True):
+                mine = mine[mine[name] == value]
+            mine = mine.sort_values(column)
+            look = style[line.label]
+            success = ("success_rate", "success_rate_lo", "success_rate_hi")
+            _errorbars(axes[0, 0], mine, column, success, look, label=line.label)
+            effort = ("effort_u2_mean", "effort_u2_lo", "effort_u2_hi")
+            _errorbars(axes[1, 0], mine, column, effort, look)
+        axes[0, 0].set_ylabel("success [%]")
+        axes[1, 0].set_ylabel(r"mean effort $\int |u|^2 dt$")
+        axes[1, 0].set_xlabel(short_name(column))
+        _log_if_wide(axes[1, 0], table["effort_u2_mean"].to_numpy(dtype=float))
+        _log_if_wide(axes[1, 0], table[column].to_numpy(dtype=float), "x", LOG_X_SPAN)
+        axes[0, 0].legend(frameon=False)
+        drawn.append(
+            Drawn(
+                f"sensitivity-{short_name(column)}",
+                f"Sensitivity to {short_name(column)}",
+                f"Success rate and mean effort against {column}; bars: 95 % bootstrap "
+                "intervals over runs and episodes.",
+                fig,
+            )
+        )
+    return drawn
+
+
+def _mean_by_iteration(frame: pd.DataFrame, run_ids: tuple[str, ...], column: str) -> pd.Series:
+    mine = frame[frame["run_id"].isin(run_ids)]
+    return mine.groupby("iteration")[column].mean()
+
+
+def _iterated(context: Context) -> list[Group]:
+    iterations = context.results.table("iterations")
+    if iterations is None or iterations["iteration"].max() < 1:
+        return []
+    return [g for g in context.groups if iterations["run_id"].isin(g.run_ids).any()]
+
+
+def convergence(context: Context) -> list[Drawn]:
+    present = _iterated(context)
+    if not present:
+        return []
+    iterations = context.results.table("iterations")
+    policy = iterations[iterations["phase"].isin(POLICY_PHASES)]
+    errors = context.results.table("model_error")
+    fig, axes = figure(COLUMN, 3.4, rows=2, columns=2, sharex=True)
+    panels = (
+        ("success_rate", "success [%]", 100.0),
+        ("effort_u2", r"mean effort $\int |u|^2 dt$", 1.0),
+        ("terminal_error", r"mean $|z_T - z^*|$", 1.0),
+    )
+    for ax, (column, label, scale) in zip(axes.ravel()[:3], panels, strict=True):
+        for group in present:
+            look = context.look(group)
+            series = scale * _mean_by_iteration(policy, group.run_ids, column)
+            ax.plot(series.index, series.to_numpy(), label=group.label, **look.line(True))
+        ax.set_ylabel(label)
+        _log_if_wide(ax, np.concatenate([line.get_ydata() for line in ax.lines]))
+    ax = axes[1, 1]
+    if errors is not None:
+        model = errors[errors["phase"].isin(MODEL_PHASES)]
+        for group in present:
+            look = context.look(group)
+            for distribution, linestyle in (("step", "-"), ("policy", ":")):
+                series = _mean_by_iteration(
+                    model[model["distribution"] == distribution], group.run_ids, "err_mean"
+                )
+                if len(series) and (series > 0).all():
+                    style = look.line(True, linestyle=linestyle)
+                    ax.plot(series.index, series.to_numpy(), **style)
+        if ax.lines:
+            ax.set_yscale("log")
+    ax.set_ylabel("model mean Err")
+    for ax in axes[1]:
+        ax.set_xlabel("outer iteration")
+    axes[0, 0].legend(frameon=False)
+    return [
+        Drawn(
+            "convergence",
+            "Co-learning convergence",
+            "Means over each group's runs at every outer iteration (0: the warm-up): the "
+            "policy on the true plant, and the model's mean Err(t) on step-excited (solid) "
+            "and closed-loop (dotted) record trajectories.",
+            fig,
+        )
+    ]

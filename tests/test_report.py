@@ -1,0 +1,257 @@
+"""``phbench report`` and ``phbench plot`` on small real sweeps: files, images, numbers."""
+
+from __future__ import annotations
+
+import io
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+import phbench.results as results
+from phbench.cli.main import main
+from phbench.cli.plot import KIND_HELP
+from phbench.report.bootstrap import mean_intervals
+from phbench.report.data import Results
+from phbench.report.figures import KIND_NAMES
+from phbench.report.style import COLUMN, DPI, TEXT, safe_stem
+from phbench.report.tables import comparison_table
+from phbench.sweep.config import parse_config
+from phbench.sweep.executors import InProcess
+from phbench.sweep.figure_data import parameter_table, parameter_tree
+from phbench.sweep.runner import run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+SIZES = {
+    "iters": 2,
+    "batch": 2,
+    "horizon": 0.2,
+    "test": 8,
+    "eval_horizon": 0.4,
+    "record_states": 1,
+    "record_horizon": 0.1,
+    "hidden": 8,
+    "saved_trajectories": 4,
+}
+CONTROLLER = "experiment.options.controller"
+RHO = "experiment.options.rho"
+
+
+def sweep(config: dict, folder: Path) -> Path:
+    parsed = parse_config(config, "t.yaml")
+    report = run_sweep(parsed, "t.yaml", InProcess(), folder, stream=io.StringIO())
+    assert report.counts["ok"] > 0 and report.counts["failed"] == 0
+    return report.folder
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """configs/quick.yaml (2 controllers x 2 seeds) at toy sizes, on torch, with rho swept."""
+    config = yaml.safe_load((ROOT / "configs" / "quick.yaml").read_text())
+    config["base"]["backend"] = {"name": "torch", "dtype": "float64"}
+    config["base"]["options"] |= SIZES
+    config["sweep"]["grid"]["base.options.rho"] = [0.001, 0.1]
+    return sweep(config, tmp_path_factory.mktemp("quick"))
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One co-learning run (oes, learned model, one outer iteration) at toy sizes."""
+    options = SIZES | {
+        "controller": "oes",
+        "rounds": 1,
+        "warmup_states": 2,
+        "warmup_epochs": 2,
+        "refit_epochs": 2,
+        "model_hidden": 8,
+        "model_batch": 64,
+        "policy_trajectories": 2,
+        "policy_horizon": 0.3,
+    }
+    config = {
+        "name": "learned",
+        "experiment": {"kind": "colearn"},
+        "base": {"system": {"name": "torsional"}, "task": "swingup", "options": options},
+    }
+    return sweep(config, tmp_path_factory.mktemp("learned"))
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    """(width, height) in pixels from a PNG's IHDR chunk."""
+    header = path.read_bytes()[:24]
+    assert header[:8] == b"\x89PNG\r\n\x1a\n" and header[12:16] == b"IHDR"
+    return struct.unpack(">II", header[16:24])
+
+
+def check_figures(folder: Path) -> dict[str, list[dict]]:
+    """Every indexed figure is a PNG of its recorded size and a PDF; kind -> entries."""
+    entries = json.loads((folder / "figures.json").read_text())
+    kinds: dict[str, list[dict]] = {}
+    for entry in entries:
+        png, pdf = folder / entry["png"], folder / entry["pdf"]
+        assert png.stat().st_size > 10_000, png
+        assert pdf.read_bytes()[:5] == b"%PDF-", pdf
+        width, height = png_size(png)
+        assert width in (round(COLUMN * DPI), round(TEXT * DPI))
+        assert (width, height) == (
+            round(entry["width_in"] * DPI),
+            round(entry["height_in"] * DPI),
+        )
+        kinds.setdefault(entry["kind"], []).append(entry)
+    return kinds
+
+
+def expected_table(folder: Path, by: list[str]) -> pd.DataFrame:
+    """The report's numbers by a direct pandas computation on the store."""
+    tables = results.load(folder)
+    episodes = tables["episodes"].merge(tables["runs"][["run_id", *by]], on="run_id")
+    kept = episodes[~episodes["diverged"]]
+    grouped = kept.groupby(by)
+    return pd.DataFrame(
+        {
+            "runs": tables["runs"].groupby(by).size(),
+            "episodes": episodes.groupby(by).size(),
+            "effort_u2_mean": grouped["effort_u2"].mean(),
+            "effort_u2_median": grouped["effort_u2"].median(),
+            "terminal_error_mean": grouped["terminal_error"].mean(),
+            "terminal_error_median": grouped["terminal_error"].median(),
+            "success_rate": episodes.groupby(by)["success"].mean(),
+        }
+    ).reset_index()
+
+
+@pytest.mark.parametrize("by", [None, "controller"])
+def test_report_numbers_equal_pandas_on_the_store(
+    quick: Path, tmp_path: Path, by: str | None
+) -> None:
+    out = tmp_path / "report"
+    argv = ["report", str(quick), "--out", str(out)] + (["--by", by] if by else [])
+    assert main(argv) == 0
+    for name in ("table.md", "table.tex", "table.csv", "report.md"):
+        assert (out / name).stat().st_size > 0
+    columns = [CONTROLLER] if by else [CONTROLLER, RHO]
+    table = pd.read_csv(out / "table.csv")
+    expected = expected_table(quick, columns)
+    merged = table.merge(expected, on=columns, suffixes=("", "_pandas"))
+    assert len(merged) == len(expected) == (2 if by else 4)
+    for column in expected.columns.drop(columns):
+        np.testing.assert_allclose(merged[column], merged[f"{column}_pandas"], rtol=1e-12)
+    for name in ("effort_u2", "terminal_error"):
+        assert (table[f"{name}_lo"] <= table[f"{name}_mean"]).all()
+        assert (table[f"{name}_mean"] <= table[f"{name}_hi"]).all()
+    assert (table[["failed_runs", "diverged_runs"]] == 0).all().all()
+    latex = (out / "table.tex").read_text()
+    assert r"\toprule" in latex and r"\textbf{" in latex and r"pd\_plus" in latex
+    assert "**" in (out / "table.md").read_text()
+
+
+def test_plot_draws_every_kind_that_applies_to_the_quick_sweep(quick: Path) -> None:
+    assert main(["plot", str(quick), "--by", "controller"]) == 0
+    kinds = check_figures(quick / "figures")
+    assert set(kinds) == {"phase", "potential", "damping", "distributions", "sensitivity"}
+    assert len(kinds["phase"]) == 2 and len(kinds["damping"]) == 1  # oes only
+    assert main(["report", str(quick)]) == 0
+    report = (quick / "report" / "report.md").read_text()
+    for entries in kinds.values():
+        for entry in entries:
+            assert f"](../figures/{entry['png']})" in report
+
+
+def test_plot_draws_the_learned_model_and_convergence(learned: Path, tmp_path: Path) -> None:
+    kinds = "phase,model_error,model_fit,convergence"
+    assert main(["plot", str(learned), "--kind", kinds, "--out", str(tmp_path)]) == 0
+    drawn = check_figures(tmp_path)
+    assert set(drawn) == set(kinds.split(","))
+    phase = tmp_path / drawn["phase"][0]["png"]
+    tables = results.load(learned)
+    assert set(tables["trajectories"]["model"]) == {"true", "design"}
+    assert png_size(phase)[0] == round(COLUMN * DPI)
+    assert set(tables["model_components"]["component"]) == {"mass_inv", "potential", "input_matrix"}
+
+
+def test_failed_runs_and_diverged_episodes_are_counted() -> None:
+    runs = pd.DataFrame(
+        {
+            "run_id": ["a", "b", "c", "d"],
+            CONTROLLER: ["oes", "oes", "oes", "pd_plus"],
+            "seed": [0, 1, 2, 0],
+            "status": ["ok", "diverged", "failed", "ok"],
+        }
+    )
+    episodes = pd.DataFrame(
+        {
+            "run_id": ["a"] * 3 + ["b"] * 2 + ["d"] * 2,
+            "effort_u2": [1.0, 2.0, 3.0, 1e9, 4.0, 10.0, 20.0],
+            "terminal_error": [0.1, 0.2, 0.3, np.inf, 0.4, 0.01, 0.02],
+            "success": [True, False, True, False, False, True, True],
+            "diverged": [False, False, False, True, False, False, False],
+        }
+    )
+    store = Results(Path("x"), {"runs": runs, "episodes": episodes}, [CONTROLLER])
+    table = comparison_table(store, [CONTROLLER], resamples=200).set_index(CONTROLLER)
+    oes = table.loc["oes"]
+    assert (oes["runs"], oes["failed_runs"], oes["diverged_runs"]) == (3, 1, 1)
+    assert (oes["episodes"], oes["diverged_episodes"]) == (5, 1)
+    assert oes["effort_u2_mean"] == pytest.approx(2.5)  # the diverged episode left out
+    assert oes["success_rate"] == pytest.approx(2 / 5)  # ... but counted as a failure
+    assert table.loc["pd_plus", "terminal_error_median"] == pytest.approx(0.015)
+
+
+def test_bootstrap_is_seeded_and_resamples_runs_first() -> None:
+    values = {"x": np.array([0.0, 0.0, 0.0, 10.0, 10.0, 10.0])}
+    one = mean_intervals(values, [6], resamples=300, seed=3)
+    assert one == mean_intervals(values, [6], resamples=300, seed=3)
+    # two runs of constant episodes: only resampling the runs can move the mean
+    low, high = mean_intervals(values, [3, 3], resamples=300, seed=3)["x"]
+    assert (low, high) == (0.0, 10.0)
+
+
+def test_user_errors_are_one_line(
+    quick: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    for argv in (
+        ["report", str(quick), "--by", "nonsense"],
+        ["report", str(quick), "--by", "name"],
+        ["report", str(quick), "--format", "md,pdf"],
+        ["report", str(tmp_path / "missing")],
+        ["plot", str(quick), "--kind", "phase,bogus"],
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error: "), err
+
+
+def test_file_names_stay_in_their_folder() -> None:
+    for text in ("../../etc/x", "a/b", "..", "oes, rho=0.1"):
+        stem = safe_stem(text)
+        assert "/" not in stem and not stem.startswith(".")
+    assert safe_stem("oes, rho=0.1") == "oes_rho=0.1"
+
+
+def test_parameters_round_trip() -> None:
+    tree = {"potential": [{"w": np.arange(6.0).reshape(2, 3), "b": np.ones(3)}], "raw": np.zeros(1)}
+    back = parameter_tree(parameter_table(tree))
+    np.testing.assert_array_equal(back["potential"][0]["w"], tree["potential"][0]["w"])
+    np.testing.assert_array_equal(back["raw"], tree["raw"])
+
+
+def test_plot_help_lists_every_kind() -> None:
+    assert KIND_HELP.split(", ") == list(KIND_NAMES)
+
+
+def test_make_demo_reports_and_plots_the_quick_sweep() -> None:
+    makefile = (ROOT / "Makefile").read_text()
+    demo = makefile.split("\ndemo:")[1].split("\n\n")[0]
+    commands = [line.strip() for line in demo.splitlines()[1:]]
+    order = [
+        "sweep configs/quick.yaml",
+        "summary results/quick",
+        "plot results/quick",
+        "report results/quick",
+    ]
+    positions = [next(i for i, c in enumerate(commands) if c.endswith(o)) for o in order]
+    assert positions == sorted(positions)
