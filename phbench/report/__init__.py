@@ -2,10 +2,13 @@
 
 - ``data``: the store's tables, the grouping columns (``--by``) and the groups of runs;
 - ``bootstrap``: seeded percentile confidence intervals over runs and episodes;
-- ``tables``: the comparison table and its Markdown, LaTeX and CSV forms, ``report.md``;
+- ``tables``: the comparison table and its Markdown and LaTeX forms;
+- ``document``: the files of ``phbench report`` (tables, ``report.md``);
 - ``style``: figure sizes, fonts and the fixed colour of each controller;
 - ``landscape``: controllers and plants rebuilt from a run's spec and stored parameters;
-- ``figures`` and its ``*_figures`` modules: one function per figure kind.
+- ``context``: what each figure function gets and returns;
+- ``figures``: the figure kinds of ``phbench plot`` and the driver; the functions live in
+  ``control_figures``, ``result_figures`` and ``model_figures``.
 
 See docs/reports.md.
 """

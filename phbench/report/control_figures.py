@@ -2,7 +2,8 @@
 
 - ``phase_portraits``: per group, the closed-loop (q_i, p_i) of the saved test episodes
   (``trajectories``) on the true plant and, beside it, on the design model when that is
-  not the plant; one row per joint; start points dotted, the target z* a star.
+  not the plant, on the same axes limits; one row per joint; start points dotted, the
+  target z* a star.
 - ``shaped_potentials``: 1-link plants: V(q), V*(q) and V + V* = H_d(q, 0) over the task's
   q box, every group on one plot per system; 2-link: per group, V, V* and V + V* over
   (q1, q2) as filled contours. The target q* is marked.
@@ -37,12 +38,14 @@ def phase_portraits(context: Context) -> list[Drawn]:
     results, drawn = context.results, []
     for group, run in context.representatives("trajectories"):
         rows = rows_of(results, "trajectories", run)
+        if "model" not in rows.columns:  # the simulate kind's open-loop table
+            continue
         models = [name for name in ("true", "design") if name in set(rows["model"])]
-        n = sum(column.startswith("q_") for column in rows.columns)
         plant = landscape.plant_of(results.row(run))
-        target = landscape.task_of(results.row(run), plant).target_q
+        n, target = plant.n, landscape.task_of(results.row(run), plant).target_q
         look = context.look(group)
-        fig, axes = figure(COLUMN, 0.4 + 1.9 * n, rows=n, columns=len(models))
+        shared = {"sharex": "row", "sharey": "row"}
+        fig, axes = figure(COLUMN, 0.4 + 1.9 * n, rows=n, columns=len(models), **shared)
         for j, model in enumerate(models):
             title = "true plant" if model == "true" else "design model"
             if model == "design":
@@ -50,7 +53,7 @@ def phase_portraits(context: Context) -> list[Drawn]:
             for i in range(n):
                 ax = axes[i, j]
                 for _, episode in rows[rows["model"] == model].groupby("episode"):
-                    q, p = episode[f"q_{i + 1}"], episode[f"p_{i + 1}"]
+                    q, p = episode[f"q{i + 1}"], episode[f"p{i + 1}"]
                     ax.plot(q, p, color=look.colour, linewidth=0.6, alpha=0.7)
                     ax.plot(q.iloc[:1], p.iloc[:1], "o", color=look.colour, markersize=1.5)
                 _target(ax, target[i])

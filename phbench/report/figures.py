@@ -37,7 +37,7 @@ class FigureKind:
 
 
 KINDS: tuple[FigureKind, ...] = (
-    FigureKind("phase", "saved trajectories", control_figures.phase_portraits),
+    FigureKind("phase", "saved closed-loop trajectories", control_figures.phase_portraits),
     FigureKind("potential", "a passive controller's parameters", control_figures.shaped_potentials),
     FigureKind("damping", "a learned damping K* (oes)", control_figures.damping_snapshots),
     FigureKind("distributions", "test episodes", result_figures.distributions),

@@ -71,8 +71,8 @@ def model_fit(context: Context) -> list[Drawn]:
         rows = rows_of(results, "model_components", run)
         look = context.look(group)
         for ax, (component, title) in zip(axes[0], COMPONENT_TITLES.items(), strict=True):
-            part = rows[rows["component"] == component].sort_values("q_1")
-            q = part["q_1"].to_numpy()
+            part = rows[rows["component"] == component].sort_values("q1")
+            q = part["q1"].to_numpy()
             truth.plot(ax, q, part["true"].to_numpy(), "true")
             ax.plot(q, part["model"].to_numpy(), label=group.label, **look.line())
             ax.set_title(title)

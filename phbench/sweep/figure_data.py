@@ -6,8 +6,8 @@ Four small tables per run (tidy DataFrames; the store adds ``run_id``), tens of 
   of the first rows of ``episodes``) saved every ``TRAJECTORY_DT`` s (the nearest multiple of
   the evaluation step): ``model`` (``true``: the TRUE plant under the controller computed on
   its design model, as in the evaluation; ``design``: the design model itself under the
-  same controller, only when it is not the plant), ``episode``, ``t`` (s), ``q_1..q_n``
-  (rad), ``p_1..p_n`` (kg m^2/s for rotational joints); float32 states.
+  same controller, only when it is not the plant), ``episode``, ``t`` (s), ``q1..qn``
+  (rad), ``p1..pn`` (kg m^2/s for rotational joints); float32 states.
 - ``parameters``: the final controller parameters, one row per array of the tree:
   ``component`` (``policy``), ``key`` (its path, e.g. ``potential/0/w``; ``phbench.nn``),
   ``shape`` (a JSON list) and ``values`` (the array flattened in C order, float64).
@@ -19,7 +19,7 @@ Four small tables per run (tidy DataFrames; the store adds ``run_id``), tens of 
   the rollouts) and the same for ``plain`` (||z - z_hat|| / ||z||).
 - ``model_components`` (only for a design model that is not the plant, n = m = 1): the
   design model against the truth on ``GRID_POINTS`` values of q over the task's q box:
-  ``component`` (``mass_inv``, ``potential``, ``input_matrix``), ``q_1`` (rad), ``true``
+  ``component`` (``mass_inv``, ``potential``, ``input_matrix``), ``q1`` (rad), ``true``
   and ``model`` (M^-1 in 1/(kg m^2), V in J, g dimensionless for a torque input).
 """
 
@@ -99,9 +99,9 @@ def trajectory_rows(model: str, ts: np.ndarray, states: np.ndarray) -> pd.DataFr
     }
     flat = states.transpose(1, 0, 2).reshape(count * steps, width).astype(np.float32)
     for i in range(n):
-        columns[f"q_{i + 1}"] = flat[:, i]
+        columns[f"q{i + 1}"] = flat[:, i]
     for i in range(n):
-        columns[f"p_{i + 1}"] = flat[:, n + i]
+        columns[f"p{i + 1}"] = flat[:, n + i]
     return pd.DataFrame(columns)
 
 
@@ -175,7 +175,7 @@ def component_table(plant: PortHamiltonian, design: PortHamiltonian, task: Task)
         pd.DataFrame(
             {
                 "component": name,
-                "q_1": q[:, 0],
+                "q1": q[:, 0],
                 "true": truth[name].reshape(GRID_POINTS),
                 "model": model[name].reshape(GRID_POINTS),
             }
