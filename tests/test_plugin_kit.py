@@ -175,3 +175,11 @@ def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> No
     assert tests.returncode == 0, tests.stdout[-3000:]
     summary = tests.stdout.splitlines()[-1]
     assert re.match(r"\d+ passed in ", summary) and int(summary.split()[0]) > len(CHECKS), summary
+
+
+def test_every_public_name_is_documented() -> None:
+    """The plugin API is ``phbench.__all__``, and docs/plugins.md lists every name of it."""
+    import phbench
+
+    text = (ROOT / "docs" / "plugins.md").read_text()
+    assert [name for name in phbench.__all__ if f"`{name}`" not in text] == []

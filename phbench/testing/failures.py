@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -32,8 +33,19 @@ def state(z: np.ndarray, n: int) -> str:
     return f"q = {vector(z[:n])}, p = {vector(z[n:])}"
 
 
+#: array and solver libraries: an error raised inside them is placed at its caller
+LIBRARIES = frozenset(
+    ("array_api_compat", "diffrax", "equinox", "jax", "jaxlib", "numpy", "torch", "torchdiffeq")
+)
+
+
 def raised(error: BaseException) -> str:
-    """``ValueError: message (raised at file.py:42 in potential)`` for an unexpected error."""
+    """``ValueError: message (raised at file.py:42 in potential)`` for an unexpected error,
+    at the innermost frame outside the array libraries (the plugin's or phbench's line)."""
     frames = traceback.extract_tb(error.__traceback__)
-    where = f" (raised at {frames[-1].filename}:{frames[-1].lineno} in {frames[-1].name})"
-    return f"{type(error).__name__}: {error}{where if frames else ''}"
+    if not frames:
+        return f"{type(error).__name__}: {error}"
+    ours = [frame for frame in frames if not LIBRARIES & set(Path(frame.filename).parts)]
+    frame = (ours or frames)[-1]
+    where = f"{frame.filename}:{frame.lineno} in {frame.name}"
+    return f"{type(error).__name__}: {error} (raised at {where})"

@@ -146,42 +146,40 @@ def evaluate(ph: PortHamiltonian, function: str, q: np.ndarray, shape: tuple[int
     return value
 
 
-def _symmetric(name: str, value: np.ndarray, q: np.ndarray, label: str) -> None:
+def _definite(
+    ph: PortHamiltonian, function: str, symbol: str, q: np.ndarray, label: str, strict: bool
+) -> None:
+    """``system.<function>`` (B, n, n) symmetric, with every eigenvalue > 0 (``strict``)
+    or >= -DEFINITE_TOLERANCE (1 + max |eigenvalue|), at every row of q (B, n)."""
+    value = evaluate(ph, function, q, (len(q), ph.n, ph.n))
     asymmetry = np.abs(value - np.swapaxes(value, -1, -2)).max(axis=(1, 2))
     bound = SYMMETRY_TOLERANCE * (1.0 + np.abs(value).max(axis=(1, 2)))
     if np.any(asymmetry > bound):
         worst = int(np.argmax(asymmetry - bound))
         raise ContractError(
-            f"{name} is not symmetric at q = {vector(q[worst])} ({label}): "
+            f"{symbol} is not symmetric at q = {vector(q[worst])} ({label}): "
             f"max |A - A^T| = {asymmetry[worst]:.3g}"
+        )
+    eigenvalues = np.linalg.eigvalsh(value)
+    floor = 0.0 if strict else -DEFINITE_TOLERANCE * (1.0 + np.abs(eigenvalues).max(axis=1))
+    margin = eigenvalues[:, 0] - floor
+    if np.any(margin <= 0.0 if strict else margin < 0.0):
+        worst = int(np.argmin(margin))
+        kind = "positive definite" if strict else "positive semidefinite"
+        raise ContractError(
+            f"{symbol} is not {kind} at q = {vector(q[worst])} ({label}): "
+            f"smallest eigenvalue {eigenvalues[worst, 0]:.6g}"
         )
 
 
 def check_mass_inverse(ph: PortHamiltonian, q: np.ndarray, label: str) -> None:
     """M^-1(q) = M^-1(q)^T with every eigenvalue > 0, at every row of q (K, n)."""
-    value = evaluate(ph, "mass_inv", q, (len(q), ph.n, ph.n))
-    _symmetric("M^-1(q)", value, q, label)
-    lowest = np.linalg.eigvalsh(value)[:, 0]
-    if np.any(lowest <= 0.0):
-        worst = int(np.argmin(lowest))
-        raise ContractError(
-            f"M^-1(q) is not positive definite at q = {vector(q[worst])} ({label}): "
-            f"smallest eigenvalue {lowest[worst]:.6g}"
-        )
+    _definite(ph, "mass_inv", "M^-1(q)", q, label, strict=True)
 
 
 def check_damping(ph: PortHamiltonian, q: np.ndarray, label: str) -> None:
     """D(q) = D(q)^T with every eigenvalue >= 0 (up to rounding), at every row of q."""
-    value = evaluate(ph, "damping", q, (len(q), ph.n, ph.n))
-    _symmetric("D(q)", value, q, label)
-    eigenvalues = np.linalg.eigvalsh(value)
-    bound = -DEFINITE_TOLERANCE * (1.0 + np.abs(eigenvalues).max(axis=1))
-    if np.any(eigenvalues[:, 0] < bound):
-        worst = int(np.argmin(eigenvalues[:, 0] - bound))
-        raise ContractError(
-            f"D(q) is not positive semidefinite at q = {vector(q[worst])} ({label}): "
-            f"smallest eigenvalue {eigenvalues[worst, 0]:.6g}"
-        )
+    _definite(ph, "damping", "D(q)", q, label, strict=False)
 
 
 def check_input_matrix(ph: PortHamiltonian, q: np.ndarray, label: str) -> None:
