@@ -33,7 +33,8 @@ import torch
 
 from benchmarks.common import machine_summary, markdown_table, provenance, write_markdown
 from phbench import PortHamiltonian, default_registry
-from phbench.controller import left_pseudo_inverse_apply
+from phbench.controller import left_pseudo_inverse_apply, split_constants
+from phbench.nn import tree_map
 from phbench.optim import OptimizerSettings
 from phbench.policy.costs import CostSettings
 from phbench.policy.training import PolicyObjective, PolicySettings
@@ -83,13 +84,18 @@ def time_steps(backend: str, batch: int, steps: int) -> list[dict[str, Any]]:
     runs = {}
     for label, kind in (("reference", ReferenceOES), ("current", OptimalEnergyShaping)):
         controller = kind()
-        params = controller.init_params(np.random.default_rng(0), ph, task)
+        params, constants = split_constants(
+            controller, controller.init_params(np.random.default_rng(0), ph, task)
+        )
+        fixed = tree_map(ph.backend.asarray, constants)
         objective = PolicyObjective(controller, ph, task, settings)
         traces = [0]
 
-        def loss(params: Any, z0: Any, objective: Any = objective, traces: Any = traces) -> Any:
+        def loss(
+            params: Any, z0: Any, objective: Any = objective, traces: Any = traces, fixed=fixed
+        ) -> Any:
             traces[0] += 1  # runs only while JAX traces
-            return objective.loss(params, z0)
+            return objective.loss({**params, **fixed}, z0)
 
         optimizer = ph.backend.optimizer(loss, ph.backend.parameters(params), settings.optimizer)
         start = time.perf_counter()

@@ -74,6 +74,7 @@ COLUMNS = (
 def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--backend", default="jax")
+    parser.add_argument("--dtype", default="float64", choices=["float32", "float64"])
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--horizon", type=float, default=3.0)
     parser.add_argument("--iters-net", type=int, default=60)
@@ -85,6 +86,7 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
         "--cosine", action="store_true", help="cosine-anneal the networks' lr to --final-lr"
     )
     parser.add_argument("--final-lr", type=float, default=1e-5)
+    parser.add_argument("--clip", type=float, default=100.0, help="gradient-norm clipping")
     parser.add_argument("--etas", type=float, nargs="+", default=[1e-2, 1e-3])
     parser.add_argument("--test", type=int, default=200)
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
@@ -127,6 +129,7 @@ def run_case(
                 weight_decay=1e-4,
                 steps=iters if args.cosine and not is_gain and iters > 0 else None,
                 final_lr=args.final_lr,
+                clip=args.clip,
             ),
             cost=CostSettings(eta=eta),
         )
@@ -170,7 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.set_num_threads(1)
     machine = provenance()
     registry = default_registry()
-    ph = PortHamiltonian(registry.system(SYSTEM), registry.backend(args.backend))
+    ph = PortHamiltonian(registry.system(SYSTEM), registry.backend(args.backend, dtype=args.dtype))
     start = time.perf_counter()
     rows = [run_case(args, ph, name, eta) for eta in args.etas for name in args.controllers]
     rows.append(run_case(args, ph, "pd_plus", None))
@@ -184,10 +187,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     notes = (
         f"- command: `{command}`; total wall time {total:.0f} s\n"
-        f"- {SYSTEM} {TASK} on the exact plant, backend {args.backend} (float64, CPU), "
+        f"- {SYSTEM} {TASK} on the exact plant, backend {args.backend} ({args.dtype}, CPU), "
         f"batch {args.batch}, training horizon {args.horizon:g} s, rk4 dt 0.02 s, "
         f"{args.optimizer} (networks: lr {args.lr_net:g}"
-        f"{f' cosine to {args.final_lr:g}' if args.cosine else ''}); evaluation "
+        f"{f' cosine to {args.final_lr:g}' if args.cosine else ''}, gradient norm clipped "
+        f"to {args.clip:g}); evaluation "
         f"on {args.test} test states, T_eval 5 s. The last row is pd_plus with the seed's "
         "gains (no training). Gain baselines: 4 x 3 grid, then gradient refinement."
     )

@@ -11,6 +11,12 @@ Shapes: t a scalar (s), z (B, 2n) = (q, p), u (B, m).
 Passivity-based controllers (``passive = True``) also give their desired closed-loop energy
 H_d(z) (J), used by the dissipation regularizer (paper eq. diss_regu) and by the passivity
 checks (Lemma 1, eq. Hd-dot-lemma).
+
+Network controllers carry fixed normalisation constants in their parameter tree under the
+keys listed in ``Controller.constants`` (``input_scales``): inputs in units of the spread of
+the task's initial states, outputs in units of the plant's energy or torque. They are set
+once by ``init_params`` from the model and are never optimized (``split_constants``), so a
+stored parameter tree reproduces the controller exactly.
 """
 
 from __future__ import annotations
@@ -41,6 +47,8 @@ class ControllerSettings:
         damping: the damping-injection variant of ``oes``: ``tz`` for K*(t, z), ``z`` for
             K*(z), ``constant`` for a constant diagonal K (the paper's damping ablation).
         kp, kd: initial per-joint gains of the gain controllers (``pd_plus``, ``eb_pbc``).
+        energy_scale: the energy unit of the added potential of ``oes``, in units of the
+            spread of H over the task's initial states (``input_scales``).
     """
 
     hidden: int = 64
@@ -48,6 +56,7 @@ class ControllerSettings:
     damping: Damping = "tz"
     kp: float = 1.0
     kd: float = 1.0
+    energy_scale: float = 2.0
 
     def __post_init__(self) -> None:
         if self.hidden < 1:
@@ -58,6 +67,8 @@ class ControllerSettings:
             raise PhbenchError(
                 f"damping must be one of {', '.join(DAMPINGS)}, got {self.damping!r}"
             )
+        if not self.energy_scale > 0:
+            raise PhbenchError(f"energy scale must be positive, got {self.energy_scale!r}")
         if not (self.kp > 0 and self.kd > 0):
             raise PhbenchError(f"initial gains must be positive, got kp={self.kp}, kd={self.kd}")
 
@@ -75,10 +86,13 @@ class Controller(ABC):
         name: the plugin name.
         passive: whether the closed loop is passive by construction with respect to
             ``desired_energy`` (on a fully actuated model).
+        constants: top-level keys of the parameter tree that hold fixed constants (set by
+            ``init_params``, never trained).
     """
 
     name: ClassVar[str]
     passive: ClassVar[bool]
+    constants: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, settings: ControllerSettings | None = None) -> None:
         self.settings = settings if settings is not None else ControllerSettings()
@@ -107,7 +121,49 @@ class Controller(ABC):
         return ph.xp.sum(grad_hd * field, axis=-1)
 
 
+def split_constants(controller: Controller, params: Any) -> tuple[Any, Any]:
+    """(trainable, constants): the parameter tree without and with only ``constants`` keys."""
+    keys = controller.constants
+    trainable = {key: value for key, value in params.items() if key not in keys}
+    return trainable, {key: value for key, value in params.items() if key in keys}
+
+
 # -- helpers shared by the plugins ------------------------------------------------------
+SCALE_SAMPLES = 1024
+SCALE_SEED = 0
+
+
+def input_scales(ph: PortHamiltonian, task: Task) -> dict[str, np.ndarray]:
+    """Normalisation constants of the controller networks, from ``SCALE_SAMPLES`` initial
+    states z0 of the task drawn on the model ``ph`` (seed ``SCALE_SEED``):
+
+    - ``q`` (n,): standard deviation of q_i (rad); a non-periodic q_i enters a network as
+      q_i / s_q,i (periodic ones as cos q_i, sin q_i);
+    - ``p`` (n,): standard deviation of p_i; p enters as p / s_p;
+    - ``energy`` (): max H - min H over the samples (J), the unit of an added potential;
+    - ``torque`` (m,): standard deviation of (g^+ dH/dq)_i (the model's input units, N m
+      for torques), the unit of a policy network's output.
+
+    Zero spreads (a coordinate that the task never varies) are replaced by 1.
+    """
+    from phbench.simulate import sample_initial_states
+
+    backend = ph.backend
+    z0 = sample_initial_states(ph, task, SCALE_SAMPLES, SCALE_SEED)
+    q, p = (backend.to_numpy(part) for part in ph.split(z0))
+    energy = backend.to_numpy(ph.hamiltonian(z0))
+    dh_dq = ph.split(ph.grad_hamiltonian(z0))[0]
+    g = ph.system.input_matrix(ph.xp, ph.split(z0)[0])
+    torque = backend.to_numpy(left_pseudo_inverse_apply(ph.xp, g, dh_dq))
+    scales = {
+        "q": q.std(axis=0),
+        "p": p.std(axis=0),
+        "energy": np.asarray(energy.max() - energy.min()),
+        "torque": torque.std(axis=0),
+    }
+    return {key: np.where(value > 0, value, 1.0) for key, value in scales.items()}
+
+
 def periodic_flags(ph: PortHamiltonian) -> tuple[bool, ...]:
     """Per coordinate, whether the model is 2 pi-periodic in q_i (``system.periodic``;
     a model that does not declare it is treated as non-periodic)."""
@@ -129,11 +185,12 @@ def wrap_error(xp: Any, error: Array, periodic: tuple[bool, ...]) -> Array:
     return xp.stack(columns, axis=-1)
 
 
-def configuration_features(xp: Any, q: Array, periodic: tuple[bool, ...]) -> Array:
-    """Network inputs from q (B, n): (cos q_i, sin q_i) for periodic q_i, else q_i."""
+def configuration_features(xp: Any, q: Array, periodic: tuple[bool, ...], q_scale: Array) -> Array:
+    """Network inputs from q (B, n): (cos q_i, sin q_i) for periodic q_i, else q_i / s_q,i
+    (``q_scale`` (n,), from ``input_scales``)."""
     columns = []
     for i, flag in enumerate(periodic):
-        columns += [xp.cos(q[:, i]), xp.sin(q[:, i])] if flag else [q[:, i]]
+        columns += [xp.cos(q[:, i]), xp.sin(q[:, i])] if flag else [q[:, i] / q_scale[i]]
     return xp.stack(columns, axis=-1)
 
 
@@ -142,13 +199,16 @@ def configuration_width(periodic: tuple[bool, ...]) -> int:
     return len(periodic) + sum(periodic)
 
 
-def state_features(xp: Any, t: Array | None, z: Array, periodic: tuple[bool, ...]) -> Array:
-    """Network inputs from (t, z): configuration features of q, then p, then t if given.
+def state_features(
+    xp: Any, t: Array | None, z: Array, periodic: tuple[bool, ...], scales: Any
+) -> Array:
+    """Network inputs from (t, z): configuration features of q, then p / s_p, then t (s)
+    if given (``scales`` from ``input_scales``).
 
     With no periodic coordinate this is the paper's (2n + 1)-dimensional (q, p, t).
     """
     n = len(periodic)
-    parts = [configuration_features(xp, z[:, :n], periodic), z[:, n:]]
+    parts = [configuration_features(xp, z[:, :n], periodic, scales["q"]), z[:, n:] / scales["p"]]
     if t is not None:
         parts.append(t * xp.ones_like(z[:, :1]))
     return xp.concat(parts, axis=-1)

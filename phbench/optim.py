@@ -5,7 +5,10 @@ theta`` added before the moment estimates: ``torch.optim.Adam(weight_decay=...)`
 ``add_decayed_weights`` before ``scale_by_adam``), optionally with cosine annealing of the
 learning rate from ``lr`` to ``final_lr`` over ``steps`` steps:
 
-    lr_k = final_lr + (lr - final_lr) (1 + cos(pi k / steps)) / 2.
+    lr_k = final_lr + (lr - final_lr) (1 + cos(pi k / steps)) / 2,
+
+and optionally with the loss gradient g clipped to a global norm ``clip`` first,
+g <- g min(1, clip / |g|) (|g| over every parameter; before the weight decay is added).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ class OptimizerSettings:
     weight_decay: coefficient of the coupled L2 penalty.
     steps: number of steps of the cosine schedule (None: constant learning rate).
     final_lr: learning rate reached after ``steps`` steps of cosine annealing.
+    clip: global-norm clipping threshold of the loss gradient (None: no clipping).
     """
 
     name: str = "adam"
@@ -34,6 +38,7 @@ class OptimizerSettings:
     weight_decay: float = 1e-4
     steps: int | None = None
     final_lr: float = 1e-6
+    clip: float | None = None
 
     def __post_init__(self) -> None:
         if self.name not in OPTIMIZERS:
@@ -46,6 +51,8 @@ class OptimizerSettings:
             raise PhbenchError(f"weight decay must be >= 0, got {self.weight_decay!r}")
         if self.steps is not None and self.steps < 1:
             raise PhbenchError(f"schedule steps must be >= 1, got {self.steps!r}")
+        if self.clip is not None and not self.clip > 0:
+            raise PhbenchError(f"gradient clipping norm must be positive, got {self.clip!r}")
 
 
 class Optimizer(ABC):

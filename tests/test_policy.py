@@ -12,7 +12,7 @@ import pytest
 
 from phbench import PortHamiltonian, default_registry
 from phbench.cli import train_policy as cli
-from phbench.controller import ControllerSettings
+from phbench.controller import ControllerSettings, input_scales
 from phbench.errors import PhbenchError
 from phbench.optim import OptimizerSettings
 from phbench.policy.baselines import grid_search
@@ -68,6 +68,32 @@ def test_a_short_training_run_lowers_the_cost() -> None:
     assert len(result.losses) == 8
 
 
+@pytest.mark.parametrize("name", ["oes", "neural"])
+def test_training_holds_the_normalisation_constants_fixed(name: str) -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = default_registry().info("controller", name).factory(ControllerSettings())
+    settings = PolicySettings(horizon=0.2, batch=4, iters=2, optimizer=OptimizerSettings(lr=0.1))
+    params = controller.init_params(np.random.default_rng(0), ph, task)
+    result = train_policy(PolicyObjective(controller, ph, task, settings), params)
+    assert controller.constants == ("scales",)
+    for key, value in params["scales"].items():
+        np.testing.assert_array_equal(result.params["scales"][key], value)
+    trained = result.params["policy" if name == "neural" else "potential"][-1]["w"]
+    assert np.abs(trained).max() > 0  # the zero-initialised last layer did move
+
+
+def test_input_scales_are_the_spread_of_the_task_initial_states() -> None:
+    ph = bound("torsional")
+    scales = input_scales(ph, ph.system.task("swingup"))
+    # q0 ~ U(-2 pi, 2 pi), qdot0 ~ U(-pi, pi), J = 1: std 4 pi / sqrt 12 and 2 pi / sqrt 12
+    np.testing.assert_allclose(scales["q"], [4 * math.pi / math.sqrt(12)], rtol=0.05)
+    np.testing.assert_allclose(scales["p"], [2 * math.pi / math.sqrt(12)], rtol=0.05)
+    # H ranges from ~0 (hanging, at rest) to ~ the top of V plus the largest kinetic energy
+    assert 20.0 < float(scales["energy"]) < 30.0
+    assert scales["torque"].shape == (1,)
+
+
 def test_gain_grid_search_returns_the_best_grid_point() -> None:
     ph = bound("torsional")
     task = ph.system.task("swingup")
@@ -120,7 +146,8 @@ def test_train_policy_cli_writes_params_and_episodes(tmp_path) -> None:  # type:
     )
     assert args.run(args) == 0
     with np.load(out / "params.npz", allow_pickle=False) as saved:
-        assert sorted(saved.files) == [f"policy/{k}/{a}" for k in range(3) for a in "bw"]
+        scales = [f"scales/{key}" for key in ("energy", "p", "q", "torque")]
+        assert sorted(saved.files) == [f"policy/{k}/{a}" for k in range(3) for a in "bw"] + scales
     assert len(pd.read_parquet(out / "episodes.parquet")) == 5
 
 

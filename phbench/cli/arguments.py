@@ -4,8 +4,12 @@ train-policy, colearn): the system, optionally the controller, and the backend."
 from __future__ import annotations
 
 import argparse
+from typing import Any
+
+from pydantic import BaseModel
 
 from phbench.backend import DTYPES
+from phbench.errors import PhbenchError
 
 
 def add_run_arguments(
@@ -26,3 +30,17 @@ def add_run_arguments(
     parser.add_argument("--dtype", default=dtype, choices=DTYPES, help=f"default {dtype}")
     parser.add_argument("--device", default="cpu", help="cpu (default), cuda or gpu")
     parser.add_argument("--seed", type=int, default=0)
+
+
+def checked_options(model: type[BaseModel], **values: Any) -> Any:
+    """``model`` validated from command-line values; a bad value is a one-line error
+    naming its option (``--energy-scale: ...``)."""
+    from pydantic import ValidationError
+
+    from phbench.sweep.config import describe
+
+    try:
+        return model.model_validate(values)
+    except ValidationError as error:
+        key, text = describe(error, model)
+        raise PhbenchError(f"--{key.replace('_', '-')}: {text}") from None

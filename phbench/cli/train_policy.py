@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from phbench.cli.arguments import add_run_arguments
+from phbench.cli.arguments import add_run_arguments, checked_options
 from phbench.controller import DAMPINGS
 from phbench.errors import PhbenchError
 from phbench.nn import flatten_tree
@@ -33,7 +33,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--iters", type=int, default=200, help="optimizer steps")
     parser.add_argument("--batch", type=int, default=64, help="initial states per step")
     parser.add_argument("--horizon", type=float, default=3.0, help="training horizon T (s)")
-    parser.add_argument("--lr", type=float, help="learning rate (default 1e-3 nets, 0.1 gains)")
+    parser.add_argument("--lr", type=float, help="learning rate (default 3e-3 nets, 0.1 gains)")
+    parser.add_argument("--no-cosine", action="store_true", help="constant learning rate")
+    parser.add_argument("--clip", type=float, default=100.0, help="gradient-norm clipping")
+    parser.add_argument("--energy-scale", type=float, default=2.0, help="oes: V* unit")
     parser.add_argument("--eta", type=float, default=1e-3, help="effort weight")
     parser.add_argument("--no-dissipation", action="store_true", help="drop L_diss")
     parser.add_argument("--adjoint", action="store_true", help="gradients by the adjoint")
@@ -45,34 +48,41 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from phbench.controller import ControllerSettings
+    from dataclasses import replace
+
     from phbench.core import PortHamiltonian
-    from phbench.optim import OptimizerSettings
     from phbench.policy.baselines import grid_search
-    from phbench.policy.costs import CostSettings
     from phbench.policy.evaluation import evaluate_controller, summarize
-    from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
+    from phbench.policy.training import PolicyObjective, train_policy
+    from phbench.sweep.policy_kind import PolicyOptions
 
     if args.test < 1:
         raise PhbenchError(f"--test must be at least 1, got {args.test}")
     registry = default_registry()
     system = registry.system(args.system)
     task = system.task(args.task)
-    factory = registry.info("controller", args.controller).factory
     backend = registry.backend(args.backend, dtype=args.dtype, device=args.device)
     ph = PortHamiltonian(system, backend)
-    is_gain = args.controller in GAIN_CONTROLLERS
-    lr = args.lr if args.lr is not None else (0.1 if is_gain else 1e-3)
-    controller = factory(ControllerSettings(damping=args.damping))
-    settings = PolicySettings(
-        horizon=args.horizon,
-        batch=args.batch,
+    options = checked_options(
+        PolicyOptions,
+        controller=args.controller,
+        damping=args.damping,
+        energy_scale=args.energy_scale,
         iters=args.iters,
-        adjoint=args.adjoint,
-        seed=args.seed,
-        optimizer=OptimizerSettings(name="adam", lr=lr, weight_decay=1e-4),
-        cost=CostSettings(eta=args.eta, dissipation=not args.no_dissipation),
+        batch=args.batch,
+        horizon=args.horizon,
+        lr=args.lr,
+        cosine=not args.no_cosine,
+        clip=args.clip,
+        eta=args.eta,
+        dissipation=not args.no_dissipation,
+        test=args.test,
+        eval_horizon=args.eval_T,
     )
+    is_gain = args.controller in GAIN_CONTROLLERS
+    controller = options.make_controller()
+    settings = replace(options.policy_settings(args.seed), adjoint=args.adjoint)
+    lr = settings.optimizer.lr
     objective = PolicyObjective(controller, ph, task, settings)
     params = controller.init_params(np.random.default_rng(args.seed), ph, task)
     if is_gain:

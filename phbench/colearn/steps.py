@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 from phbench.backend import Backend
-from phbench.controller import Controller
+from phbench.controller import Controller, split_constants
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.models.data import Dataset
@@ -138,13 +138,17 @@ def joint_step(
     z, zdot, u = examples(data, TrainSettings(loss="derivative"))
     shifted = replace(settings, seed=settings.seed + iteration * settings.iters)
     states = PolicyObjective(controller, bind(model, params["model"], backend), task, shifted)
+    policy, constants = split_constants(controller, params["policy"])
+    fixed = tree_map(backend.asarray, constants)
 
     def loss(tree: dict[str, Any], z: Any, zdot: Any, u: Any, z0: Any) -> Any:
         ph = PortHamiltonian(model.with_params(tree["model"]), backend)
         fidelity = backend.xp.mean(derivative_loss(ph, z, zdot, u, data.observation))
-        return fidelity + PolicyObjective(controller, ph, task, shifted).loss(tree["policy"], z0)
+        objective = PolicyObjective(controller, ph, task, shifted)
+        return fidelity + objective.loss({**tree["policy"], **fixed}, z0)
 
-    optimizer = backend.optimizer(loss, backend.parameters(params), settings.optimizer)
+    trainable = {"model": params["model"], "policy": policy}
+    optimizer = backend.optimizer(loss, backend.parameters(trainable), settings.optimizer)
     batch = min(model_batch, z.shape[0])
     rng = np.random.default_rng(shifted.seed)
     losses: list[float] = []
@@ -157,7 +161,8 @@ def joint_step(
             if not np.isfinite(value):
                 raise PhbenchError(f"joint loss became {value} at step {len(losses)}")
             losses.append(value)
-    return backend.parameters_to_numpy(optimizer.params), losses
+    trained = backend.parameters_to_numpy(optimizer.params)
+    return {"model": trained["model"], "policy": {**trained["policy"], **constants}}, losses
 
 
 def curve_rows(iteration: int, phase: str, history: pd.DataFrame | list[float]) -> pd.DataFrame:

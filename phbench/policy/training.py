@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from phbench.backend import Method, time_grid
-from phbench.controller import Controller
+from phbench.controller import Controller, split_constants
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.nn import tree_map
@@ -168,10 +168,18 @@ class TrainingResult:
 
 
 def train_policy(objective: PolicyObjective, params: Any) -> TrainingResult:
-    """Minimize the objective from the numpy parameters ``params``; returns numpy params."""
+    """Minimize the objective from the numpy parameters ``params``; returns numpy params.
+
+    The controller's constant keys (``Controller.constants``) are held fixed."""
     backend = objective.ph.backend
     settings = objective.settings
-    optimizer = backend.optimizer(objective.loss, backend.parameters(params), settings.optimizer)
+    trainable, constants = split_constants(objective.controller, params)
+    fixed = tree_map(backend.asarray, constants)
+
+    def loss(tree: Any, z0: Array) -> Array:
+        return objective.loss({**tree, **fixed}, z0)
+
+    optimizer = backend.optimizer(loss, backend.parameters(trainable), settings.optimizer)
     losses: list[float] = []
     start = time.perf_counter()
     for iteration in range(settings.iters):
@@ -180,4 +188,5 @@ def train_policy(objective: PolicyObjective, params: Any) -> TrainingResult:
             raise PhbenchError(f"policy loss became {loss} at iteration {iteration}")
         losses.append(loss)
     wall_s = time.perf_counter() - start
-    return TrainingResult(backend.parameters_to_numpy(optimizer.params), losses, wall_s)
+    trained = backend.parameters_to_numpy(optimizer.params)
+    return TrainingResult({**trained, **constants}, losses, wall_s)

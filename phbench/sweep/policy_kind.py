@@ -25,6 +25,8 @@ from phbench.backend import time_grid
 from phbench.errors import PhbenchError
 from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
 
+NETWORK_LR = 3e-3  # default learning rate of network controllers (docs/controllers.md)
+
 
 class PolicyOptions(ExperimentOptions):
     """Options of ``policy`` (``base.options`` of a sweep config); times in s."""
@@ -41,7 +43,10 @@ class PolicyOptions(ExperimentOptions):
     batch: int = Field(64, ge=1, description="initial states per step")
     horizon: float = Field(3.0, gt=0, description="training horizon T")
     dt: float = Field(0.02, gt=0, description="rk4 step of policy training")
-    lr: float | None = Field(None, gt=0, description="default 1e-3 networks, 0.1 gains")
+    lr: float | None = Field(None, gt=0, description="default 3e-3 networks, 0.1 gains")
+    cosine: bool = Field(True, description="cosine-anneal the learning rate to lr / 100")
+    clip: float | None = Field(100.0, gt=0, description="global gradient-norm clipping")
+    energy_scale: float = Field(2.0, gt=0, description="oes: V* unit / spread of H")
     eta: float = Field(1e-3, ge=0, description="effort weight")
     dissipation: bool = True
     lambda_diss: float = Field(1.0, ge=0)
@@ -75,14 +80,21 @@ class PolicyOptions(ExperimentOptions):
         from phbench.policy.training import PolicySettings
 
         gains = self.controller in ("pd_plus", "eb_pbc")
-        lr = self.lr if self.lr is not None else (0.1 if gains else 1e-3)
+        lr = self.lr if self.lr is not None else (0.1 if gains else NETWORK_LR)
         return PolicySettings(
             horizon=self.horizon,
             dt=self.dt,
             batch=self.batch,
             iters=self.iters,
             seed=seed,
-            optimizer=OptimizerSettings(name="adam", lr=lr, weight_decay=1e-4),
+            optimizer=OptimizerSettings(
+                name="adam",
+                lr=lr,
+                weight_decay=1e-4,
+                steps=self.iters if self.cosine and self.iters > 0 else None,
+                final_lr=lr / 100,
+                clip=self.clip,
+            ),
             cost=CostSettings(
                 eta=self.eta,
                 dissipation=self.dissipation,
@@ -108,7 +120,12 @@ class PolicyOptions(ExperimentOptions):
 
         factory = default_registry().info("controller", self.controller).factory
         return factory(
-            ControllerSettings(hidden=self.hidden, kappa=self.kappa, damping=self.damping)
+            ControllerSettings(
+                hidden=self.hidden,
+                kappa=self.kappa,
+                damping=self.damping,
+                energy_scale=self.energy_scale,
+            )
         )
 
     def design_system(self, system: Any) -> Any:

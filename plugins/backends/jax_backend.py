@@ -103,7 +103,8 @@ class JaxBackend(Backend):
 
         check_method(method)
         t = self.asarray(np.asarray(ts, dtype=float))
-        if method == "rk4":
+        fixed = method == "rk4"
+        if fixed:
             solver = _rk4_solver_class()()
             controller = diffrax.StepTo(ts=t)
             max_steps = len(t)
@@ -130,7 +131,9 @@ class JaxBackend(Backend):
             adjoint=(
                 diffrax.BacksolveAdjoint(**backward)
                 if adjoint
-                else diffrax.RecursiveCheckpointAdjoint()
+                # rk4 keeps every step for the backward pass (no recomputation: its step count
+                # is known); dopri5 lets diffrax choose its checkpoints
+                else diffrax.RecursiveCheckpointAdjoint(checkpoints=max_steps if fixed else None)
             ),
             max_steps=max_steps,
         )
@@ -155,8 +158,9 @@ class JaxBackend(Backend):
 
 
 class JaxOptimizer(Optimizer):
-    """optax: add_decayed_weights (coupled L2) -> scale_by_adam / scale_by_radam -> learning
-    rate (constant or cosine_decay_schedule); the whole step is one jax.jit."""
+    """optax: clip_by_global_norm (optional) -> add_decayed_weights (coupled L2) ->
+    scale_by_adam / scale_by_radam -> learning rate (constant or cosine_decay_schedule); the
+    whole step is one jax.jit."""
 
     def __init__(
         self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
@@ -171,7 +175,9 @@ class JaxOptimizer(Optimizer):
                 settings.lr, settings.steps, alpha=settings.final_lr / settings.lr
             )
         moments = optax.scale_by_adam() if settings.name == "adam" else optax.scale_by_radam()
+        clipping = [] if settings.clip is None else [optax.clip_by_global_norm(settings.clip)]
         transform = optax.chain(
+            *clipping,
             optax.add_decayed_weights(settings.weight_decay),
             moments,
             optax.scale_by_learning_rate(learning_rate),

@@ -123,7 +123,8 @@ class TorchBackend(Backend):
 
 
 class TorchOptimizer(Optimizer):
-    """torch.optim.Adam / RAdam (coupled weight decay) with optional CosineAnnealingLR."""
+    """torch.optim.Adam / RAdam (coupled weight decay) with optional CosineAnnealingLR and
+    ``clip_grad_norm_`` of the loss gradient."""
 
     def __init__(
         self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
@@ -132,7 +133,9 @@ class TorchOptimizer(Optimizer):
 
         self.params = params
         self._loss_fn = loss_fn
+        self._clip = settings.clip
         leaves = tree_leaves(params)
+        self._leaves = leaves
         kind = torch.optim.Adam if settings.name == "adam" else torch.optim.RAdam
         self._optimizer = kind(leaves, lr=settings.lr, weight_decay=settings.weight_decay)
         self._schedule = (
@@ -144,9 +147,13 @@ class TorchOptimizer(Optimizer):
         )
 
     def step(self, *batch: Any) -> float:
+        import torch
+
         self._optimizer.zero_grad(set_to_none=True)
         loss = self._loss_fn(self.params, *batch)
         loss.backward()
+        if self._clip is not None:
+            torch.nn.utils.clip_grad_norm_(self._leaves, self._clip)
         self._optimizer.step()
         if self._schedule is not None:
             self._schedule.step()

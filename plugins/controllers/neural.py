@@ -1,8 +1,10 @@
 """``neural``: an unstructured neural policy u = pi(t, z), no passivity by construction.
 
 pi: (2n + 1) -> 64 softplus -> 64 softplus -> m (linear output), input (q, p, t) with
-periodic q_i as (cos q_i, sin q_i), the same features as the injected damping K*(t, z) of
-``oes``. The last layer starts at zero, so training starts from the natural dynamics
+periodic q_i as (cos q_i, sin q_i), the same normalised features as the injected damping
+K*(t, z) of ``oes``, and u = s_u * pi with s_u the torque unit of
+``phbench.controller.input_scales`` (the same treatment as the added potential of
+``oes``). The last layer starts at zero, so training starts from the natural dynamics
 (u = 0). u in the model's input units (N m for torques).
 """
 
@@ -13,7 +15,13 @@ from typing import Any
 import numpy as np
 
 from phbench import hookimpl
-from phbench.controller import Controller, periodic_flags, state_features, state_width
+from phbench.controller import (
+    Controller,
+    input_scales,
+    periodic_flags,
+    state_features,
+    state_width,
+)
 from phbench.core import PortHamiltonian
 from phbench.nn import mlp_apply, mlp_init
 from phbench.system import Task
@@ -25,15 +33,18 @@ ACTIVATIONS = ("softplus", "softplus", "linear")
 class NeuralPolicy(Controller):
     name = "neural"
     passive = False
+    constants = ("scales",)
 
     def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
         width = self.settings.hidden
         inputs = state_width(periodic_flags(ph), with_time=True)
-        return {"policy": mlp_init(rng, [inputs, width, width, ph.m], zero_last=True)}
+        policy = mlp_init(rng, [inputs, width, width, ph.m], zero_last=True)
+        return {"policy": policy, "scales": input_scales(ph, task)}
 
     def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
-        features = state_features(ph.xp, t, z, periodic_flags(ph))
-        return mlp_apply(ph.xp, params["policy"], features, ACTIVATIONS)
+        scales = params["scales"]
+        features = state_features(ph.xp, t, z, periodic_flags(ph), scales)
+        return scales["torque"] * mlp_apply(ph.xp, params["policy"], features, ACTIVATIONS)
 
 
 @hookimpl

@@ -14,11 +14,19 @@ z' = F_d grad H_d with F_d = F - G K* G^T (eq. closed-loop-Fd), hence (Lemma 1)
 
 Networks (units: V* in J, K* in N m s/rad for torque inputs):
 
-- V*: n -> 64 softplus -> 64 softplus -> 64 tanh -> 1 (linear output); periodic q_i enter
-  as (cos q_i, sin q_i);
+- V* = E * phi(q): phi an n -> 64 softplus -> 64 softplus -> 64 tanh -> 1 network (linear
+  output), E = ``energy_scale`` (default 2) times the spread of H over the task's initial
+  states (J); periodic q_i enter as
+  (cos q_i, sin q_i), the others as q_i / s_q,i (``phbench.controller.input_scales``);
 - K*, diagonal (m x m, m = n for the built-in systems): ``tz`` (2n + 1) -> 64 softplus ->
-  64 softplus -> m softplus, input (q, p, t); ``z`` the same without t; ``constant`` one
-  softplus per input channel; K* = kappa I + diag(softplus(.)).
+  64 softplus -> m softplus, input (q / s_q, p / s_p, t); ``z`` the same without t;
+  ``constant`` one softplus per input channel; K* = kappa I + diag(softplus(.)).
+
+The energy unit E matters for training: a swing-up needs an added potential of tens to
+hundreds of J (the natural one cancelled where it opposes the target, a new well built),
+and the last layer, starting at zero, grows by about the learning rate per step (torsional
+swing-up, 300 steps: 0-5 % success without E, 20 % with 1x the spread, 100 % with 2x after
+150 steps; docs/controllers.md).
 
 Both last layers start at zero: V* = 0 and K* = (kappa + log 2) I, i.e. training starts from
 the natural dynamics with damping injection only.
@@ -43,6 +51,7 @@ from phbench.controller import (
     Controller,
     configuration_features,
     configuration_width,
+    input_scales,
     left_pseudo_inverse_apply,
     periodic_flags,
     state_features,
@@ -60,6 +69,7 @@ DAMPING_ACTIVATIONS = ("softplus", "softplus", "softplus")
 class OptimalEnergyShaping(Controller):
     name = "oes"
     passive = True
+    constants = ("scales",)
 
     def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
         periodic = periodic_flags(ph)
@@ -72,12 +82,16 @@ class OptimalEnergyShaping(Controller):
         else:
             inputs = state_width(periodic, with_time=self.settings.damping == "tz")
             damping = mlp_init(rng, [inputs, width, width, ph.m], zero_last=True)
-        return {"potential": potential, "damping": damping}
+        scales = input_scales(ph, task)
+        scales["energy"] = self.settings.energy_scale * scales["energy"]
+        return {"potential": potential, "damping": damping, "scales": scales}
 
     def added_potential(self, q: Array, params: Any, ph: PortHamiltonian) -> Array:
         """V*(q), shape (B,), in J."""
-        features = configuration_features(ph.xp, q, periodic_flags(ph))
-        return mlp_apply(ph.xp, params["potential"], features, POTENTIAL_ACTIVATIONS)[:, 0]
+        scales = params["scales"]
+        features = configuration_features(ph.xp, q, periodic_flags(ph), scales["q"])
+        phi = mlp_apply(ph.xp, params["potential"], features, POTENTIAL_ACTIVATIONS)[:, 0]
+        return scales["energy"] * phi
 
     def potential_and_gradient(
         self, q: Array, params: Any, ph: PortHamiltonian
@@ -86,14 +100,18 @@ class OptimalEnergyShaping(Controller):
         xp = ph.xp
         periodic = periodic_flags(ph)
         n = len(periodic)
-        features = configuration_features(xp, q, periodic)
+        scales = params["scales"]
+        features = configuration_features(xp, q, periodic, scales["q"])
         # d features / d q_i, one (B, d) array per coordinate i (2-D matmuls only)
         tangents = []
         for i in range(n):
             columns = []
             for j, flag in enumerate(periodic):
                 one = xp.ones_like(q[:, j]) if j == i else xp.zeros_like(q[:, j])
-                columns += [-xp.sin(q[:, j]) * one, xp.cos(q[:, j]) * one] if flag else [one]
+                if flag:
+                    columns += [-xp.sin(q[:, j]) * one, xp.cos(q[:, j]) * one]
+                else:
+                    columns.append(one / scales["q"][j])
             tangents.append(xp.stack(columns, axis=-1))
         h = features
         for layer, name in zip(params["potential"], POTENTIAL_ACTIVATIONS, strict=True):
@@ -111,7 +129,8 @@ class OptimalEnergyShaping(Controller):
                 tangent @ layer["w"] if slope is None else slope * (tangent @ layer["w"])
                 for tangent in tangents
             ]
-        return h[:, 0], xp.stack([tangent[:, 0] for tangent in tangents], axis=-1)
+        gradient = xp.stack([tangent[:, 0] for tangent in tangents], axis=-1)
+        return scales["energy"] * h[:, 0], scales["energy"] * gradient
 
     def damping_gains(self, t: Array, z: Array, params: Any, ph: PortHamiltonian) -> Array:
         """The diagonal of K*(t, z) >= kappa, shape (B, m)."""
@@ -120,7 +139,7 @@ class OptimalEnergyShaping(Controller):
             raw = params["damping"]["raw"] * xp.ones_like(z[:, :1])
             return self.settings.kappa + activation(xp, "softplus", raw)
         time = t if self.settings.damping == "tz" else None
-        features = state_features(xp, time, z, periodic_flags(ph))
+        features = state_features(xp, time, z, periodic_flags(ph), params["scales"])
         return self.settings.kappa + mlp_apply(xp, params["damping"], features, DAMPING_ACTIVATIONS)
 
     def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
