@@ -24,7 +24,6 @@ from phbench.report.context import Context, Drawn
 from phbench.report.data import Results, groups
 from phbench.report.document import FIGURE_INDEX
 from phbench.report.style import RC, save
-from phbench.sweep.store import write_json
 
 
 @dataclass(frozen=True)
@@ -105,5 +104,5 @@ def plot(
     order = {name: i for i, name in enumerate(KIND_NAMES)}
     index = sorted(kept + entries, key=lambda entry: order.get(entry["kind"], len(order)))
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / FIGURE_INDEX, index)
+    (out / FIGURE_INDEX).write_text(json.dumps(index, indent=1))
     return entries, skipped
