@@ -1,4 +1,4 @@
-"""Policy training benchmark: torsional swing-up on the exact plant, every controller.
+"""Policy training benchmark: a task trained on the exact plant, every controller.
 
 For each controller (``oes``, ``pd_plus``, ``eb_pbc``, ``neural``) and each effort weight
 eta, the policy is trained on the exact plant (``phbench.policy.training``: rk4, dt 0.02 s,
@@ -7,7 +7,8 @@ dissipation regularizer on for the passive controllers) and evaluated on the tru
 ``--test`` seeded test initial states over T_eval = 5 s (``phbench.policy.evaluation``).
 The gain baselines first search a coarse (kp, kd) grid (``phbench.policy.baselines``) and
 are then refined by gradient steps. A reference row evaluates ``pd_plus`` with the seed's
-gains kp = 12.29, kd = 6.30 (no training).
+gains kp = 12.29, kd = 6.30 (no training) when the task is the torsional swing-up (the
+default; ``--system`` and ``--task`` pick another, ``--tag`` names the result files).
 
 Reported per row: the three effort definitions (int |u|^2 dt, int |u|_1 dt, mean |u|),
 mean and median terminal state error, mean position error, success rate (|q_T - q*| <
@@ -25,10 +26,12 @@ writes ``<out>/policy-training-<YYYY-MM-DD>-<host>.csv`` and a ``.md`` beside it
 from __future__ import annotations
 
 import argparse
+import itertools
 import shlex
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -48,11 +51,12 @@ from phbench.controller import ControllerSettings
 from phbench.optim import OptimizerSettings
 from phbench.policy.baselines import gain_tree, grid_search
 from phbench.policy.costs import CostSettings
-from phbench.policy.evaluation import evaluate_controller, summarize
+from phbench.policy.evaluation import TEST_SEED, evaluate_controller, summarize
 from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
+from phbench.simulate import sample_initial_states
 
 BENCHMARK = "policy-training"
-SYSTEM, TASK = "torsional", "swingup"
+SEED_CASE = ("torsional", "swingup")  # the plant and task the seed's PD+ gains are for
 CONTROLLERS = ("oes", "pd_plus", "eb_pbc", "neural")
 SEED_GAINS = (12.29, 6.30)
 COLUMNS = (
@@ -67,12 +71,19 @@ COLUMNS = (
     "terminal_error",
     "terminal_error_median",
     "success_rate",
+    "test_cost",
     "train_wall_s",
 )
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--system", default="torsional")
+    parser.add_argument("--task", default="swingup")
+    parser.add_argument("--tag", default="", help="appended to the result file names")
+    parser.add_argument(
+        "--dense-grid", type=int, default=0, help="N: check 1-joint gain rows on 2 N x N grids"
+    )
     parser.add_argument("--backend", default="jax")
     parser.add_argument("--dtype", default="float64", choices=["float32", "float64"])
     parser.add_argument("--batch", type=int, default=64)
@@ -109,7 +120,7 @@ def run_case(
     """Train (unless eta is None: the seed-gain reference) and evaluate one controller."""
     registry = default_registry()
     system = ph.system
-    task = system.task(TASK)
+    task = system.task(args.task)
     is_gain = name in ("pd_plus", "eb_pbc")
     kp, kd = SEED_GAINS
     controller = registry.info("controller", name).factory(ControllerSettings(kp=kp, kd=kd))
@@ -146,12 +157,23 @@ def run_case(
         params = gain_tree(params, kp, kd)
     episodes = evaluate_controller(controller, params, ph, task, count=args.test)
     kp_text, kd_text = gains(params)
+    test_cost, dense = float("nan"), {}
+    if eta is not None:
+        # the task cost alone (no regularizer) of the test states: one cost for every row
+        task_cost = replace(settings, cost=replace(settings.cost, dissipation=False))
+        tester = PolicyObjective(controller, ph, task, task_cost)
+        test_z0 = sample_initial_states(ph, task, args.test, TEST_SEED)
+        test_cost = tester.evaluate(params, test_z0)
+        if is_gain and args.dense_grid and ph.n == 1:
+            dense = dense_grid_check(tester, params, test_z0, args.dense_grid, test_cost)
     row |= {
         "iters": iters,
         "grid_best_kp_kd": grid_best,
         "kp": kp_text,
         "kd": kd_text,
         **summarize(episodes),
+        "test_cost": test_cost,
+        **dense,
         "final_loss": loss,
         "train_wall_s": wall,
         "backend": args.backend,
@@ -168,18 +190,55 @@ def run_case(
     return row
 
 
+def dense_grid_check(
+    objective: PolicyObjective, params: Any, z0: Any, points: int, reported: float
+) -> dict[str, Any]:
+    """The test cost (the task cost of ``objective`` on the test states ``z0``) over a dense
+    log-spaced grid, ``points`` x ``points`` over kp in [0.1, 100], kd in [0.05, 50], then
+    the same count over a grid one coarse cell around its best point: the best point found
+    and how far below the reported gains' cost ``reported`` it is (negative: above)."""
+
+    def scan(kp_range: tuple[float, float], kd_range: tuple[float, float]) -> dict[str, float]:
+        grid = itertools.product(np.geomspace(*kp_range, points), np.geomspace(*kd_range, points))
+        costs = (
+            {"kp": kp, "kd": kd, "cost": objective.evaluate(gain_tree(params, kp, kd), z0)}
+            for kp, kd in grid
+        )
+        return min(costs, key=lambda entry: entry["cost"])
+
+    coarse = scan((0.1, 100.0), (0.05, 50.0))
+    kp_cell, kd_cell = 1000.0 ** (1 / (points - 1)), 1000.0 ** (1 / (points - 1))
+    fine = scan(
+        (coarse["kp"] / kp_cell, coarse["kp"] * kp_cell),
+        (coarse["kd"] / kd_cell, coarse["kd"] * kd_cell),
+    )
+    best = min(coarse, fine, key=lambda entry: entry["cost"])
+    return {
+        "dense_points": 2 * points**2,
+        "dense_best_kp": best["kp"],
+        "dense_best_kd": best["kd"],
+        "dense_best_cost": best["cost"],
+        "dense_gap": (reported - best["cost"]) / reported,
+    }
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse(sys.argv[1:] if argv is None else argv)
     torch.set_num_threads(1)
     machine = provenance()
     registry = default_registry()
-    ph = PortHamiltonian(registry.system(SYSTEM), registry.backend(args.backend, dtype=args.dtype))
+    backend = registry.backend(args.backend, dtype=args.dtype)
+    ph = PortHamiltonian(registry.system(args.system), backend)
     start = time.perf_counter()
     rows = [run_case(args, ph, name, eta) for eta in args.etas for name in args.controllers]
-    rows.append(run_case(args, ph, "pd_plus", None))
+    seed_case = (args.system, args.task) == SEED_CASE
+    if seed_case:
+        rows.append(run_case(args, ph, "pd_plus", None))
     total = time.perf_counter() - start
-    rows = [machine | row for row in rows]
-    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
+    rows = [machine | {"system": args.system, "task": args.task} | row for row in rows]
+    stem = result_stem(
+        BENCHMARK + (f"-{args.tag}" if args.tag else ""), machine["date"], machine["host"]
+    )
     write_csv(args.out / f"{stem}.csv", rows)
     table = markdown_table(COLUMNS, [[_text(row[column]) for column in COLUMNS] for row in rows])
     command = "python -m benchmarks.policy_training " + shlex.join(
@@ -187,13 +246,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     notes = (
         f"- command: `{command}`; total wall time {total:.0f} s\n"
-        f"- {SYSTEM} {TASK} on the exact plant, backend {args.backend} ({args.dtype}, CPU), "
+        f"- {args.system} {args.task} on the exact plant, backend {args.backend} "
+        f"({args.dtype}, CPU), "
         f"batch {args.batch}, training horizon {args.horizon:g} s, rk4 dt 0.02 s, "
         f"{args.optimizer} (networks: lr {args.lr_net:g}"
         f"{f' cosine to {args.final_lr:g}' if args.cosine else ''}, gradient norm clipped "
         f"to {args.clip:g}); evaluation "
-        f"on {args.test} test states, T_eval 5 s. The last row is pd_plus with the seed's "
-        "gains (no training). Gain baselines: 4 x 3 grid, then gradient refinement."
+        f"on {args.test} test states, T_eval 5 s."
+        + (" The last row is pd_plus with the seed's gains (no training)." if seed_case else "")
+        + " Gain baselines: 4 x 3 grid, then gradient refinement."
     )
     write_markdown(
         args.out / f"{stem}.md", "Policy training", [machine_summary(machine), notes, table]
