@@ -141,31 +141,24 @@ def test_example_sweeps_next_to_a_builtin(tmp_path: Path) -> None:
 
 # -- the template --------------------------------------------------------------------------
 def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> None:
-    """Write the skeleton, pip-install it into a folder, run its pytest (kit + own test)."""
+    """Write the skeleton, pip-install it into a folder and run its pytest: its own test and
+    the kit's cases, collected through the one conftest line. The torch cases only (the jax
+    half compiles for ~20 s and checks the same code as the example package's run)."""
     result = run_phbench(None, "new-plugin", "rotor", "--dir", str(tmp_path))
     assert result.returncode == 0, result.stderr
     package = tmp_path / "phbench-rotor"
     assert (package / "tests" / "conftest.py").read_text().count("phbench.testing.plugin") == 1
     site = tmp_path / "site"
+    pip = ("pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--target")
     subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--no-deps",
-            "--no-build-isolation",
-            "--target",
-            str(site),
-            str(package),
-        ],
+        [sys.executable, "-m", *pip, str(site), str(package)],
         check=True,
         capture_output=True,
         timeout=300,
     )
+    torch_only = "not jax and not parity"
     tests = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"],
+        [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", "-k", torch_only],
         cwd=package,
         capture_output=True,
         text=True,
@@ -173,8 +166,11 @@ def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> No
         timeout=600,
     )
     assert tests.returncode == 0, tests.stdout[-3000:]
-    summary = tests.stdout.splitlines()[-1]
-    assert re.match(r"\d+ passed in ", summary) and int(summary.split()[0]) > len(CHECKS), summary
+    passed = re.findall(r"::(\S+) PASSED", tests.stdout)
+    assert "test_undamped_period_is_two_pi_sqrt_m_over_k" in passed
+    assert {"test_power_balance[rotor-torch]", "test_closed_loop[rotor-oes-torch]"} <= set(passed)
+    kit = {name.split("[")[0].removeprefix("test_") for name in passed}
+    assert kit >= set(CHECKS) - {"backend_parity"}
 
 
 def test_every_public_name_is_documented() -> None:
