@@ -1,7 +1,8 @@
 """Deliberately broken plugins, one realistic mistake each, for the contract kit's tests.
 
-Every class is a correct plant or controller (a mass on a spring, gain feedback) but for
-the one defect its docstring names; ``EXPECTED`` says which check must catch it.
+Every class is a correct plant or controller (the template's mass on a spring, output
+feedback) but for the one defect its docstring names; ``EXPECTED`` says which check must
+catch it.
 """
 
 from __future__ import annotations
@@ -20,35 +21,20 @@ from phbench import (
     diagonal_matrix,
     hookimpl,
 )
+from phbench.template import skeleton
 
 BOX = (-2.0, 2.0)
-TASKS = {"regulation": Task("regulation", (0.0,), BOX, BOX)}
 
 
-class Spring(System):
-    """A correct plant: H = p^2 / (2 m) + 1/2 k q^2, g = 1, D = c."""
+def _template_plant() -> type[System]:
+    """The plant ``phbench new-plugin`` writes (H = p^2 / (2 m) + 1/2 k q^2, g = 1, D = c),
+    built from the template's module text: the correct plugin the broken ones start from."""
+    namespace: dict[str, Any] = {}
+    exec(skeleton("good_spring")["phbench_good_spring.py"], namespace)
+    return namespace["GoodSpring"]
 
-    name = "good_spring"
-    n, m = 1, 1
-    angles, periodic = (False,), (False,)
-    parameters = {
-        "mass": Parameter(1.0, "kg", low=0.5, high=1.5),
-        "stiffness": Parameter(1.0, "N/m"),
-        "friction": Parameter(0.1, "N s/m", low=0.05, high=0.15),
-    }
-    tasks = TASKS
 
-    def mass_inv(self, xp: Any, q: Any) -> Any:
-        return constant_matrix(xp, q, [[1.0 / self.mass]])
-
-    def potential(self, xp: Any, q: Any) -> Any:
-        return 0.5 * self.stiffness * q[:, 0] ** 2
-
-    def input_matrix(self, xp: Any, q: Any) -> Any:
-        return constant_matrix(xp, q, [[1.0]])
-
-    def damping(self, xp: Any, q: Any) -> Any:
-        return constant_matrix(xp, q, [[self.friction]])
+Spring = _template_plant()
 
 
 class NegativeMass(Spring):
@@ -174,7 +160,7 @@ EXPECTED = {
     "periodic_spring": ("periodicity", "q1 is declared periodic, but potential changes"),
     "short_target": ("tasks", "task 'swingup': target q* = (3.141592653589793,) has 1 entries"),
     "energy_pump": ("closed_loop", "the closed loop is not passive: dH_d/dt ="),
-    "flat_output": ("controller_shapes", "u(t, z) has shape (25,)"),
+    "flat_output": ("controller_shapes", "u(t, z) has shape (50,)"),
     "dither": ("controller_determinism", "u(t, z) changes between two calls"),
 }
 
