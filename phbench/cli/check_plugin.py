@@ -26,7 +26,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("names", nargs="*", metavar="NAME", help="plugin names (phbench list)")
     parser.add_argument("--all", action="store_true", help="every registered plugin")
     parser.add_argument(
-        "--check", action="append", choices=sorted(CHECKS), help="only this check (repeatable)"
+        "--check",
+        action="append",
+        choices=sorted(CHECKS),
+        metavar="CHECK",
+        help=f"only this check (repeatable): {', '.join(CHECKS)}",
     )
     parser.set_defaults(run=run)
 
