@@ -1,8 +1,7 @@
 # The main job of `make demo`: a small but real sweep, 2 controllers x 2 seeds = 4 runs.
-# Torsional swing-up; each controller is trained on the exact plant (pd_plus: a gain grid,
-# then 20 gradient steps; oes: 20 steps of its V* and K* networks, far from converged) and
-# evaluated on the true plant over 100 test states for 5 s. Measured here: 218 s with
-# --workers 2 on 2 cores.
+# Torsional swing-up at eta = 1e-2; each controller is trained on the exact plant (pd_plus:
+# a gain grid, then 30 gradient steps; oes: 150 steps of its V* and K* networks at batch 32)
+# and evaluated on the true plant over 100 test states for 5 s.
 #   phbench validate configs/quick.yaml
 #   phbench sweep configs/quick.yaml
 #   phbench summary results/quick
@@ -14,17 +13,17 @@ experiment:
 base:
   system: {name: torsional}
   task: swingup
-  backend: {name: jax, dtype: float64}
+  backend: {name: jax, dtype: float32}
   options:
     controller: pd_plus
     paradigm: exact
-    iters: 20
+    iters: 30
     batch: 32
     horizon: 3.0
     eta: 0.01
     test: 100
     eval_horizon: 5.0
 sweep:
-  grid:
-    base.options.controller: [pd_plus, oes]
+  zip:
+    - {base.options.controller: [pd_plus, oes], base.options.iters: [30, 150]}
   seeds: [0, 1]

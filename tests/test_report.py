@@ -54,6 +54,8 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
     config = yaml.safe_load((ROOT / "configs" / "quick.yaml").read_text())
     config["base"]["backend"] = {"name": "torch", "dtype": "float64"}
     config["base"]["options"] |= SIZES
+    controllers = config["sweep"].pop("zip")[0]["base.options.controller"]  # iters: SIZES
+    config["sweep"]["grid"] = {"base.options.controller": controllers}
     config["sweep"]["grid"]["base.options.rho"] = [0.001, 0.1]
     return sweep(config, tmp_path_factory.mktemp("quick"))
 
