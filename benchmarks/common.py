@@ -112,10 +112,12 @@ def result_stem(benchmark: str, day: str, host: str) -> str:
 
 
 def write_csv(path: Path, rows: Sequence[Mapping[str, object]]) -> None:
-    """One CSV row per mapping; the columns are the first row's keys, in order."""
+    """One CSV row per mapping; the columns are every key in order of first appearance
+    (a row without a column leaves it empty)."""
     path.parent.mkdir(parents=True, exist_ok=True)
+    columns = list(dict.fromkeys(key for row in rows for key in row))
     with path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer = csv.DictWriter(handle, fieldnames=columns, restval="")
         writer.writeheader()
         writer.writerows(rows)
 

@@ -256,9 +256,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         + (" The last row is pd_plus with the seed's gains (no training)." if seed_case else "")
         + " Gain baselines: 4 x 3 grid, then gradient refinement."
     )
-    write_markdown(
-        args.out / f"{stem}.md", "Policy training", [machine_summary(machine), notes, table]
-    )
+    checks = [
+        f"- dense grid ({row['controller']}, eta {row['eta']}): {row['dense_points']} points, "
+        f"best kp {row['dense_best_kp']:.3f}, kd {row['dense_best_kd']:.3f}, test cost "
+        f"{row['dense_best_cost']:.5g} vs {row['test_cost']:.5g} for the reported gains "
+        f"({100 * row['dense_gap']:.2f} % below)"
+        for row in rows
+        if "dense_gap" in row
+    ]
+    sections = [machine_summary(machine), notes, table] + (["\n".join(checks)] if checks else [])
+    write_markdown(args.out / f"{stem}.md", "Policy training", sections)
     print(f"wrote {args.out / stem}.csv/.md in {total:.0f} s")
     return 0
 

@@ -109,3 +109,24 @@ def test_sweep_throughput_benchmark_writes_its_table(tmp_path: Path) -> None:
         [row] = list(csv.DictReader(handle))
     assert row["workers"] == "1" and row["runs"] == "2" and float(row["runs_per_minute"]) > 0
     assert (tmp_path / table.name.replace(".csv", ".md")).stat().st_size > 0
+
+
+def test_policy_training_benchmark_writes_rows_and_the_dense_grid_check(tmp_path: Path) -> None:
+    command = [
+        sys.executable,
+        "-m",
+        "benchmarks.policy_training",
+        *("--backend", "torch", "--controllers", "oes", "pd_plus", "--etas", "1e-2"),
+        *("--batch", "2", "--horizon", "0.1", "--iters-net", "1", "--iters-gain", "1"),
+        *("--test", "3", "--dense-grid", "2", "--out", str(tmp_path)),
+    ]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    [table] = tmp_path.glob("policy-training-*.csv")
+    with table.open() as handle:
+        rows = {(row["controller"], row["eta"]): row for row in csv.DictReader(handle)}
+    assert set(rows) == {("oes", "0.01"), ("pd_plus", "0.01"), ("pd_plus", "")}
+    dense = rows["pd_plus", "0.01"]
+    assert dense["dense_points"] == "8" and float(dense["dense_best_cost"]) > 0
+    assert rows["oes", "0.01"]["dense_points"] == ""  # networks get no gain grid
+    assert "dense grid (pd_plus, eta 0.01): 8 points" in table.with_suffix(".md").read_text()
