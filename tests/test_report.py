@@ -18,6 +18,7 @@ from phbench.cli.plot import KIND_HELP
 from phbench.report.bootstrap import mean_intervals
 from phbench.report.data import Results
 from phbench.report.figures import KIND_NAMES
+from phbench.report.result_figures import value_text
 from phbench.report.style import COLUMN, DPI, TEXT, safe_stem
 from phbench.report.tables import comparison_table
 from phbench.sweep.config import parse_config
@@ -154,8 +155,13 @@ def test_report_numbers_equal_pandas_on_the_store(
 def test_plot_draws_every_kind_that_applies_to_the_quick_sweep(quick: Path) -> None:
     assert main(["plot", str(quick), "--by", "controller"]) == 0
     kinds = check_figures(quick / "figures")
-    assert set(kinds) == {"phase", "potential", "damping", "distributions", "sensitivity"}
+    expected = {"phase", "potential", "damping", "distributions", "sensitivity", "front"}
+    assert set(kinds) == expected
     assert len(kinds["phase"]) == 2 and len(kinds["damping"]) == 1  # oes only
+    assert [entry["png"] for entry in kinds["front"]] == ["front-rho.png"]
+    front = kinds["front"][0]
+    assert (front["width_in"], front["height_in"]) == (COLUMN, 2.6)
+    assert png_size(quick / "figures" / "front-rho.png") == (round(COLUMN * DPI), round(2.6 * DPI))
     assert main(["report", str(quick)]) == 0
     report = (quick / "report" / "report.md").read_text()
     for entries in kinds.values():
@@ -173,6 +179,15 @@ def test_plot_draws_the_learned_model_and_convergence(learned: Path, tmp_path: P
     assert set(tables["trajectories"]["model"]) == {"true", "design"}
     assert png_size(phase)[0] == round(COLUMN * DPI)
     assert set(tables["model_components"]["component"]) == {"mass_inv", "potential", "input_matrix"}
+
+
+def test_sweep_kinds_say_why_they_skip_an_unswept_folder(
+    learned: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    assert main(["plot", str(learned), "--kind", "sensitivity,front", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for kind in ("sensitivity", "front"):
+        assert f"skipped {kind}: needs a swept numeric column" in out
 
 
 def test_failed_runs_and_diverged_episodes_are_counted() -> None:
@@ -239,6 +254,11 @@ def test_parameters_round_trip() -> None:
     back = parameter_tree(parameter_table(tree))
     np.testing.assert_array_equal(back["potential"][0]["w"], tree["potential"][0]["w"])
     np.testing.assert_array_equal(back["raw"], tree["raw"])
+
+
+def test_front_labels_are_short() -> None:
+    texts = [value_text(v) for v in (1e-4, 0.001, 0.01, 0.03, 0.1, 0.5, 300, 1000, 2.5e4)]
+    assert texts == ["1e-4", "1e-3", "0.01", "0.03", "0.1", "0.5", "300", "1e3", "2.5e4"]
 
 
 def test_plot_help_lists_every_kind() -> None:

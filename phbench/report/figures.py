@@ -44,6 +44,7 @@ KINDS: tuple[FigureKind, ...] = (
     FigureKind("model_fit", "a 1-link design model that is not the plant", model_figures.model_fit),
     FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),
     FigureKind("sensitivity", "a swept numeric column", result_figures.sensitivity),
+    FigureKind("front", "a swept numeric column", result_figures.front),
 )
 KIND_NAMES: tuple[str, ...] = tuple(kind.name for kind in KINDS)
 

@@ -7,6 +7,11 @@
   mean effort against its value (log axis when the values span a factor ``LOG_X_SPAN``),
   one line per group of the other grouping columns, with the 95 % bootstrap intervals of
   ``phbench.report.tables`` as error bars.
+- ``front``: for every such column, the effort-accuracy front: per group of the other
+  grouping columns (one colour per controller), one point per value of the column at the
+  mean effort int |u|^2 dt (x) and mean terminal error |z_T - z*| (y) of the test episodes
+  that did not diverge, both axes log, 95 % bootstrap intervals as bars in x and y, joined
+  in the order of the values and labelled with them (``1e-3``).
 - ``convergence``: per group, mean over its runs at each outer iteration of co-learning:
   the policy on the true plant (success rate, mean effort, mean terminal error, after the
   warm-up and each phi- or joint phase; ``iterations``) and the model's mean Err on the
@@ -16,6 +21,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -83,38 +89,72 @@ def _swept_scalars(context: Context) -> list[str]:
     return found
 
 
-def _errorbars(
-    ax: Any, frame: pd.DataFrame, x: str, columns: tuple[str, str, str], look: Look, **extra: Any
-) -> None:
-    """``columns`` (value, low, high) of ``frame`` against ``x``, bars from low to high."""
+Interval = tuple[str, str, str]
+SUCCESS: Interval = ("success_rate", "success_rate_lo", "success_rate_hi")
+EFFORT: Interval = ("effort_u2_mean", "effort_u2_lo", "effort_u2_hi")
+ERROR: Interval = ("terminal_error_mean", "terminal_error_lo", "terminal_error_hi")
+EFFORT_LABEL = r"mean effort $\int |u|^2 dt$"
+
+
+def _interval(frame: pd.DataFrame, columns: Interval) -> tuple[np.ndarray, np.ndarray]:
+    """(values, their distances to the low and high ends (2, n)) of ``columns`` (value,
+    low, high) of ``frame``; a success rate in %."""
     scale = 100.0 if columns[0] == "success_rate" else 1.0
     mid, low, high = (scale * frame[column].to_numpy(dtype=float) for column in columns)
-    spread = np.nan_to_num(np.stack([mid - low, high - mid]))
-    ax.errorbar(frame[x], mid, yerr=spread, capsize=2, **look.line(True), **extra)
+    return mid, np.nan_to_num(np.stack([mid - low, high - mid]))
 
 
-def sensitivity(context: Context) -> list[Drawn]:
-    results, drawn = context.results, []
+def _errorbars(
+    ax: Any, frame: pd.DataFrame, x: str | Interval, y: Interval, look: Look, **extra: Any
+) -> None:
+    """``y`` of ``frame`` against the column ``x``, or against the interval ``x`` with bars
+    in both directions."""
+    ys, yerr = _interval(frame, y)
+    xs, xerr = (frame[x].to_numpy(), None) if isinstance(x, str) else _interval(frame, x)
+    ax.errorbar(xs, ys, xerr=xerr, yerr=yerr, capsize=2, **look.line(True), **extra)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A swept scalar ``column``: the comparison ``table`` by it and the other grouping
+    columns, and per group of those (label, look, its rows sorted by ``column``)."""
+
+    column: str
+    table: pd.DataFrame
+    lines: list[tuple[str, Look, pd.DataFrame]]
+
+
+def _sweeps(context: Context) -> list[Sweep]:
+    """A ``Sweep`` per swept scalar (none without test episodes)."""
+    results = context.results
     if results.table("episodes") is None:
         return []
+    found: list[Sweep] = []
     for column in _swept_scalars(context):
         rest = [c for c in context.by if c != column]
         table = comparison_table(results, [*rest, column])
         lines = groups(results, rest)
         style = looks(lines)
-        fig, axes = figure(COLUMN, 3.2, rows=2, sharex=True)
+        rows = []
         for line in lines:
             mine = table
             for name, value in zip(rest, line.values, strict=True):
                 mine = mine[mine[name] == value]
-            mine = mine.sort_values(column)
-            look = style[line.label]
-            success = ("success_rate", "success_rate_lo", "success_rate_hi")
-            _errorbars(axes[0, 0], mine, column, success, look, label=line.label)
-            effort = ("effort_u2_mean", "effort_u2_lo", "effort_u2_hi")
-            _errorbars(axes[1, 0], mine, column, effort, look)
+            rows.append((line.label, style[line.label], mine.sort_values(column)))
+        found.append(Sweep(column, table, rows))
+    return found
+
+
+def sensitivity(context: Context) -> list[Drawn]:
+    drawn: list[Drawn] = []
+    for sweep in _sweeps(context):
+        column, table = sweep.column, sweep.table
+        fig, axes = figure(COLUMN, 3.2, rows=2, sharex=True)
+        for label, look, mine in sweep.lines:
+            _errorbars(axes[0, 0], mine, column, SUCCESS, look, label=label)
+            _errorbars(axes[1, 0], mine, column, EFFORT, look)
         axes[0, 0].set_ylabel("success [%]")
-        axes[1, 0].set_ylabel(r"mean effort $\int |u|^2 dt$")
+        axes[1, 0].set_ylabel(EFFORT_LABEL)
         axes[1, 0].set_xlabel(short_name(column))
         _log_if_wide(axes[1, 0], table["effort_u2_mean"].to_numpy(dtype=float))
         _log_if_wide(axes[1, 0], table[column].to_numpy(dtype=float), "x", LOG_X_SPAN)
@@ -125,6 +165,46 @@ def sensitivity(context: Context) -> list[Drawn]:
                 f"Sensitivity to {short_name(column)}",
                 f"Success rate and mean effort against {column}; bars: 95 % bootstrap "
                 "intervals over runs and episodes.",
+                fig,
+            )
+        )
+    return drawn
+
+
+def value_text(value: float) -> str:
+    """A swept value in few characters: the shorter of ``0.1``, ``1e-3`` (``%.3g``)."""
+    plain = f"{float(value):.3g}"
+    mantissa, exponent = f"{float(value):.2e}".split("e")
+    compact = f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+    return compact if len(compact) < len(plain) else plain
+
+
+def front(context: Context) -> list[Drawn]:
+    """Per swept scalar: mean terminal error against mean effort, one point per value."""
+    drawn: list[Drawn] = []
+    for sweep in _sweeps(context):
+        name = short_name(sweep.column)
+        fig, axes = figure(COLUMN, 2.6)
+        ax = axes[0, 0]
+        for label, look, mine in sweep.lines:
+            _errorbars(ax, mine, EFFORT, ERROR, look, label=label)
+            points = mine[[EFFORT[0], ERROR[0], sweep.column]].itertuples(index=False)
+            for x, y, value in points:
+                text = value_text(value)
+                offset = {"xytext": (3, 3), "textcoords": "offset points"}
+                ax.annotate(text, (x, y), fontsize=6, color=look.colour, **offset)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(EFFORT_LABEL)
+        ax.set_ylabel(r"mean terminal error $|z_T - z^*|$")
+        ax.legend(frameon=False)
+        drawn.append(
+            Drawn(
+                f"front-{name}",
+                f"Effort-accuracy front over {name}",
+                "Mean terminal error against mean effort of the test episodes that did not "
+                f"diverge, one point per value of {sweep.column} (labelled), joined in its "
+                "order; bars: 95 % bootstrap intervals over runs and episodes.",
                 fig,
             )
         )
