@@ -254,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"to {args.clip:g}); evaluation "
         f"on {args.test} test states, T_eval 5 s."
         + (" The last row is pd_plus with the seed's gains (no training)." if seed_case else "")
-        + " Gain baselines: 4 x 3 grid, then gradient refinement."
+        + " Gain baselines: 12 x 10 grid on 256 states, then gradient refinement."
     )
     checks = [
         f"- dense grid ({row['controller']}, eta {row['eta']}): {row['dense_points']} points, "

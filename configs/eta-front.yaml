@@ -4,7 +4,7 @@
 # states of the true plant over 5 s. Measured here: see docs/controllers.md.
 #   phbench sweep configs/eta-front.yaml --workers 2
 #   phbench report results/eta-front --by controller,eta
-#   phbench plot results/eta-front --kind sensitivity
+#   phbench plot results/eta-front --kind front,sensitivity
 name: eta-front
 experiment:
   kind: policy

@@ -158,7 +158,7 @@ def test_cli_writes_records_and_parameters(tmp_path: Path) -> None:
     args = parser.parse_args(
         ["colearn", "torsional", "pd_plus", "--iters", "1", "--policy-iters", "1", "--batch",
          "2", "--horizon", "0.2", "--warmup-epochs", "1", "--refit-epochs", "1", "--test", "2",
-         "--warmup-states", "2", "--model-hidden", "4",
+         "--warmup-states", "2", "--model-hidden", "4", "--backend", "torch",
          "--out", str(tmp_path)]
     )  # fmt: skip
     assert args.run(args) == 0

@@ -1,9 +1,11 @@
 """Fair optimization of the low-dimensional gain baselines (``pd_plus``, ``eb_pbc``).
 
-Gradient descent on two log-gains can stall in a poor basin, so the baselines get a coarse
-grid first: every (kp, kd) of the grid (the same value on every joint) is scored by the
-policy cost L_u on one fixed batch of training initial states, and the best one is refined
-per joint by the usual gradient training (``train_policy``).
+Gradient descent on two log-gains can stall in a poor basin, so the baselines get a grid
+first: every (kp, kd) of a 12 x 10 log-spaced grid (the same value on every joint) is scored
+by the policy cost L_u on one fixed set of 256 training initial states, and the best one is
+refined per joint by the usual gradient training (``train_policy``). With a 4 x 3 grid
+scored on one batch of 64, a dense 800-point grid on the test states found gains 5.6 %
+cheaper than the refined ones at eta 1e-3 (torsional swing-up; docs/controllers.md).
 """
 
 from __future__ import annotations
@@ -16,10 +18,13 @@ import numpy as np
 
 from phbench.errors import PhbenchError
 from phbench.policy.training import PolicyObjective
+from phbench.simulate import sample_initial_states
 
-#: Default coarse grids (N m/rad and N m s/rad for torque inputs).
-KP_GRID: tuple[float, ...] = (1.0, 3.0, 10.0, 30.0)
-KD_GRID: tuple[float, ...] = (0.5, 2.0, 8.0)
+#: Default grids, log-spaced (N m/rad and N m s/rad for torque inputs): 12 x 10 points.
+KP_GRID: tuple[float, ...] = tuple(float(v) for v in np.geomspace(0.3, 100.0, 12))
+KD_GRID: tuple[float, ...] = tuple(float(v) for v in np.geomspace(0.1, 30.0, 10))
+#: Initial states every grid point is scored on (one fixed set, drawn like a training batch).
+GRID_STATES = 256
 
 
 def gain_tree(template: Any, kp: float, kd: float) -> Any:
@@ -40,9 +45,10 @@ def grid_search(
 ) -> tuple[Any, list[dict[str, float]]]:
     """The best grid point's parameters and one row (kp, kd, loss) per grid point.
 
-    Scored on the initial states of iteration 0 (seed ``settings.seed``).
+    Scored on ``GRID_STATES`` initial states from the training seed (``settings.seed``):
+    more than a training batch, so that the choice is not decided by one batch's noise.
     """
-    z0 = objective.initial_states(0)
+    z0 = sample_initial_states(objective.ph, objective.task, GRID_STATES, objective.settings.seed)
     rows = [
         {"kp": kp, "kd": kd, "loss": objective.evaluate(gain_tree(template, kp, kd), z0)}
         for kp, kd in itertools.product(kp_grid, kd_grid)
