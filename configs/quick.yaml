@@ -1,6 +1,6 @@
 # The main job of `make demo`: a small but real sweep, 2 controllers x 2 seeds = 4 runs.
 # Torsional swing-up at eta = 1e-2; each controller is trained on the exact plant (pd_plus:
-# a gain grid, then 30 gradient steps; oes: 150 steps of its V* and K* networks at batch 32)
+# a gain grid, then 30 gradient steps; oes: 200 steps of its V* and K* networks; batch 64)
 # and evaluated on the true plant over 100 test states for 5 s.
 #   phbench validate configs/quick.yaml
 #   phbench sweep configs/quick.yaml
@@ -18,12 +18,12 @@ base:
     controller: pd_plus
     paradigm: exact
     iters: 30
-    batch: 32
+    batch: 64
     horizon: 3.0
     eta: 0.01
     test: 100
     eval_horizon: 5.0
 sweep:
   zip:
-    - {base.options.controller: [pd_plus, oes], base.options.iters: [30, 150]}
+    - {base.options.controller: [pd_plus, oes], base.options.iters: [30, 200]}
   seeds: [0, 1]
