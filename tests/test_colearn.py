@@ -1,17 +1,21 @@
 """The co-learning loop: records per phase, policy-excited data from the true plant,
-perturbed paradigms, evaluation on the true plant, and the CLI module."""
+perturbed paradigms, evaluation on the true plant, the bookkeeping of the alternation (each
+step freezes the other's parameters) and the CLI module."""
 
 from __future__ import annotations
 
 import argparse
 import io
+import itertools
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 import pytest
 
+import phbench.colearn.loop as loop_module
 from phbench import PortHamiltonian, default_registry
 from phbench.cli import colearn as cli
 from phbench.colearn.loop import ColearnSettings, colearn, train_on_plant
@@ -22,6 +26,7 @@ from phbench.colearn.steps import mixture, windows
 from phbench.controller import ControllerSettings
 from phbench.errors import PhbenchError
 from phbench.models import NeuralPHSettings, TrainSettings, collect, step_excitation
+from phbench.nn import flatten_tree
 from phbench.optim import OptimizerSettings
 from phbench.policy.evaluation import evaluate_controller
 from phbench.policy.training import PolicySettings
@@ -168,3 +173,40 @@ def test_cli_writes_records_and_parameters(tmp_path: Path) -> None:
         assert len(pd.read_parquet(tmp_path / f"{name}.parquet"))
     assert set(np.load(tmp_path / "policy.npz")) == {"log_kp", "log_kd"}
     assert "__settings__" in np.load(tmp_path / "model.npz")
+
+
+def flat_copy(tree: Any) -> dict[str, np.ndarray]:
+    """A numpy copy of a parameter tree (numpy, torch or jax leaves), keyed by path."""
+    return {
+        key: np.array(value.detach() if hasattr(value, "detach") else value)
+        for key, value in flatten_tree(tree).items()
+    }
+
+
+def same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
+    return a.keys() == b.keys() and all(np.array_equal(a[key], b[key]) for key in a)
+
+
+def test_each_step_leaves_the_other_parameters_bit_identical(
+    torch_backend, monkeypatch: pytest.MonkeyPatch
+) -> None:  # type: ignore[no-untyped-def]
+    """theta-step: phi frozen; phi-step: theta frozen (bit for bit); both steps do move."""
+    backend = torch_backend
+    seen: list[tuple[str, dict[str, np.ndarray], dict[str, np.ndarray]]] = []
+    original = loop_module._Recorder.__call__
+
+    def recording(self, iteration, phase, design, params, curve):  # type: ignore[no-untyped-def]
+        seen.append((phase, flat_copy(design.system.params), flat_copy(params)))
+        return original(self, iteration, phase, design, params, curve)
+
+    monkeypatch.setattr(loop_module._Recorder, "__call__", recording)
+    system = REGISTRY.system("torsional")
+    colearn(system, controller(), system.task("swingup"), backend, TINY)
+    assert [phase for phase, _, _ in seen] == ["warmup", "theta", "phi", "theta", "phi"]
+    for (before, theta_0, phi_0), (after, theta_1, phi_1) in itertools.pairwise(seen):
+        if after == "theta":
+            assert same(phi_0, phi_1), f"a theta-step changed phi (after {before})"
+            assert not same(theta_0, theta_1), "the theta-step did not move theta"
+        else:
+            assert same(theta_0, theta_1), "a phi-step changed theta"
+            assert not same(phi_0, phi_1), "the phi-step did not move phi"
