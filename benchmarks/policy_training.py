@@ -206,12 +206,15 @@ def dense_grid_check(
         )
         return min(costs, key=lambda entry: entry["cost"])
 
-    coarse = scan((0.1, 100.0), (0.05, 50.0))
-    kp_cell, kd_cell = 1000.0 ** (1 / (points - 1)), 1000.0 ** (1 / (points - 1))
-    fine = scan(
-        (coarse["kp"] / kp_cell, coarse["kp"] * kp_cell),
-        (coarse["kd"] / kd_cell, coarse["kd"] * kd_cell),
-    )
+    kp_range, kd_range = (0.1, 100.0), (0.05, 50.0)
+    coarse = scan(kp_range, kd_range)
+
+    def cell(best: float, bounds: tuple[float, float]) -> tuple[float, float]:
+        """One coarse log-grid step either side of ``best``."""
+        step = (bounds[1] / bounds[0]) ** (1 / (points - 1))
+        return best / step, best * step
+
+    fine = scan(cell(coarse["kp"], kp_range), cell(coarse["kd"], kd_range))
     best = min(coarse, fine, key=lambda entry: entry["cost"])
     return {
         "dense_points": 2 * points**2,

@@ -29,6 +29,7 @@ import numpy as np
 
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
+from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
 Array = Any
@@ -146,18 +147,16 @@ def input_scales(ph: PortHamiltonian, task: Task) -> dict[str, np.ndarray]:
 
     Zero spreads (a coordinate that the task never varies) are replaced by 1.
     """
-    from phbench.simulate import sample_initial_states
-
     backend = ph.backend
     z0 = sample_initial_states(ph, task, SCALE_SAMPLES, SCALE_SEED)
-    q, p = (backend.to_numpy(part) for part in ph.split(z0))
+    q, p = ph.split(z0)
     energy = backend.to_numpy(ph.hamiltonian(z0))
     dh_dq = ph.split(ph.grad_hamiltonian(z0))[0]
-    g = ph.system.input_matrix(ph.xp, ph.split(z0)[0])
+    g = ph.system.input_matrix(ph.xp, q)
     torque = backend.to_numpy(left_pseudo_inverse_apply(ph.xp, g, dh_dq))
     scales = {
-        "q": q.std(axis=0),
-        "p": p.std(axis=0),
+        "q": backend.to_numpy(q).std(axis=0),
+        "p": backend.to_numpy(p).std(axis=0),
         "energy": np.asarray(energy.max() - energy.min()),
         "torque": torque.std(axis=0),
     }
