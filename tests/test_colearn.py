@@ -74,7 +74,8 @@ def test_loop_records_every_phase_of_every_iteration(torch_backend) -> None:  # 
         list(zip(result.iterations["phase"], result.iterations["iteration"], strict=True)) == phases
     )
     errors = result.model_error
-    assert len(errors) == 2 * len(phases)
+    assert len(errors.query("phase != 'final'")) == 2 * len(phases)
+    assert len(errors.query("phase == 'final'")) == 4
     assert set(errors["distribution"]) == {"step", "policy"}
     assert np.isfinite(errors[["derivative_error", "err_mean"]].to_numpy()).all()
     assert {"effort_u2", "terminal_error", "success_rate"} <= set(result.iterations)
@@ -187,21 +188,33 @@ def same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
     return a.keys() == b.keys() and all(np.array_equal(a[key], b[key]) for key in a)
 
 
-def test_each_step_leaves_the_other_parameters_bit_identical(
-    torch_backend, monkeypatch: pytest.MonkeyPatch
-) -> None:  # type: ignore[no-untyped-def]
-    """theta-step: phi frozen; phi-step: theta frozen (bit for bit); both steps do move."""
-    backend = torch_backend
+@pytest.mark.parametrize("backend_name", ["torch", "jax"])
+def test_loop_bookkeeping(backend_name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each iteration adds its policy-excited windows to the pool; theta-step: phi frozen;
+    phi-step: theta frozen (bit for bit); both steps do move; the final rows score the
+    warm-up and the final model on the same closed-loop data."""
+    backend = REGISTRY.backend(backend_name)
     seen: list[tuple[str, dict[str, np.ndarray], dict[str, np.ndarray]]] = []
-    original = loop_module._Recorder.__call__
+    pools: list[int] = []
+    original_call, original_mixture = loop_module._Recorder.__call__, loop_module.mixture
 
     def recording(self, iteration, phase, design, params, curve):  # type: ignore[no-untyped-def]
         seen.append((phase, flat_copy(design.system.params), flat_copy(params)))
-        return original(self, iteration, phase, design, params, curve)
+        return original_call(self, iteration, phase, design, params, curve)
+
+    def counting(step, pool, mix, seed):  # type: ignore[no-untyped-def]
+        pools.append(len(pool))
+        return original_mixture(step, pool, mix, seed)
 
     monkeypatch.setattr(loop_module._Recorder, "__call__", recording)
+    monkeypatch.setattr(loop_module, "mixture", counting)
     system = REGISTRY.system("torsional")
-    colearn(system, controller(), system.task("swingup"), backend, TINY)
+    result = colearn(system, controller(), system.task("swingup"), backend, TINY)
+    windows_per_rollout = round(TINY.policy_horizon / TINY.data_dt + 1) // round(
+        TINY.step_horizon / TINY.data_dt + 1
+    )
+    per_iteration = TINY.policy_trajectories * windows_per_rollout
+    assert pools == [k * per_iteration for k in range(1, TINY.iters + 1)]
     assert [phase for phase, _, _ in seen] == ["warmup", "theta", "phi", "theta", "phi"]
     for (before, theta_0, phi_0), (after, theta_1, phi_1) in itertools.pairwise(seen):
         if after == "theta":
@@ -210,3 +223,11 @@ def test_each_step_leaves_the_other_parameters_bit_identical(
         else:
             assert same(theta_0, theta_1), "a phi-step changed theta"
             assert not same(phi_0, phi_1), "the phi-step did not move phi"
+    final = result.model_error.query("phase == 'final'").set_index(["model", "distribution"])
+    assert sorted(final.index) == [(m, d) for m in ("final", "warmup") for d in ("policy", "step")]
+    last = result.model_error.query("phase == 'theta' and iteration == @TINY.iters")
+    step_error = last.set_index("distribution").loc["step", "derivative_error"]
+    assert final.loc[("final", "step"), "derivative_error"] == pytest.approx(step_error)
+    assert final.loc[("warmup", "policy"), "derivative_error"] != pytest.approx(
+        final.loc[("final", "policy"), "derivative_error"]
+    )

@@ -16,6 +16,8 @@ Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
 ``mode = "joint"`` replaces (a) + (b) by one ``joint`` phase on the same data
 (``steps.joint_step``). After Phase 0 and after every phase the records of
 ``phbench.colearn.records`` are taken; the policy is always evaluated on the true plant.
+At the end (phase ``final``), the warm-up model and the final model are scored on the same
+closed-loop data of the final policy: what policy-aware data bought the model.
 
 Exact and perturbed paradigms (``train_on_plant``) train the policy once on a known plant
 (phase ``phi``, iteration 0) and record the same tables, so every paradigm is compared on
@@ -123,8 +125,10 @@ class ColearnResult:
         iterations: one row per record: ``iteration``, ``phase``, ``loss`` (the phase's
             last training loss), ``seconds`` (cumulative wall time) and the policy summary
             on the true plant (``summarize``: effort_u2, ..., success_rate).
-        model_error: one row per record and distribution (``step``, ``policy``):
-            ``iteration``, ``phase``, ``distribution`` and ``records.MODEL_ERROR_COLUMNS``.
+        model_error: one row per record, model and distribution (``step``, ``policy``):
+            ``iteration``, ``phase``, ``model`` (``current``: the model of that phase; in
+            phase ``final``: ``warmup`` and ``final``), ``distribution`` and
+            ``records.MODEL_ERROR_COLUMNS``.
         curves: loss per step of every phase (``steps.curve_rows``).
         status: ``ok``, or ``diverged`` when a model fit diverged.
         message: why it diverged.
@@ -172,7 +176,9 @@ class _Recorder:
         loss = float(frame["loss"].iloc[-1]) if len(frame) else float("nan")
         policy = policy_of(self.controller, params, design, self.task)
         key = {"iteration": iteration, "phase": phase}
-        for row in model_error_rows(self.plant, design, policy, self.task, self.settings):
+        for row in model_error_rows(
+            self.plant, {"current": design}, policy, self.task, self.settings
+        ):
             self.errors.append(key | row)
         self.episodes, summary = evaluate_policy(
             self.controller, params, self.plant, design, self.task, self.settings
@@ -181,6 +187,20 @@ class _Recorder:
         self.iterations.append(key | {"loss": loss, "seconds": seconds} | summary)
         if self.report is not None:
             self.report(phase, iteration, loss)
+
+    def compare_models(
+        self,
+        iteration: int,
+        models: dict[str, PortHamiltonian],
+        design: PortHamiltonian,
+        params: Any,
+    ) -> None:
+        """Rows of phase ``final``: each of ``models`` on the closed loop of the final policy
+        (designed on ``design``), on the same record data."""
+        policy = policy_of(self.controller, params, design, self.task)
+        key = {"iteration": iteration, "phase": "final"}
+        for row in model_error_rows(self.plant, models, policy, self.task, self.settings):
+            self.errors.append(key | row)
 
     def result(self, policy: Any, model: Any, status: str = "ok", message: str = "") -> Any:
         return ColearnResult(
@@ -220,6 +240,7 @@ def colearn(
         controller, design, task, settings.policy, settings.seed, settings.gain_grid
     )
     record(0, "warmup", design, phi, fitted.history)
+    warmup_design = design
     if fitted.status == "diverged":
         return record.result(phi, theta, "diverged", f"warm-up fit {fitted.message}")
 
@@ -263,6 +284,9 @@ def colearn(
         trained = phi_step(controller, design, task, settings.policy, phi, k)
         phi = trained.params
         record(k, "phi", design, phi, trained.losses)
+    if settings.iters:
+        models = {"warmup": warmup_design, "final": design}
+        record.compare_models(settings.iters, models, design, phi)
     return record.result(phi, theta)
 
 

@@ -13,7 +13,9 @@ plant (momentum observation, z = (q, p), T samples at step dt, u held over each 
 
 Two distributions per record: ``step`` (step-excited trajectories, ``step_excitation``) and
 ``policy`` (closed loop of the true plant under the current policy, ``collect``), both
-from a fixed record seed, so rows are comparable across iterations.
+from a fixed record seed, so rows are comparable across iterations. Several models can be
+scored on the same data (``model_error_rows``): the loop compares the warm-up model with the
+final one on the final policy's closed loop.
 
 Policy record: ``phbench.policy.evaluation.evaluate_controller`` on the true plant (the
 controller computes u from its design model) summarised by ``summarize`` (mean effort
@@ -22,7 +24,7 @@ int |u|^2 dt and int |u|_1 dt, mean / median terminal error, success rate).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -96,12 +98,15 @@ def replay(model: PortHamiltonian, data: Dataset, method: Method = "rk4") -> np.
     def field(t: Array, z: Array, u: Array) -> Array:
         return model.dynamics(z, u)
 
+    # one compiled step (jax: traced once per call), looped on the host
+    step = backend.jit(
+        lambda z, u: backend.odeint(field, z, [0.0, data.dt], args=u, method=method)[-1]
+    )
     z = backend.asarray(data.z[:, 0])
     states = [data.z[:, 0]]
     with no_graph(backend):
         for k in range(len(data.t) - 1):
-            u = backend.asarray(data.u[:, k])
-            z = backend.odeint(field, z, [0.0, data.dt], args=u, method=method)[-1]
+            z = step(z, backend.asarray(data.u[:, k]))
             states.append(backend.to_numpy(z))
     return np.stack(states, axis=1).astype(float)
 
@@ -111,13 +116,12 @@ def model_errors(model: PortHamiltonian, data: Dataset, method: Method = "rk4") 
     if data.observation != "momentum":
         raise PhbenchError("co-learning records need momentum observations")
     backend, width = model.backend, data.z.shape[-1]
+    loss = backend.jit(lambda z, zdot, u: derivative_loss(model, z, zdot, u, "momentum"))
     with no_graph(backend):
-        derivative = derivative_loss(
-            model,
+        derivative = loss(
             backend.asarray(data.z.reshape(-1, width)),
             backend.asarray(data.zdot.reshape(-1, width)),
             backend.asarray(data.u.reshape(-1, data.u.shape[-1])),
-            "momentum",
         )
         derivative_error = float(np.mean(backend.to_numpy(derivative)))
     guess = replay(model, data, method)
@@ -147,15 +151,17 @@ def record_data(
 
 def model_error_rows(
     plant: PortHamiltonian,
-    model: PortHamiltonian,
+    models: Mapping[str, PortHamiltonian],
     policy: Policy,
     task: Task,
     settings: RecordSettings,
 ) -> list[dict[str, Any]]:
-    """One row per distribution: ``distribution`` and the ``MODEL_ERROR_COLUMNS``."""
+    """One row per model and distribution: ``model`` (the key in ``models``),
+    ``distribution`` and the ``MODEL_ERROR_COLUMNS``, all models on the same record data."""
     data = record_data(plant, policy, task, settings)
     return [
-        {"distribution": name, **model_errors(model, dataset, settings.method)}
+        {"model": label, "distribution": name, **model_errors(model, dataset, settings.method)}
+        for label, model in models.items()
         for name, dataset in data.items()
     ]
 

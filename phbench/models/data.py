@@ -140,16 +140,21 @@ def collect(
     def field(t: Array, z: Array, u: Array) -> Array:
         return plant.dynamics(z, u)
 
+    def advance(t: Array, z: Array) -> tuple[Array, Array, Array, Array]:
+        """(observed z, observed zdot, u) at t and the state one held-input step later."""
+        u = policy(t, z)
+        z_obs, zdot_obs = observe(plant, z, plant.dynamics(z, u), observation)
+        return z_obs, zdot_obs, u, backend.odeint(field, z, [0.0, dt], args=u, method=method)[-1]
+
+    # one compiled step (jax: traced once per call, fixed shapes), looped on the host
+    step = backend.jit(advance)
     states, rates, inputs = [], [], []
     z = z0
-    for k, t in enumerate(ts):
-        u = policy(float(t), z)
-        z_obs, zdot_obs = observe(plant, z, plant.dynamics(z, u), observation)
+    for t in ts:
+        z_obs, zdot_obs, u, z = step(backend.asarray(t), z)
         states.append(backend.to_numpy(z_obs))
         rates.append(backend.to_numpy(zdot_obs))
         inputs.append(backend.to_numpy(u))
-        if k + 1 < len(ts):
-            z = backend.odeint(field, z, [0.0, dt], args=u, method=method)[-1]
     dataset = Dataset(
         ts,
         np.stack(states, axis=1).astype(float),
