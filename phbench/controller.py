@@ -10,7 +10,8 @@ Shapes: t a scalar (s), z (B, 2n) = (q, p), u (B, m).
 
 Passivity-based controllers (``passive = True``) also give their desired closed-loop energy
 H_d(z) (J), used by the dissipation regularizer (paper eq. diss_regu) and by the passivity
-checks (Lemma 1, eq. Hd-dot-lemma).
+checks (Lemma 1, eq. Hd-dot-lemma), and the damping K they inject (closed-loop damping
+R + G K G^T), used by the stability certificates (``phbench.certify``).
 
 Network controllers carry fixed normalisation constants in their parameter tree under the
 keys listed in ``Controller.constants`` (``input_scales``): inputs in units of the spread of
@@ -112,6 +113,13 @@ class Controller(ABC):
     def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
         """The desired closed-loop energy H_d(z), shape (B,), for passive controllers."""
         raise PhbenchError(f"controller {self.name!r} is not passivity-based (no H_d)")
+
+    def injected_damping(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """K (B, m, m), the damping the controller injects through the input port: the
+        closed loop's damping is R + G K G^T, i.e. D + g K g^T on the momenta (N m s/rad)."""
+        raise PhbenchError(f"controller {self.name!r} has no passivity structure (no K)")
 
     def desired_energy_rate(
         self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
@@ -227,6 +235,12 @@ def target_error(xp: Any, ph: PortHamiltonian, q: Array, task: Task) -> Array:
 def matvec(matrix: Array, vector: Array) -> Array:
     """Batched A x: (B, r, c) @ (B, c) -> (B, r)."""
     return (matrix @ vector[:, :, None])[:, :, 0]
+
+
+def diagonal_matrices(xp: Any, diagonals: Array) -> Array:
+    """Batched diag: (B, k) -> (B, k, k)."""
+    eye = xp.eye(diagonals.shape[-1], dtype=diagonals.dtype)
+    return diagonals[:, :, None] * eye
 
 
 def left_pseudo_inverse_apply(xp: Any, matrix: Array, vector: Array) -> Array:

@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 import phbench.results as results
+from phbench.certify.stored import certify_folder
 from phbench.cli.main import main
 from phbench.cli.plot import KIND_HELP
 from phbench.report.bootstrap import mean_intervals
@@ -37,6 +38,7 @@ SIZES = {
     "record_horizon": 0.1,
     "hidden": 8,
     "saved_trajectories": 4,
+    "certificate": False,
 }
 CONTROLLER = "experiment.options.controller"
 RHO = "experiment.options.rho"
@@ -74,6 +76,7 @@ def learned(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "model_batch": 64,
         "policy_trajectories": 2,
         "policy_horizon": 0.3,
+        "certificate": True,
     }
     config = {
         "name": "learned",
@@ -179,6 +182,27 @@ def test_plot_draws_the_learned_model_and_convergence(learned: Path, tmp_path: P
     assert set(tables["trajectories"]["model"]) == {"true", "design"}
     assert png_size(phase)[0] == round(COLUMN * DPI)
     assert set(tables["model_components"]["component"]) == {"mass_inv", "potential", "input_matrix"}
+
+
+def test_the_certificate_of_a_learned_run_is_reported_and_rebuilt_from_the_store(
+    learned: Path, tmp_path: Path
+) -> None:
+    """The run's own certificate (learned model in memory) equals the one recomputed from the
+    store (the model rebuilt from its stored parameters), and report.md shows it."""
+    stored = results.load(learned)["certificates"]
+    assert values_of(stored)["eps"] > 0  # a learned model is not the plant
+    recomputed = certify_folder(learned, force=True)
+    (table,) = recomputed.values()
+    assert isinstance(table, pd.DataFrame)
+    np.testing.assert_allclose(table["value"], stored["value"], rtol=1e-9, atol=1e-12)
+    assert main(["report", str(learned), "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "## Stability certificates" in report and f"`{stored['run_id'].iloc[0]}`" in report
+
+
+def values_of(table: pd.DataFrame) -> dict[str, float]:
+    rows = table[table["model"] == "true"]
+    return dict(zip(rows["check"], rows["value"], strict=True))
 
 
 def test_sweep_kinds_say_why_they_skip_an_unswept_folder(

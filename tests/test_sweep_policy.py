@@ -16,6 +16,7 @@ from phbench.sweep.experiments import kind_names
 from phbench.sweep.runner import run_sweep
 
 TINY = {
+    "certificate": False,  # tests/test_certify.py covers it
     "controller": "pd_plus",
     "iters": 2,
     "batch": 2,

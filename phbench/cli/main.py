@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 from phbench import __version__
 from phbench.cli import (
+    certify,
     check_plugin,
     colearn,
     fit_model,
@@ -39,6 +40,7 @@ COMMANDS = (
     summary,
     report,
     plot,
+    certify,
     check_plugin,
     new_plugin,
 )

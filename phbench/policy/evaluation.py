@@ -30,7 +30,7 @@ from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.nn import tree_map
 from phbench.policy.costs import state_error
-from phbench.simulate import sample_initial_states
+from phbench.simulate import no_graph, sample_initial_states
 from phbench.system import Task
 
 Array = Any
@@ -111,3 +111,27 @@ def summarize(episodes: Any) -> dict[str, float]:
         "success_rate": float(episodes["success"].mean()),
         "diverged_rate": float(episodes["diverged"].mean()),
     }
+
+
+def closed_loop_states(
+    controller: Controller,
+    params: Any,
+    plant: PortHamiltonian,
+    design: PortHamiltonian,
+    task: Task,
+    z0: Array,
+    ts: np.ndarray,
+) -> np.ndarray:
+    """States (T, B, 2n) of ``plant`` at times ts from z0 (B, 2n) under the controller with
+    numpy ``params`` computed on ``design`` (one rk4 step per interval of ts)."""
+    backend = plant.backend
+
+    def field(t: Array, z: Array, args: Any) -> Array:
+        return plant.dynamics(z, controller.control(t, z, args, design, task))
+
+    def rollout(start: Array, args: Any) -> Array:
+        return backend.odeint(field, start, ts, args=args)
+
+    with no_graph(backend):
+        states = backend.jit(rollout)(z0, tree_map(backend.asarray, params))
+    return backend.to_numpy(states)

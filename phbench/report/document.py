@@ -3,8 +3,9 @@
 Written to the output folder (default ``FOLDER/report``): ``table.md``, ``table.tex``
 (booktabs), ``table.csv`` (every number of ``phbench.report.tables.comparison_table``, full
 precision) for the formats asked, and always ``report.md``: the Markdown table, the
-definitions behind it and every figure that ``phbench plot`` listed in the index of its
-folder (``figures.json``), embedded by a path relative to the report.
+definitions behind it, the runs' stability certificates (when stored) and every figure that
+``phbench plot`` listed in the index of its folder (``figures.json``), embedded by a path
+relative to the report.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import pandas as pd
 
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES
+from phbench.report.certificates import certificate_section
 from phbench.report.data import Results, short_name
 from phbench.report.tables import comparison_table, latex_table, markdown_table
 
@@ -86,6 +88,7 @@ def report_markdown(
         "",
         markdown_table(table, by),
         _definitions(resamples, seed),
+        *certificate_section(results, by),
         "## Figures",
         "",
     ]

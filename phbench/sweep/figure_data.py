@@ -41,8 +41,8 @@ from phbench.models.evaluation import (
     rollout_error_table,
     rollouts,
 )
-from phbench.nn import flatten_tree, tree_map, unflatten_tree
-from phbench.policy.evaluation import TEST_SEED
+from phbench.nn import flatten_tree, unflatten_tree
+from phbench.policy.evaluation import TEST_SEED, closed_loop_states
 from phbench.simulate import no_graph, sample_initial_states
 from phbench.system import Task
 
@@ -63,29 +63,6 @@ class FigureSettings:
     test: int = 200
     horizon: float = 5.0
     dt: float = 0.02
-
-
-def closed_loop(
-    controller: Controller,
-    params: Any,
-    plant: PortHamiltonian,
-    design: PortHamiltonian,
-    task: Task,
-    z0: Any,
-    ts: np.ndarray,
-) -> np.ndarray:
-    """States (T, B, 2n) of ``plant`` from z0 (B, 2n) under the controller on ``design``."""
-    backend = plant.backend
-
-    def field(t: Any, z: Any, args: Any) -> Any:
-        return plant.dynamics(z, controller.control(t, z, args, design, task))
-
-    def rollout(start: Any, args: Any) -> Any:
-        return backend.odeint(field, start, ts, args=args)
-
-    with no_graph(backend):
-        states = backend.jit(rollout)(z0, tree_map(backend.asarray, params))
-    return backend.to_numpy(states)
 
 
 def trajectory_rows(model: str, ts: np.ndarray, states: np.ndarray) -> pd.DataFrame:
@@ -123,7 +100,9 @@ def trajectory_table(
         models["design"] = (design, design)
     frames = [
         trajectory_rows(
-            name, ts[::stride], closed_loop(controller, params, *pair, task, z0, ts)[::stride]
+            name,
+            ts[::stride],
+            closed_loop_states(controller, params, *pair, task, z0, ts)[::stride],
         )
         for name, pair in models.items()
     ]

@@ -12,7 +12,9 @@ Tables: ``episodes`` (one row per test episode), ``curves`` (the policy loss per
 the summary (mean effort, terminal error, success rate, final loss) also goes to ``metrics``.
 The report figures' tables (``trajectories``, ``parameters`` and, for a design model that is
 not the plant, ``rollout_error`` and ``model_components``) come from
-``phbench.sweep.figure_data``.
+``phbench.sweep.figure_data``; a learned model's parameters join ``parameters`` (component
+``model``). ``certificates`` (option ``certificate``, default on) is the stability
+certificate of the trained controller (``phbench.certify``), computed on torch in float64.
 """
 
 from __future__ import annotations
@@ -60,6 +62,7 @@ class PolicyOptions(ExperimentOptions):
     saved_trajectories: int = Field(
         16, ge=0, description="test episodes whose closed-loop trajectories are saved"
     )
+    certificate: bool = Field(True, description="compute the stability certificate")
 
     @model_validator(mode="after")
     def _whole_steps(self) -> PolicyOptions:
@@ -149,14 +152,49 @@ class PolicyOptions(ExperimentOptions):
         self, system: Any, task: Any, backend: Any, result: Any, seed: int
     ) -> dict[str, Any]:
         """The tables of ``phbench.sweep.figure_data`` for a finished run."""
+        import pandas as pd
+
         from phbench.core import PortHamiltonian
-        from phbench.sweep.figure_data import FigureSettings, figure_tables
+        from phbench.sweep.figure_data import FigureSettings, figure_tables, parameter_table
 
         design = self.design_model(system, result, backend, seed) if result.status == "ok" else None
         sizes = FigureSettings(self.saved_trajectories, self.test, self.eval_horizon, self.eval_dt)
         plant = PortHamiltonian(system, backend)
         controller = self.make_controller()
-        return figure_tables(controller, result.policy_params, plant, design, task, sizes)
+        tables = figure_tables(controller, result.policy_params, plant, design, task, sizes)
+        if result.model_params is not None:
+            model_rows = parameter_table(result.model_params, "model")
+            tables["parameters"] = pd.concat([tables["parameters"], model_rows], ignore_index=True)
+        if self.certificate and result.status == "ok":
+            tables["certificates"] = self.certificate_table(system, task, result, seed)
+        return tables
+
+    def certificate_settings(self) -> Any:
+        """``phbench.certify`` settings: D the task's initial box, t in [0, horizon], this
+        run's rho and test episodes."""
+        from phbench.certify import CertifySettings, DomainSettings
+
+        return CertifySettings(
+            DomainSettings(horizon=self.horizon),
+            rho=self.rho,
+            test=self.test,
+            eval_horizon=self.eval_horizon,
+            eval_dt=self.eval_dt,
+        )
+
+    def certificate_table(self, system: Any, task: Any, result: Any, seed: int) -> Any:
+        """The certificate of the trained controller, on torch in float64 (the design model
+        rebound there)."""
+        from phbench.certify import certify
+        from phbench.core import PortHamiltonian
+        from phbench.registry import default_registry
+
+        backend = default_registry().backend("torch", dtype="float64", device="cpu")
+        plant = PortHamiltonian(system, backend)
+        design = self.design_model(system, result, backend, seed) or plant
+        controller = self.make_controller()
+        settings = self.certificate_settings()
+        return certify(controller, result.policy_params, plant, design, task, settings)
 
 
 def resolve(spec: dict[str, Any]) -> tuple[Any, Any, Any]:

@@ -104,6 +104,16 @@ class Store:
         }
         write_json(folder / MARKER, marker)
 
+    def add_table(self, run_id: str, name: str, table: pd.DataFrame) -> None:
+        """Add (or replace) one table of a finished run, then rewrite its marker."""
+        folder = self.run_folder(run_id)
+        marker = read_json(folder / MARKER)
+        write_atomically(
+            folder / f"{name}.parquet", lambda path: table.to_parquet(path, index=False)
+        )
+        marker["tables"] = sorted({*marker["tables"], name})
+        write_json(folder / MARKER, marker)
+
     def tables(self) -> dict[str, list[Path]]:
         """Table name -> its Parquet files, over the finished runs."""
         files: dict[str, list[Path]] = {}

@@ -23,6 +23,7 @@ from phbench import hookimpl
 from phbench.controller import (
     Controller,
     GainController,
+    diagonal_matrices,
     left_pseudo_inverse_apply,
     potential_gradient,
     target_error,
@@ -44,6 +45,13 @@ class StandardEBPBC(GainController):
         g = ph.system.input_matrix(xp, q)
         injection = xp.exp(params["log_kd"]) * ph.passive_output(z)
         return left_pseudo_inverse_apply(xp, g, shaping) - injection
+
+    def injected_damping(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """K = Kd = diag(e^log_kd), (B, m, m): damping injected on the passive output."""
+        gains = ph.xp.exp(params["log_kd"]) * ph.xp.ones_like(z[:, : ph.m])
+        return diagonal_matrices(ph.xp, gains)
 
 
 @hookimpl

@@ -51,6 +51,7 @@ from phbench.controller import (
     Controller,
     configuration_features,
     configuration_width,
+    diagonal_matrices,
     input_scales,
     left_pseudo_inverse_apply,
     periodic_flags,
@@ -141,6 +142,12 @@ class OptimalEnergyShaping(Controller):
         time = t if self.settings.damping == "tz" else None
         features = state_features(xp, time, z, periodic_flags(ph), params["scales"])
         return self.settings.kappa + mlp_apply(xp, params["damping"], features, DAMPING_ACTIVATIONS)
+
+    def injected_damping(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """K*(t, z) as matrices, (B, m, m)."""
+        return diagonal_matrices(ph.xp, self.damping_gains(t, z, params, ph))
 
     def control(self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
         return self._control_terms(t, z, params, ph)[0]

@@ -22,6 +22,7 @@ from phbench import hookimpl
 from phbench.controller import (
     Controller,
     GainController,
+    diagonal_matrices,
     potential_gradient,
     target_error,
 )
@@ -45,6 +46,17 @@ class PDPlus(GainController):
         )
         g = ph.system.input_matrix(xp, q)
         return xp.linalg.solve(g, torque[:, :, None])[:, :, 0]
+
+    def injected_damping(
+        self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task
+    ) -> Array:
+        """K = g^-1 Kd g^-T, (B, m, m): the joint damping Kd qdot seen at the input port
+        (g K g^T = Kd), Kd = diag(e^log_kd)."""
+        xp = ph.xp
+        q, _ = ph.split(z)
+        g_inv = xp.linalg.inv(ph.system.input_matrix(xp, q))
+        gains = diagonal_matrices(xp, xp.exp(params["log_kd"]) * xp.ones_like(q))
+        return g_inv @ gains @ xp.matrix_transpose(g_inv)
 
 
 @hookimpl

@@ -1,0 +1,116 @@
+"""Certificates of finished sweep runs, rebuilt from the store (``phbench certify``).
+
+A run's spec is its ``runs`` row (the flat columns of ``phbench.sweep.worker.spec_columns``,
+JSON for lists); its controller parameters, and a learned model's, are the ``parameters``
+table (``phbench.sweep.figure_data``). The certificate is computed by the run's experiment
+kind (``certificate_table`` of ``policy`` and ``colearn``) exactly as at the end of a run and
+written into the run's folder as the ``certificates`` table.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from phbench.errors import PhbenchError
+from phbench.sweep.dotted import set_dotted
+from phbench.sweep.experiments import get_kind
+from phbench.sweep.figure_data import parameter_tree
+from phbench.sweep.store import Store
+
+TABLE = "certificates"
+SPEC_PREFIXES = ("system.", "task", "backend.", "experiment.", "seed")
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars as Python values; JSON text of lists back to lists."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, str) and value.startswith("["):
+        return json.loads(value)
+    return value
+
+
+def spec_of(row: pd.Series) -> dict[str, Any]:
+    """The nested resolved spec of a ``runs`` row (None values left out)."""
+    spec: dict[str, Any] = {}
+    for key, value in row.items():
+        name = str(key)
+        if name.startswith(SPEC_PREFIXES) and value is not None and not _missing(value):
+            set_dotted(spec, name, _plain(value))
+    return spec
+
+
+def _missing(value: Any) -> bool:
+    return isinstance(value, float) and np.isnan(value)
+
+
+class StoredResult:
+    """What ``certificate_table`` reads of a finished run: its final parameters."""
+
+    status = "ok"
+
+    def __init__(self, parameters: pd.DataFrame) -> None:
+        policy = parameters[parameters["component"] == "policy"]
+        model = parameters[parameters["component"] == "model"]
+        self.policy_params = parameter_tree(policy)
+        self.model_params = parameter_tree(model) if len(model) else None
+
+
+def certify_run(store: Store, run_id: str) -> pd.DataFrame:
+    """Compute and store the certificate of one finished ``ok`` run; returns the table."""
+    folder = store.run_folder(run_id)
+    row = pd.read_parquet(folder / "runs.parquet").iloc[0]
+    parameters_path = folder / "parameters.parquet"
+    if not parameters_path.exists():
+        raise PhbenchError(f"run {run_id}: no stored controller parameters to certify")
+    spec = spec_of(row)
+    kind = get_kind(spec["experiment"]["kind"])
+    options = kind.parse_options(spec)
+    if not hasattr(options, "certificate_table"):
+        raise PhbenchError(f"run {run_id}: experiment kind {kind.name!r} has no controller")
+    learned = getattr(options, "paradigm", "") == "learned"
+    result = StoredResult(pd.read_parquet(parameters_path))
+    if learned and result.model_params is None:
+        raise PhbenchError(f"run {run_id}: its learned model was not stored (rerun the sweep)")
+    from phbench.sweep.policy_kind import resolve
+
+    system, task, _ = resolve(spec)
+    table = options.certificate_table(system, task, result, int(spec["seed"]))
+    table = table.assign(run_id=run_id)[["run_id", *table.columns]]
+    store.add_table(run_id, TABLE, table)
+    return table
+
+
+def certify_folder(folder: Path, force: bool = False) -> dict[str, pd.DataFrame | str]:
+    """Certificates of every finished run under ``folder`` (a sweep folder or one run's
+    folder): run_id -> its table, or the reason it has none. Stored tables are reused
+    unless ``force``."""
+    folder = Path(folder)
+    if (folder / "runs.parquet").exists() and folder.parent.name == "runs":
+        store, run_ids = Store(folder.parent.parent), [folder.name]
+    else:
+        store = Store(folder)
+        if not store.root.is_dir():
+            raise PhbenchError(f"{folder}: no such results folder")
+        run_ids = sorted(store.finished())
+    if not run_ids:
+        raise PhbenchError(f"{folder}: no finished runs")
+    finished = store.finished()
+    out: dict[str, pd.DataFrame | str] = {}
+    for run_id in run_ids:
+        path = store.run_folder(run_id) / f"{TABLE}.parquet"
+        if finished.get(run_id) != "ok":
+            out[run_id] = f"status {finished.get(run_id)}"
+        elif path.exists() and not force:
+            out[run_id] = pd.read_parquet(path)
+        else:
+            try:
+                out[run_id] = certify_run(store, run_id)
+            except PhbenchError as error:
+                out[run_id] = str(error)
+    return out

@@ -1,0 +1,44 @@
+"""``phbench certify FOLDER``: stability certificates of the runs of a sweep (or one run).
+
+For every finished run: the stored ``certificates`` table, or, when the run has none (or
+``--force``), the certificate computed now from its stored parameters and written into its
+folder (``phbench.certify.stored``). Prints one line per run (``phbench.certify.summary``);
+see docs/certificates.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "certify", help="stability certificates of a sweep's runs (or of one run folder)"
+    )
+    parser.add_argument("folder", type=Path, help="a sweep's results folder or one run's folder")
+    parser.add_argument("--force", action="store_true", help="recompute stored certificates")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from phbench.certify.stored import certify_folder
+    from phbench.certify.summary import summary_table
+    from phbench.cli.table import format_table
+
+    outcomes = certify_folder(args.folder, force=args.force)
+    tables = [table for table in outcomes.values() if isinstance(table, pd.DataFrame)]
+    if tables:
+        summary = summary_table(pd.concat(tables, ignore_index=True)).reset_index()
+        rows = [[_cell(value) for value in row] for row in summary.itertuples(index=False)]
+        print(format_table(list(summary.columns), rows))
+    for run_id, outcome in outcomes.items():
+        if isinstance(outcome, str):
+            print(f"{run_id}: no certificate ({outcome})")
+    return 0
+
+
+def _cell(value: object) -> str:
+    return f"{value:.3g}" if isinstance(value, float) else str(value)

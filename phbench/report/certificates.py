@@ -1,0 +1,39 @@
+"""The stability-certificate section of ``report.md``: one row per run that has one."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from phbench.certify.summary import summary_table
+from phbench.report.data import Results, groups
+
+EXPLANATION = (
+    "Per run (`phbench certify`, docs/certificates.md): xi is Theorem 1's residual on the "
+    "true plant and eps_diss Assumption A5's on the design model (maxima over the domain D, "
+    "the task's initial-state box, and t in [0, T]); bound r = sqrt((xi + eps_diss) / rho); "
+    "held: the share of test episodes that enter the bound's sublevel set of H_d and stay; "
+    "counterexamples: episodes that start in the certified sublevel set and end outside it.\n"
+)
+
+
+def certificate_section(results: Results, by: list[str]) -> list[str]:
+    """Markdown lines of the section, none when no run has a certificate."""
+    certificates = results.table("certificates")
+    if certificates is None or certificates.empty:
+        return []
+    summary = summary_table(certificates)
+    label = {run_id: group.label for group in groups(results, by) for run_id in group.run_ids}
+    summary.insert(0, "group", [label.get(run_id, "") for run_id in summary.index])
+    summary = summary.sort_values("group")
+    header = ["group", "run", *summary.columns[1:]]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for run_id, row in summary.iterrows():
+        cells = [str(row["group"]), f"`{run_id}`", *(_cell(row[c]) for c in summary.columns[1:])]
+        lines.append("| " + " | ".join(cells) + " |")
+    return ["## Stability certificates", "", *lines, "", EXPLANATION]
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, float):
+        return "" if pd.isna(value) else f"{value:.3g}"
+    return str(value)
