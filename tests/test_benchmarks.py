@@ -1,4 +1,4 @@
-"""Smoke test of the rollout-throughput benchmark at tiny sizes (no wall-clock thresholds).
+"""Smoke tests of the benchmarks at tiny sizes (no wall-clock thresholds).
 
 The benchmark runs in a subprocess, as ``python -m benchmarks.rollout_throughput``, so that
 its thread settings and JAX's 64-bit flag do not leak into the other tests.
@@ -130,3 +130,22 @@ def test_policy_training_benchmark_writes_rows_and_the_dense_grid_check(tmp_path
     assert dense["dense_points"] == "8" and float(dense["dense_best_cost"]) > 0
     assert rows["oes", "0.01"]["dense_points"] == ""  # networks get no gain grid
     assert "dense grid (pd_plus, eta 0.01): 8 points" in table.with_suffix(".md").read_text()
+
+
+def test_certificate_benchmark_writes_one_row_per_system_and_scale(tmp_path: Path) -> None:
+    command = [
+        sys.executable,
+        "-m",
+        "benchmarks.certificates",
+        *("--systems", "torsional", "--scales", "0", "1", "--iters", "1", "--batch", "2"),
+        *("--horizon", "0.1", "--test", "3", "--no-grid", "--backend", "torch"),
+        *("--out", str(tmp_path)),
+    ]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    [table] = tmp_path.glob("certificates-*.csv")
+    with table.open() as handle:
+        rows = {row["scale"]: row for row in csv.DictReader(handle)}
+    assert set(rows) == {"0.0", "1.0"}
+    assert abs(float(rows["0.0"]["xi"])) < 1e-9 < float(rows["1.0"]["xi"])
+    assert float(rows["1.0"]["bound"]) > float(rows["0.0"]["bound"]) > 0
