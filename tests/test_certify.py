@@ -14,11 +14,11 @@ import pytest
 from phbench import PortHamiltonian, default_registry
 from phbench.certify import CertifySettings, DomainSettings, certify
 from phbench.certify.domain import Domain, component_lattice
-from phbench.certify.stored import certify_folder
 from phbench.certify.sublevel import component, largest_inside_level, members
 from phbench.cli.main import main
 from phbench.colearn.paradigms import SEED_PERTURBATION, perturbed_system
 from phbench.controller import ControllerSettings
+from phbench.sweep.certificates import certify_folder
 
 REGISTRY = default_registry()
 SMALL = CertifySettings(

@@ -13,7 +13,6 @@ import pytest
 import yaml
 
 import phbench.results as results
-from phbench.certify.stored import certify_folder
 from phbench.cli.main import main
 from phbench.cli.plot import KIND_HELP
 from phbench.report.bootstrap import mean_intervals
@@ -22,6 +21,7 @@ from phbench.report.figures import KIND_NAMES
 from phbench.report.result_figures import value_text
 from phbench.report.style import COLUMN, DPI, TEXT, safe_stem
 from phbench.report.tables import comparison_table
+from phbench.sweep.certificates import certify_folder
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.figure_data import parameter_table, parameter_tree

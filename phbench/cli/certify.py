@@ -2,7 +2,7 @@
 
 For every finished run: the stored ``certificates`` table, or, when the run has none (or
 ``--force``), the certificate computed now from its stored parameters and written into its
-folder (``phbench.certify.stored``). Prints one line per run (``phbench.certify.summary``);
+folder (``phbench.sweep.certificates``). Prints one line per run (``phbench.certify.summary``);
 see docs/certificates.md.
 """
 
@@ -24,9 +24,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from phbench.certify.stored import certify_folder
     from phbench.certify.summary import summary_table
     from phbench.cli.table import format_table
+    from phbench.sweep.certificates import certify_folder
 
     outcomes = certify_folder(args.folder, force=args.force)
     tables = [table for table in outcomes.values() if isinstance(table, pd.DataFrame)]
