@@ -38,7 +38,6 @@ from benchmarks.common import (
     write_csv,
     write_markdown,
 )
-from phbench.colearn.loop import train_on_plant
 from phbench.colearn.paradigms import SEED_PERTURBATION
 from phbench.registry import default_registry
 from phbench.sweep.policy_kind import PolicyOptions
@@ -106,15 +105,7 @@ def run_case(args: argparse.Namespace, name: str, scale: float) -> dict[str, Any
     )
     backend = registry.backend(args.backend, dtype="float32")
     start = time.perf_counter()
-    result = train_on_plant(
-        system,
-        options.design_system(system),
-        options.make_controller(),
-        task,
-        backend,
-        options.policy_settings(0),
-        options.record_settings(),
-    )
+    result = options.train_on_known_plant(system, task, backend, 0)
     table = options.certificate_table(system, task, result, 0)
     seconds = time.perf_counter() - start
     values = {

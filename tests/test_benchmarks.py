@@ -111,17 +111,20 @@ def test_sweep_throughput_benchmark_writes_its_table(tmp_path: Path) -> None:
     assert (tmp_path / table.name.replace(".csv", ".md")).stat().st_size > 0
 
 
+def run_module(module: str, *arguments: str) -> None:
+    """``python -m module arguments`` from the repository root; it must exit 0."""
+    command = [sys.executable, "-m", module, *arguments]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+
+
 def test_policy_training_benchmark_writes_rows_and_the_dense_grid_check(tmp_path: Path) -> None:
-    command = [
-        sys.executable,
-        "-m",
+    run_module(
         "benchmarks.policy_training",
         *("--backend", "torch", "--controllers", "oes", "pd_plus", "--etas", "1e-2"),
         *("--batch", "2", "--horizon", "0.1", "--iters-net", "1", "--iters-gain", "1"),
         *("--test", "3", "--dense-grid", "2", "--out", str(tmp_path)),
-    ]
-    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
+    )
     [table] = tmp_path.glob("policy-training-*.csv")
     with table.open() as handle:
         rows = {(row["controller"], row["eta"]): row for row in csv.DictReader(handle)}
@@ -133,16 +136,12 @@ def test_policy_training_benchmark_writes_rows_and_the_dense_grid_check(tmp_path
 
 
 def test_certificate_benchmark_writes_one_row_per_system_and_scale(tmp_path: Path) -> None:
-    command = [
-        sys.executable,
-        "-m",
+    run_module(
         "benchmarks.certificates",
         *("--systems", "torsional", "--scales", "0", "1", "--iters", "1", "--batch", "2"),
         *("--horizon", "0.1", "--test", "3", "--no-grid", "--backend", "torch"),
         *("--out", str(tmp_path)),
-    ]
-    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr
+    )
     [table] = tmp_path.glob("certificates-*.csv")
     with table.open() as handle:
         rows = {row["scale"]: row for row in csv.DictReader(handle)}

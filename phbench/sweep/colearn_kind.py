@@ -83,24 +83,13 @@ def run_options(
     options: ColearnOptions, system: Any, task: Any, backend: Any, seed: int, report: Any = None
 ) -> Any:
     """The ``ColearnResult`` of one run of any paradigm."""
-    from phbench.colearn.loop import colearn, train_on_plant
+    from phbench.colearn.loop import colearn
 
     controller = options.make_controller()
     if options.paradigm == "learned":
         settings = options.colearn_settings(seed)
         return colearn(system, controller, task, backend, settings, report)
-    return train_on_plant(
-        system,
-        options.design_system(system),
-        controller,
-        task,
-        backend,
-        options.policy_settings(seed),
-        options.record_settings(),
-        seed=seed,
-        gain_grid=options.gain_grid,
-        report=report,
-    )
+    return options.train_on_known_plant(system, task, backend, seed, report)
 
 
 @experiment("colearn", options=ColearnOptions, version="2")

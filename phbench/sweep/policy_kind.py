@@ -140,6 +140,26 @@ class PolicyOptions(ExperimentOptions):
         errors = self.perturbation if self.perturbation is not None else SEED_PERTURBATION
         return perturbed_system(system, errors)
 
+    def train_on_known_plant(
+        self, system: Any, task: Any, backend: Any, seed: int, report: Any = None
+    ) -> Any:
+        """The ``ColearnResult`` of training on ``design_system`` (exact or perturbed),
+        evaluated on the true ``system`` (``phbench.colearn.loop.train_on_plant``)."""
+        from phbench.colearn.loop import train_on_plant
+
+        return train_on_plant(
+            system,
+            self.design_system(system),
+            self.make_controller(),
+            task,
+            backend,
+            self.policy_settings(seed),
+            self.record_settings(),
+            seed=seed,
+            gain_grid=self.gain_grid,
+            report=report,
+        )
+
     def design_model(self, system: Any, result: Any, backend: Any, seed: int) -> Any:
         """The design model of a finished run as a ``PortHamiltonian``; None when exact."""
         from phbench.core import PortHamiltonian
@@ -230,19 +250,7 @@ def result_tables(result: Any, figures: dict[str, Any]) -> ExperimentResult:
 @experiment("policy", options=PolicyOptions, version="2")
 def run_policy(spec: dict[str, Any]) -> ExperimentResult:
     """Train a controller on the exact or perturbed plant; evaluate it on the true plant."""
-    from phbench.colearn.loop import train_on_plant
-
     options = PolicyOptions.model_validate(spec["experiment"]["options"])
     system, task, backend = resolve(spec)
-    result = train_on_plant(
-        system,
-        options.design_system(system),
-        options.make_controller(),
-        task,
-        backend,
-        options.policy_settings(spec["seed"]),
-        options.record_settings(),
-        seed=spec["seed"],
-        gain_grid=options.gain_grid,
-    )
+    result = options.train_on_known_plant(system, task, backend, spec["seed"])
     return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
