@@ -198,6 +198,9 @@ def test_the_certificate_of_a_learned_run_is_reported_and_rebuilt_from_the_store
     assert main(["report", str(learned), "--out", str(tmp_path)]) == 0
     report = (tmp_path / "report.md").read_text()
     assert "## Stability certificates" in report and f"`{stored['run_id'].iloc[0]}`" in report
+    figures = tmp_path / "figures"
+    assert main(["plot", str(learned), "--kind", "certificate", "--out", str(figures)]) == 0
+    assert set(check_figures(figures)) == {"certificate"}
 
 
 def values_of(table: pd.DataFrame) -> dict[str, float]:

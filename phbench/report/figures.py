@@ -19,7 +19,12 @@ from typing import Any
 import matplotlib.pyplot as plt
 
 from phbench.errors import PhbenchError
-from phbench.report import control_figures, model_figures, result_figures
+from phbench.report import (
+    certificate_figures,
+    control_figures,
+    model_figures,
+    result_figures,
+)
 from phbench.report.context import Context, Drawn
 from phbench.report.data import Results, groups
 from phbench.report.document import FIGURE_INDEX
@@ -45,6 +50,7 @@ KINDS: tuple[FigureKind, ...] = (
     FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),
     FigureKind("sensitivity", "a swept numeric column", result_figures.sensitivity),
     FigureKind("front", "a swept numeric column", result_figures.front),
+    FigureKind("certificate", "a 1-link run's certificate", certificate_figures.certificate_maps),
 )
 KIND_NAMES: tuple[str, ...] = tuple(kind.name for kind in KINDS)
 

@@ -10,6 +10,7 @@ written into the run's folder as the ``certificates`` table.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -61,8 +62,28 @@ class StoredResult:
         self.model_params = parameter_tree(model) if len(model) else None
 
 
-def certify_run(store: Store, run_id: str) -> pd.DataFrame:
-    """Compute and store the certificate of one finished ``ok`` run; returns the table."""
+@dataclass(frozen=True)
+class StoredRun:
+    """A finished run rebuilt from the store: its options, true system, task, seed and final
+    parameters (``result``, what ``certificate_table`` and ``design_model`` read)."""
+
+    options: Any
+    system: Any
+    task: Any
+    seed: int
+    result: StoredResult
+
+    def closed_loop(self, backend: Any) -> tuple[Any, Any, Any, Any]:
+        """(controller, numpy parameters, plant, design model) bound on ``backend``."""
+        from phbench.core import PortHamiltonian
+
+        plant = PortHamiltonian(self.system, backend)
+        design = self.options.design_model(self.system, self.result, backend, self.seed) or plant
+        return self.options.make_controller(), self.result.policy_params, plant, design
+
+
+def stored_run(store: Store, run_id: str) -> StoredRun:
+    """Rebuild a finished run of the ``policy`` or ``colearn`` kind (see the module)."""
     folder = store.run_folder(run_id)
     row = pd.read_parquet(folder / "runs.parquet").iloc[0]
     parameters_path = folder / "parameters.parquet"
@@ -73,14 +94,19 @@ def certify_run(store: Store, run_id: str) -> pd.DataFrame:
     options = kind.parse_options(spec)
     if not hasattr(options, "certificate_table"):
         raise PhbenchError(f"run {run_id}: experiment kind {kind.name!r} has no controller")
-    learned = getattr(options, "paradigm", "") == "learned"
     result = StoredResult(pd.read_parquet(parameters_path))
-    if learned and result.model_params is None:
+    if getattr(options, "paradigm", "") == "learned" and result.model_params is None:
         raise PhbenchError(f"run {run_id}: its learned model was not stored (rerun the sweep)")
     from phbench.sweep.policy_kind import resolve
 
     system, task, _ = resolve(spec)
-    table = options.certificate_table(system, task, result, int(spec["seed"]))
+    return StoredRun(options, system, task, int(spec["seed"]), result)
+
+
+def certify_run(store: Store, run_id: str) -> pd.DataFrame:
+    """Compute and store the certificate of one finished ``ok`` run; returns the table."""
+    run = stored_run(store, run_id)
+    table = run.options.certificate_table(run.system, run.task, run.result, run.seed)
     table = table.assign(run_id=run_id)[["run_id", *table.columns]]
     store.add_table(run_id, TABLE, table)
     return table
