@@ -7,7 +7,7 @@ import pandas as pd
 #: (check, model) -> column of the summary, in order.
 SUMMARY: dict[tuple[str, str], str] = {
     ("strict_minimum", "true"): "strict min",
-    ("equilibrium_offset", "true"): "|z_d - z*|",
+    ("equilibrium_offset", "true"): "z_d offset",
     ("damping_min", "design"): "min K",
     ("eps", "true"): "eps",
     ("xi", "true"): "xi",

@@ -7,12 +7,14 @@ import pandas as pd
 from phbench.certify.summary import summary_table
 from phbench.report.data import Results, groups
 
+SUCCESS = "metric.success_rate"
 EXPLANATION = (
     "Per run (`phbench certify`, docs/certificates.md): xi is Theorem 1's residual on the "
     "true plant and eps_diss Assumption A5's on the design model (maxima over the domain D, "
     "the task's initial-state box, and t in [0, T]); bound r = sqrt((xi + eps_diss) / rho); "
     "held: the share of test episodes that enter the bound's sublevel set of H_d and stay; "
-    "counterexamples: episodes that start in the certified sublevel set and end outside it.\n"
+    "counterexamples: episodes that start in the certified sublevel set and end outside it; "
+    "success: the run's measured success rate on the true plant.\n"
 )
 
 
@@ -24,6 +26,10 @@ def certificate_section(results: Results, by: list[str]) -> list[str]:
     summary = summary_table(certificates)
     label = {run_id: group.label for group in groups(results, by) for run_id in group.run_ids}
     summary.insert(0, "group", [label.get(run_id, "") for run_id in summary.index])
+    runs = results.runs.set_index("run_id")
+    if SUCCESS in runs:
+        success = runs[SUCCESS].reindex(summary.index)
+        summary.insert(len(summary.columns) - 1, "success", success)  # before the note
     summary = summary.sort_values("group")
     header = ["group", "run", *summary.columns[1:]]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
