@@ -74,7 +74,8 @@ def certificate_maps(context: Context) -> list[Drawn]:
         norm = TwoSlopeNorm(vmin=-limit, vcenter=0.0, vmax=limit)
         mesh = ax.pcolormesh(q, p, rate, cmap="RdBu_r", norm=norm, shading="auto")
         fig.colorbar(mesh, ax=ax, label=r"$\dot H_d$ [W]")
-        ax.contour(q, p, energy, levels=[certified], colors="black", linewidths=0.9)
+        # linestyles explicit: matplotlib dashes negative levels of one-colour contours
+        ax.contour(q, p, energy, levels=[certified], colors="black", linestyles="solid")
         if energy.min() < bound < energy.max():
             ax.contour(q, p, energy, levels=[bound], colors="black", linestyles="--")
         trajectories = rows_of(results, "trajectories", run_id)
