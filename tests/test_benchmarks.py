@@ -148,3 +148,19 @@ def test_certificate_benchmark_writes_one_row_per_system_and_scale(tmp_path: Pat
     assert set(rows) == {"0.0", "1.0"}
     assert abs(float(rows["0.0"]["xi"])) < 1e-9 < float(rows["1.0"]["xi"])
     assert float(rows["1.0"]["bound"]) > float(rows["0.0"]["bound"]) > 0
+
+
+def test_roofline_writes_rates_and_xla_counts_a_matmul(tmp_path: Path) -> None:
+    run_module("benchmarks.roofline", "--batches", "8", "--repeats", "2", "--out", str(tmp_path))
+    [table] = tmp_path.glob("roofline-*.csv")
+    with table.open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == len(available_backends()) * 2 * 4  # libraries x dtypes x layers
+    assert all(float(row["gflops"]) > 0 for row in rows)
+    if importlib.util.find_spec("jax"):
+        import numpy as np
+
+        from benchmarks.roofline import xla_flops
+
+        a, b = np.ones((8, 300), np.float32), np.ones((300, 50), np.float32)
+        assert xla_flops(lambda x, y: x @ y, a, b) == 2 * 8 * 300 * 50

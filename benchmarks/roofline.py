@@ -1,0 +1,155 @@
+"""Roofline of this machine at the networks' matmul shapes, and XLA's FLOP counts.
+
+Achieved GFLOP/s of one dense matmul (B, k) @ (k, n), 2 B k n floating-point operations,
+per library (torch, jax), dtype (float32, float64) and shape, measured in the run (median
+over repeats; jax timed after compilation, blocking on the result; torch on the threads it
+is given). The shapes are the hidden layers of the seed's networks (M^-1 300-300-300, g
+400-400, V 50-50, the controllers' 64-64) at the batches the benchmarks use.
+
+``xla_flops(fn, *args)`` is the operation count XLA's cost analysis gives for a jitted
+function (forward, autodiff and backward included when ``fn`` computes them): with the best
+achieved rate it gives a time bound, count / rate, for any benchmark.
+
+Usage::
+
+    python -m benchmarks.roofline [--batches 256 7680] [--repeats 20] [--threads 1]
+        [--out benchmarks/results]
+
+writes ``<out>/roofline-<YYYY-MM-DD>-<host>.csv`` and a ``.md`` beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import shlex
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.common import (
+    machine_summary,
+    markdown_table,
+    provenance,
+    result_stem,
+    time_repeats,
+    write_csv,
+    write_markdown,
+)
+
+BENCHMARK = "roofline"
+#: (k, n) of the hidden layers benchmarked: the seed's M^-1, g, V and controller widths.
+LAYERS: tuple[tuple[int, int], ...] = ((300, 300), (400, 400), (50, 50), (64, 64))
+COLUMNS = ("library", "dtype", "batch", "k", "n", "repeats", "median_s", "min_s", "gflops")
+
+
+def matmul_call(library: str, dtype: str, batch: int, k: int, n: int) -> Callable[[], object]:
+    """A call that computes one (batch, k) @ (k, n) product and waits for it."""
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal((batch, k)).astype(dtype)
+    b = rng.standard_normal((k, n)).astype(dtype)
+    if library == "torch":
+        import torch
+
+        left, right = torch.from_numpy(a), torch.from_numpy(b)
+        return lambda: left @ right
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    left, right = jax.numpy.asarray(a), jax.numpy.asarray(b)
+    product = jax.jit(lambda x, y: x @ y)
+    product(left, right).block_until_ready()  # compile outside the timing
+    return lambda: product(left, right).block_until_ready()
+
+
+def xla_flops(fn: Callable[..., Any], *args: Any) -> float:
+    """Floating-point operations of ``jax.jit(fn)(*args)`` by XLA's cost analysis."""
+    import jax
+
+    analysis = jax.jit(fn).lower(*args).compile().cost_analysis()
+    if isinstance(analysis, list):  # older jax: one dict per computation
+        analysis = analysis[0]
+    return float(analysis["flops"])
+
+
+def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
+    rows = []
+    for library in args.libraries:
+        for dtype in ("float32", "float64"):
+            for batch in args.batches:
+                for k, n in LAYERS:
+                    call = matmul_call(library, dtype, batch, k, n)
+                    timing = time_repeats(call, args.repeats, budget_s=2.0)
+                    rows.append(
+                        {
+                            "library": library,
+                            "dtype": dtype,
+                            "batch": batch,
+                            "k": k,
+                            "n": n,
+                            "repeats": timing.repeats,
+                            "median_s": timing.median,
+                            "min_s": timing.minimum,
+                            "gflops": 2 * batch * k * n / timing.median / 1e9,
+                        }
+                    )
+    return rows
+
+
+def available_libraries() -> list[str]:
+    """torch, and jax when installed."""
+    return ["torch"] + (["jax"] if importlib.util.find_spec("jax") else [])
+
+
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.roofline")
+    parser.add_argument("--libraries", nargs="+", default=available_libraries())
+    parser.add_argument("--batches", nargs="+", type=int, default=[256, 7680])
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    return parser.parse_args(argv)
+
+
+def _text(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    args = parse(arguments)
+    import torch
+
+    torch.set_num_threads(args.threads)
+    machine = provenance()
+    rows = measure(args)
+    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
+    write_csv(
+        args.out / f"{stem}.csv", [machine | {"torch_threads": args.threads} | r for r in rows]
+    )
+    table = markdown_table(COLUMNS, [[_text(row[c]) for c in COLUMNS] for row in rows])
+    best = {
+        (library, dtype): max(
+            row["gflops"] for row in rows if (row["library"], row["dtype"]) == (library, dtype)
+        )
+        for library in args.libraries
+        for dtype in ("float32", "float64")
+    }
+    peaks = ", ".join(f"{lib} {dtype} {rate:.1f}" for (lib, dtype), rate in best.items())
+    notes = (
+        f"- command: `python -m benchmarks.roofline {shlex.join(arguments)}`\n"
+        f"- one (batch, k) @ (k, n) matmul, 2 batch k n FLOPs, median of up to {args.repeats} "
+        f"calls within 2 s; torch on {args.threads} thread(s), jax (XLA CPU) with its own "
+        f"threads after compilation.\n- best achieved GFLOP/s: {peaks}"
+    )
+    write_markdown(args.out / f"{stem}.md", "Roofline", [machine_summary(machine), notes, table])
+    print(table)
+    print(notes)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
