@@ -164,3 +164,16 @@ def test_roofline_writes_rates_and_xla_counts_a_matmul(tmp_path: Path) -> None:
 
         a, b = np.ones((8, 300), np.float32), np.ones((300, 50), np.float32)
         assert xla_flops(lambda x, y: x @ y, a, b) == 2 * 8 * 300 * 50
+
+
+def test_model_epoch_benchmark_reports_the_bound_ratio(tmp_path: Path) -> None:
+    run_module(
+        "benchmarks.model_epoch",
+        *("--backends", "torch", "--dtypes", "float32", "--losses", "derivative"),
+        *("--epochs", "1", "--trajectories", "32", "--out", str(tmp_path)),
+    )
+    [table] = tmp_path.glob("model-epoch-*.csv")
+    with table.open() as handle:
+        [row] = list(csv.DictReader(handle))
+    assert row["steps"] == "2"  # 32 x 16 samples / batch 256
+    assert float(row["gflop"]) > 0 and float(row["ratio"]) > 0

@@ -1,0 +1,202 @@
+"""One model-training epoch at the seed's sizes, against the FLOP bound measured in the run.
+
+NeuralPH with the seed's widths (M^-1 300-300-300, V 50-50, g 400-400; tanh) on the
+torsional pendulum; data: 512 trajectories of 15 rk4 steps (16 samples, dt 0.01 s) under
+constant inputs drawn from U(-2, 2), collected on the true plant. One epoch = every
+minibatch of 256 examples once (``phbench.models.training``: derivative loss, 8,192 samples,
+32 steps; rollout loss, windows of 5 rk4 steps, 5,632 windows, 22 steps), one Adam step
+each. Per backend, dtype and loss: the median epoch time over ``--epochs`` epochs after a
+compiling step, and
+
+- ``flops``: XLA's count of one jitted loss-and-gradient step (``benchmarks.roofline.
+  xla_flops``; forward, the autodiff of H inside the loss and the backward pass) times the
+  steps of an epoch: the same math on both backends;
+- ``bound_s``: flops / the best matmul rate of this library and dtype measured in the same
+  run (``benchmarks.roofline``), and ``ratio`` = epoch time / bound (1 = at the roofline).
+
+Usage::
+
+    python -m benchmarks.model_epoch [--backends jax torch] [--dtypes float32 float64]
+        [--losses derivative rollout] [--epochs 3] [--trajectories 512]
+        [--out benchmarks/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from benchmarks.common import (
+    machine_summary,
+    markdown_table,
+    provenance,
+    result_stem,
+    time_repeats,
+    write_csv,
+    write_markdown,
+)
+from benchmarks.roofline import LAYERS, matmul_call, xla_flops
+from phbench import PortHamiltonian, default_registry
+from phbench.models.data import collect
+from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
+from phbench.models.training import TrainSettings, examples, minibatches, per_example_loss
+from phbench.simulate import sample_initial_states
+
+BENCHMARK = "model-epoch"
+BATCH = 256
+COLUMNS = (
+    "backend",
+    "dtype",
+    "loss",
+    "steps",
+    "epoch_median_s",
+    "epoch_min_s",
+    "gflop",
+    "peak_gflops",
+    "bound_s",
+    "ratio",
+)
+
+
+def dataset(trajectories: int) -> Any:
+    """(system, data): trajectories x 16 samples of the true torsional plant under constant
+    inputs."""
+    registry = default_registry()
+    system = registry.system("torsional")
+    plant = PortHamiltonian(system, registry.backend("torch", dtype="float64"))
+    z0 = sample_initial_states(plant, system.task("swingup"), trajectories, seed=0)
+    inputs = np.random.default_rng(1).uniform(-2, 2, (trajectories, 1))
+    u = plant.backend.asarray(inputs)
+    return system, collect(plant, lambda t, z: u, z0, horizon=0.15, dt=0.01)
+
+
+def peak_rate(library: str, dtype: str) -> float:
+    """The best GFLOP/s of the roofline's matmuls for this library and dtype, now."""
+    rates = []
+    for batch in (256, 7680):
+        for k, n in LAYERS:
+            timing = time_repeats(matmul_call(library, dtype, batch, k, n), 10, budget_s=1.0)
+            rates.append(2 * batch * k * n / timing.median / 1e9)
+    return max(rates)
+
+
+def run_case(
+    backend_name: str, dtype: str, loss: str, epochs: int, trajectories: int
+) -> dict[str, Any]:
+    registry = default_registry()
+    backend = registry.backend(backend_name, dtype=dtype)
+    system, data = dataset(trajectories)
+    settings = TrainSettings(loss=loss, batch_size=BATCH)
+    model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
+    train = examples(data, settings)
+    per_example = per_example_loss(model, backend, settings, data.dt, data.observation)
+
+    def batch_loss(params: Any, *arrays: Any) -> Any:
+        return backend.xp.mean(per_example(params, *arrays))
+
+    size = train[0].shape[0]
+    steps = size // BATCH
+    optimizer = backend.optimizer(
+        batch_loss, backend.parameters(model.params), settings.optimizer_settings(steps * epochs)
+    )
+    rng = np.random.default_rng(0)
+    first = next(minibatches(size, BATCH, rng))
+    optimizer.step(*(backend.asarray(a[first]) for a in train))  # compile / warm up
+
+    def epoch() -> None:
+        for index in minibatches(size, BATCH, rng):
+            optimizer.step(*(backend.asarray(a[index]) for a in train))
+
+    seconds = []
+    for _ in range(epochs):
+        start = time.perf_counter()
+        epoch()
+        seconds.append(time.perf_counter() - start)
+    flops = step_flops(system, settings, data, dtype, train, first) * steps
+    peak = peak_rate("jax" if backend_name == "jax" else "torch", dtype)
+    median = float(np.median(seconds))
+    bound = flops / (peak * 1e9)
+    return {
+        "backend": backend_name,
+        "dtype": dtype,
+        "loss": loss,
+        "steps": steps,
+        "epoch_median_s": median,
+        "epoch_min_s": min(seconds),
+        "gflop": flops / 1e9,
+        "peak_gflops": peak,
+        "bound_s": bound,
+        "ratio": median / bound,
+    }
+
+
+def step_flops(
+    system: Any, settings: TrainSettings, data: Any, dtype: str, train: Any, index: np.ndarray
+) -> float:
+    """XLA's FLOPs of one loss-and-gradient step on a batch (jax, ``dtype``)."""
+    import jax
+
+    backend = default_registry().backend("jax", dtype=dtype)
+    model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
+    per_example = per_example_loss(model, backend, settings, data.dt, data.observation)
+
+    def batch_loss(params: Any, *arrays: Any) -> Any:
+        return backend.xp.mean(per_example(params, *arrays))
+
+    batch = [backend.asarray(a[index]) for a in train]
+    return xla_flops(jax.value_and_grad(batch_loss), backend.parameters(model.params), *batch)
+
+
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.model_epoch")
+    parser.add_argument("--backends", nargs="+", default=["jax", "torch"])
+    parser.add_argument("--dtypes", nargs="+", default=["float32", "float64"])
+    parser.add_argument("--losses", nargs="+", default=["derivative", "rollout"])
+    parser.add_argument("--epochs", type=int, default=3)
+    parser.add_argument("--trajectories", type=int, default=512)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    return parser.parse_args(argv)
+
+
+def _text(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    args = parse(arguments)
+    torch.set_num_threads(1)
+    machine = provenance()
+    rows = [
+        run_case(backend, dtype, loss, args.epochs, args.trajectories)
+        for backend in args.backends
+        for dtype in args.dtypes
+        for loss in args.losses
+    ]
+    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
+    write_csv(args.out / f"{stem}.csv", [machine | row for row in rows])
+    table = markdown_table(COLUMNS, [[_text(row[c]) for c in COLUMNS] for row in rows])
+    notes = (
+        f"- command: `python -m benchmarks.model_epoch {shlex.join(arguments)}`\n"
+        "- NeuralPH at the seed's widths on the torsional plant, "
+        f"{args.trajectories} trajectories x 15 rk4 "
+        f"steps, batch {BATCH}, Adam; median of {args.epochs} epochs after a compiling step; "
+        "torch on 1 thread. gflop: XLA's count of the jitted loss-and-gradient step x steps; "
+        "bound_s = gflop / peak_gflops (the best matmul rate of the library and dtype in this "
+        "run); ratio = epoch time / bound."
+    )
+    write_markdown(args.out / f"{stem}.md", "Model epoch", [machine_summary(machine), notes, table])
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
