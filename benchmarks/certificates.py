@@ -31,6 +31,7 @@ from typing import Any
 import torch
 
 from benchmarks.common import (
+    cell_text,
     machine_summary,
     markdown_table,
     provenance,
@@ -127,10 +128,6 @@ def run_case(args: argparse.Namespace, name: str, scale: float) -> dict[str, Any
     }
 
 
-def _text(value: Any) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
@@ -141,7 +138,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     total = time.perf_counter() - start
     stem = result_stem(BENCHMARK, machine["date"], machine["host"])
     write_csv(args.out / f"{stem}.csv", [machine | row for row in rows])
-    table = markdown_table(COLUMNS, [[_text(row[column]) for column in COLUMNS] for row in rows])
+    table = markdown_table(
+        COLUMNS, [[cell_text(row[column]) for column in COLUMNS] for row in rows]
+    )
     notes = (
         f"- command: `python -m benchmarks.certificates {shlex.join(arguments)}`; total wall "
         f"time {total:.0f} s\n"

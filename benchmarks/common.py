@@ -122,6 +122,11 @@ def write_csv(path: Path, rows: Sequence[Mapping[str, object]]) -> None:
         writer.writerows(rows)
 
 
+def cell_text(value: object) -> str:
+    """A table cell: floats to 4 significant digits, anything else as text."""
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     """A GitHub-flavoured Markdown table; columns after the first are right-aligned."""
     lines = [

@@ -35,6 +35,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import (
+    cell_text,
     machine_summary,
     markdown_table,
     provenance,
@@ -166,10 +167,6 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def _text(value: Any) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
@@ -183,7 +180,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]
     stem = result_stem(BENCHMARK, machine["date"], machine["host"])
     write_csv(args.out / f"{stem}.csv", [machine | row for row in rows])
-    table = markdown_table(COLUMNS, [[_text(row[c]) for c in COLUMNS] for row in rows])
+    table = markdown_table(COLUMNS, [[cell_text(row[c]) for c in COLUMNS] for row in rows])
     notes = (
         f"- command: `python -m benchmarks.model_epoch {shlex.join(arguments)}`\n"
         "- NeuralPH at the seed's widths on the torsional plant, "

@@ -39,6 +39,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import (
+    cell_text,
     machine_summary,
     markdown_table,
     provenance,
@@ -243,7 +244,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         BENCHMARK + (f"-{args.tag}" if args.tag else ""), machine["date"], machine["host"]
     )
     write_csv(args.out / f"{stem}.csv", rows)
-    table = markdown_table(COLUMNS, [[_text(row[column]) for column in COLUMNS] for row in rows])
+    table = markdown_table(
+        COLUMNS, [[cell_text(row[column]) for column in COLUMNS] for row in rows]
+    )
     command = "python -m benchmarks.policy_training " + shlex.join(
         sys.argv[1:] if argv is None else argv
     )
@@ -271,10 +274,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_markdown(args.out / f"{stem}.md", "Policy training", sections)
     print(f"wrote {args.out / stem}.csv/.md in {total:.0f} s")
     return 0
-
-
-def _text(value: Any) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
 if __name__ == "__main__":

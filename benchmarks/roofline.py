@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.common import (
+    cell_text,
     machine_summary,
     markdown_table,
     provenance,
@@ -114,10 +115,6 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def _text(value: Any) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
@@ -130,7 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_csv(
         args.out / f"{stem}.csv", [machine | {"torch_threads": args.threads} | r for r in rows]
     )
-    table = markdown_table(COLUMNS, [[_text(row[c]) for c in COLUMNS] for row in rows])
+    table = markdown_table(COLUMNS, [[cell_text(row[c]) for c in COLUMNS] for row in rows])
     best = {
         (library, dtype): max(
             row["gflops"] for row in rows if (row["library"], row["dtype"]) == (library, dtype)
