@@ -177,3 +177,16 @@ def test_model_epoch_benchmark_reports_the_bound_ratio(tmp_path: Path) -> None:
         [row] = list(csv.DictReader(handle))
     assert row["steps"] == "2"  # 32 x 16 samples / batch 256
     assert float(row["gflop"]) > 0 and float(row["ratio"]) > 0
+
+
+def test_policy_step_benchmark_reports_the_bound_ratio(tmp_path: Path) -> None:
+    run_module(
+        "benchmarks.policy_step",
+        *("--backends", "torch", "--batches", "2", "--gradients", "backprop"),
+        *("--steps", "1", "--out", str(tmp_path)),
+    )
+    [table] = tmp_path.glob("policy-step-*.csv")
+    with table.open() as handle:
+        [row] = list(csv.DictReader(handle))
+    assert (row["backend"], row["batch"], row["gradient"]) == ("torch", "2", "backprop")
+    assert float(row["gflop"]) > 0 and float(row["ratio"]) > 0

@@ -1,0 +1,160 @@
+"""One ``oes`` policy-training step against the FLOP bound measured in the run.
+
+Torsional swing-up on the exact plant, ``oes`` at the seed's sizes (64-wide networks,
+K*(t, z)), rk4 at dt 0.02 s over 3 s, eta 1e-2, dissipation regularizer on, float32; one
+Adam step of ``phbench.policy.training.PolicyObjective`` per backend, batch (256: the
+paper's regime, 32: the overhead-bound one) and gradient (direct backprop or the adjoint).
+Reported: the first (compiling) step, the median of ``--steps`` steps after it, XLA's FLOP
+count of the jitted loss-and-gradient step with direct backprop (``benchmarks.roofline.
+xla_flops``; the same math on both backends), the bound = FLOPs / the best float32 matmul
+rate of the library measured in the same run, and the ratio step / bound.
+
+Usage::
+
+    python -m benchmarks.policy_step [--backends jax torch] [--batches 256 32]
+        [--gradients backprop adjoint] [--steps 3] [--out benchmarks/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from benchmarks.common import (
+    cell_text,
+    machine_summary,
+    markdown_table,
+    provenance,
+    result_stem,
+    write_csv,
+    write_markdown,
+)
+from benchmarks.model_epoch import peak_rate
+from benchmarks.roofline import xla_flops
+from phbench import PortHamiltonian, default_registry
+from phbench.controller import split_constants
+from phbench.nn import tree_map
+from phbench.optim import OptimizerSettings
+from phbench.policy.costs import CostSettings
+from phbench.policy.training import PolicyObjective, PolicySettings
+
+BENCHMARK = "policy-step"
+COLUMNS = (
+    "backend",
+    "batch",
+    "gradient",
+    "first_step_s",
+    "median_step_s",
+    "gflop",
+    "peak_gflops",
+    "bound_s",
+    "ratio",
+)
+
+
+def objective_and_loss(backend_name: str, batch: int, adjoint: bool) -> tuple[Any, Any, Any]:
+    """(objective, loss(params, z0), initial trainable parameters) on ``backend_name``."""
+    registry = default_registry()
+    ph = PortHamiltonian(
+        registry.system("torsional"), registry.backend(backend_name, dtype="float32")
+    )
+    task = ph.system.task("swingup")
+    controller = registry.info("controller", "oes").factory()
+    settings = PolicySettings(
+        horizon=3.0,
+        batch=batch,
+        adjoint=adjoint,
+        optimizer=OptimizerSettings(lr=3e-3),
+        cost=CostSettings(eta=1e-2),
+    )
+    params, constants = split_constants(
+        controller, controller.init_params(np.random.default_rng(0), ph, task)
+    )
+    fixed = tree_map(ph.backend.asarray, constants)
+    objective = PolicyObjective(controller, ph, task, settings)
+
+    def loss(trainable: Any, z0: Any) -> Any:
+        return objective.loss({**trainable, **fixed}, z0)
+
+    return objective, loss, ph.backend.parameters(params)
+
+
+def run_case(backend_name: str, batch: int, gradient: str, steps: int) -> dict[str, Any]:
+    objective, loss, params = objective_and_loss(backend_name, batch, gradient == "adjoint")
+    optimizer = objective.ph.backend.optimizer(loss, params, objective.settings.optimizer)
+    start = time.perf_counter()
+    optimizer.step(objective.initial_states(0))
+    first = time.perf_counter() - start
+    times = []
+    for k in range(1, steps + 1):
+        z0 = objective.initial_states(k)
+        start = time.perf_counter()
+        optimizer.step(z0)
+        times.append(time.perf_counter() - start)
+    import jax
+
+    jax_objective, jax_loss, jax_params = objective_and_loss("jax", batch, adjoint=False)
+    flops = xla_flops(jax.value_and_grad(jax_loss), jax_params, jax_objective.initial_states(0))
+    peak = peak_rate("jax" if backend_name == "jax" else "torch", "float32")
+    median = float(np.median(times))
+    bound = flops / (peak * 1e9)
+    return {
+        "backend": backend_name,
+        "batch": batch,
+        "gradient": gradient,
+        "first_step_s": first,
+        "median_step_s": median,
+        "gflop": flops / 1e9,
+        "peak_gflops": peak,
+        "bound_s": bound,
+        "ratio": median / bound,
+    }
+
+
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.policy_step")
+    parser.add_argument("--backends", nargs="+", default=["jax", "torch"])
+    parser.add_argument("--batches", nargs="+", type=int, default=[256, 32])
+    parser.add_argument("--gradients", nargs="+", default=["backprop", "adjoint"])
+    parser.add_argument("--steps", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    args = parse(arguments)
+    torch.set_num_threads(1)
+    machine = provenance()
+    rows = [
+        run_case(backend, batch, gradient, args.steps)
+        for backend in args.backends
+        for batch in args.batches
+        for gradient in args.gradients
+    ]
+    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
+    write_csv(args.out / f"{stem}.csv", [machine | row for row in rows])
+    table = markdown_table(COLUMNS, [[cell_text(row[c]) for c in COLUMNS] for row in rows])
+    notes = (
+        f"- command: `python -m benchmarks.policy_step {shlex.join(arguments)}`\n"
+        "- oes, torsional swing-up, exact plant, float32, rk4 dt 0.02 s over 3 s, eta 1e-2, "
+        f"regularizer on, Adam; median of {args.steps} steps after the first (compiling) one; "
+        "torch on 1 thread. gflop: XLA's count of the jitted loss-and-gradient step (direct "
+        "backprop); bound_s = gflop / peak_gflops (best float32 matmul rate of the library "
+        "in this run); ratio = step / bound."
+    )
+    write_markdown(args.out / f"{stem}.md", "Policy step", [machine_summary(machine), notes, table])
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
