@@ -31,13 +31,8 @@ from typing import Any
 import torch
 
 from benchmarks.common import (
-    cell_text,
-    machine_summary,
-    markdown_table,
     provenance,
-    result_stem,
-    write_csv,
-    write_markdown,
+    write_results,
 )
 from phbench.colearn.paradigms import SEED_PERTURBATION
 from phbench.registry import default_registry
@@ -136,11 +131,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     start = time.perf_counter()
     rows = [run_case(args, name, scale) for name in args.systems for scale in args.scales]
     total = time.perf_counter() - start
-    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
-    write_csv(args.out / f"{stem}.csv", [machine | row for row in rows])
-    table = markdown_table(
-        COLUMNS, [[cell_text(row[column]) for column in COLUMNS] for row in rows]
-    )
     notes = (
         f"- command: `python -m benchmarks.certificates {shlex.join(arguments)}`; total wall "
         f"time {total:.0f} s\n"
@@ -151,13 +141,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "x 7 times; rho 1e-3). terminal_error: mean ||z_T - z*||; bound: "
         "sqrt((xi + eps_diss) / rho)."
     )
-    write_markdown(
-        args.out / f"{stem}.md",
-        "Certificates under model mismatch",
-        [machine_summary(machine), notes, table],
-    )
-    print(table)
-    print(f"wrote {args.out / stem}.csv/.md in {total:.0f} s")
+    title = "Certificates under model mismatch"
+    print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, title, notes))
+    print(f"wrote {args.out}/{BENCHMARK}-*.csv/.md in {total:.0f} s")
     return 0
 
 

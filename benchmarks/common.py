@@ -154,3 +154,21 @@ def write_markdown(path: Path, title: str, sections: Sequence[str]) -> None:
     """A Markdown file: ``# title`` then the sections, separated by blank lines."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n\n".join([f"# {title}", *sections]) + "\n")
+
+
+def write_results(
+    out: Path,
+    benchmark: str,
+    machine: Mapping[str, str],
+    rows: Sequence[Mapping[str, object]],
+    columns: Sequence[str],
+    title: str,
+    notes: str,
+) -> str:
+    """``<out>/<benchmark>-<date>-<host>.csv`` (the provenance on every row) and ``.md``
+    (provenance, ``notes``, the table of ``columns``); returns the Markdown table."""
+    stem = result_stem(benchmark, machine["date"], machine["host"])
+    write_csv(out / f"{stem}.csv", [dict(machine) | dict(row) for row in rows])
+    table = markdown_table(columns, [[cell_text(row[c]) for c in columns] for row in rows])
+    write_markdown(out / f"{stem}.md", title, [machine_summary(machine), notes, table])
+    return table

@@ -35,14 +35,9 @@ import numpy as np
 import torch
 
 from benchmarks.common import (
-    cell_text,
-    machine_summary,
-    markdown_table,
     provenance,
-    result_stem,
     time_repeats,
-    write_csv,
-    write_markdown,
+    write_results,
 )
 from benchmarks.roofline import LAYERS, matmul_call, xla_flops
 from phbench import PortHamiltonian, default_registry
@@ -178,9 +173,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         for dtype in args.dtypes
         for loss in args.losses
     ]
-    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
-    write_csv(args.out / f"{stem}.csv", [machine | row for row in rows])
-    table = markdown_table(COLUMNS, [[cell_text(row[c]) for c in COLUMNS] for row in rows])
     notes = (
         f"- command: `python -m benchmarks.model_epoch {shlex.join(arguments)}`\n"
         "- NeuralPH at the seed's widths on the torsional plant, "
@@ -190,8 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "bound_s = gflop / peak_gflops (the best matmul rate of the library and dtype in this "
         "run); ratio = epoch time / bound."
     )
-    write_markdown(args.out / f"{stem}.md", "Model epoch", [machine_summary(machine), notes, table])
-    print(table)
+    print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Model epoch", notes))
     return 0
 
 

@@ -29,13 +29,8 @@ import numpy as np
 import torch
 
 from benchmarks.common import (
-    cell_text,
-    machine_summary,
-    markdown_table,
     provenance,
-    result_stem,
-    write_csv,
-    write_markdown,
+    write_results,
 )
 from benchmarks.model_epoch import peak_rate
 from benchmarks.roofline import xla_flops
@@ -140,9 +135,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         for batch in args.batches
         for gradient in args.gradients
     ]
-    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
-    write_csv(args.out / f"{stem}.csv", [machine | row for row in rows])
-    table = markdown_table(COLUMNS, [[cell_text(row[c]) for c in COLUMNS] for row in rows])
     notes = (
         f"- command: `python -m benchmarks.policy_step {shlex.join(arguments)}`\n"
         "- oes, torsional swing-up, exact plant, float32, rk4 dt 0.02 s over 3 s, eta 1e-2, "
@@ -151,8 +143,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "backprop); bound_s = gflop / peak_gflops (best float32 matmul rate of the library "
         "in this run); ratio = step / bound."
     )
-    write_markdown(args.out / f"{stem}.md", "Policy step", [machine_summary(machine), notes, table])
-    print(table)
+    print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Policy step", notes))
     return 0
 
 

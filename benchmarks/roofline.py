@@ -31,14 +31,9 @@ from typing import Any
 import numpy as np
 
 from benchmarks.common import (
-    cell_text,
-    machine_summary,
-    markdown_table,
     provenance,
-    result_stem,
     time_repeats,
-    write_csv,
-    write_markdown,
+    write_results,
 )
 
 BENCHMARK = "roofline"
@@ -123,11 +118,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     machine = provenance()
     rows = measure(args)
-    stem = result_stem(BENCHMARK, machine["date"], machine["host"])
-    write_csv(
-        args.out / f"{stem}.csv", [machine | {"torch_threads": args.threads} | r for r in rows]
-    )
-    table = markdown_table(COLUMNS, [[cell_text(row[c]) for c in COLUMNS] for row in rows])
     best = {
         (library, dtype): max(
             row["gflops"] for row in rows if (row["library"], row["dtype"]) == (library, dtype)
@@ -142,7 +132,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"calls within 2 s; torch on {args.threads} thread(s), jax (XLA CPU) with its own "
         f"threads after compilation.\n- best achieved GFLOP/s: {peaks}"
     )
-    write_markdown(args.out / f"{stem}.md", "Roofline", [machine_summary(machine), notes, table])
+    context = machine | {"torch_threads": str(args.threads)}
+    table = write_results(args.out, BENCHMARK, context, rows, COLUMNS, "Roofline", notes)
     print(table)
     print(notes)
     return 0

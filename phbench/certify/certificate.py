@@ -174,18 +174,18 @@ def _maxima(
 
 def _episode_rows(
     closed: Closed,
+    params: Any,
     plant: PortHamiltonian,
     domain: Domain,
-    lattice_values: tuple[np.ndarray, int],
+    points: int,
     masks: dict[str, tuple[np.ndarray, float]],
     settings: CertifySettings,
 ) -> list[dict[str, Any]]:
-    """``held_fraction`` and ``counterexamples`` over the test episodes on the plant."""
-    _, points = lattice_values
+    """``held_fraction`` and ``counterexamples`` over the test episodes on the plant
+    (``params``: the controller's numpy parameters)."""
     backend = plant.backend
     ts = time_grid(settings.eval_horizon, settings.eval_dt)
     z0 = sample_initial_states(plant, closed.task, settings.test, TEST_SEED)
-    params = tree_map(backend.to_numpy, closed.params)
     states = closed_loop_states(
         closed.controller, params, plant, closed.design, closed.task, z0, ts
     )
@@ -273,7 +273,7 @@ def certify(
         "certified": (certified, certified_level),
         "bound": (component(lattice_energy, points, seed, bound_level), bound_level),
     }
-    rows += _episode_rows(closed, plant, domain, (lattice_energy, points), masks, settings)
+    rows += _episode_rows(closed, params, plant, domain, points, masks, settings)
     return pd.DataFrame(rows, columns=list(COLUMNS))
 
 
