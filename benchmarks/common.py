@@ -105,6 +105,15 @@ def time_repeats(
     return Timing(tuple(seconds))
 
 
+def start_jax_with_cpu_devices(count: int) -> None:
+    """Start JAX with ``count`` CPU devices (before anything else uses it), so that backends
+    with ``shards`` up to ``count`` can be made later in the same process."""
+    if count > 1:
+        import jax
+
+        jax.config.update("jax_num_cpu_devices", count)
+
+
 def result_stem(benchmark: str, day: str, host: str) -> str:
     """``<benchmark>-<YYYY-MM-DD>-<host>``, the host reduced to filename-safe characters."""
     safe_host = re.sub(r"[^A-Za-z0-9._-]+", "_", host) or "unknown"

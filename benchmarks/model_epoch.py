@@ -36,6 +36,7 @@ import torch
 
 from benchmarks.common import (
     provenance,
+    start_jax_with_cpu_devices,
     time_repeats,
     write_results,
 )
@@ -50,11 +51,13 @@ BENCHMARK = "model-epoch"
 BATCH = 256
 COLUMNS = (
     "backend",
+    "shards",
     "dtype",
     "loss",
     "steps",
     "epoch_median_s",
     "epoch_min_s",
+    "epoch_max_s",
     "gflop",
     "peak_gflops",
     "bound_s",
@@ -85,10 +88,11 @@ def peak_rate(library: str, dtype: str) -> float:
 
 
 def run_case(
-    backend_name: str, dtype: str, loss: str, epochs: int, trajectories: int
+    backend_name: str, shards: int, dtype: str, loss: str, epochs: int, trajectories: int
 ) -> dict[str, Any]:
     registry = default_registry()
-    backend = registry.backend(backend_name, dtype=dtype)
+    options = {"shards": shards} if backend_name == "jax" else {}
+    backend = registry.backend(backend_name, dtype=dtype, **options)
     system, data = dataset(trajectories)
     settings = TrainSettings(loss=loss, batch_size=BATCH)
     model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
@@ -122,11 +126,13 @@ def run_case(
     bound = flops / (peak * 1e9)
     return {
         "backend": backend_name,
+        "shards": shards,
         "dtype": dtype,
         "loss": loss,
         "steps": steps,
         "epoch_median_s": median,
         "epoch_min_s": min(seconds),
+        "epoch_max_s": max(seconds),
         "gflop": flops / 1e9,
         "peak_gflops": peak,
         "bound_s": bound,
@@ -158,6 +164,7 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--losses", nargs="+", default=["derivative", "rollout"])
     parser.add_argument("--epochs", type=int, default=3)
     parser.add_argument("--trajectories", type=int, default=512)
+    parser.add_argument("--shards", nargs="+", type=int, default=[1, 2], help="jax rows")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     return parser.parse_args(argv)
 
@@ -166,10 +173,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
     torch.set_num_threads(1)
+    start_jax_with_cpu_devices(max(args.shards))
     machine = provenance()
     rows = [
-        run_case(backend, dtype, loss, args.epochs, args.trajectories)
+        run_case(backend, shards, dtype, loss, args.epochs, args.trajectories)
         for backend in args.backends
+        for shards in (args.shards if backend == "jax" else [1])
         for dtype in args.dtypes
         for loss in args.losses
     ]
@@ -178,7 +187,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "- NeuralPH at the seed's widths on the torsional plant, "
         f"{args.trajectories} trajectories x 15 rk4 "
         f"steps, batch {BATCH}, Adam; median of {args.epochs} epochs after a compiling step; "
-        "torch on 1 thread. gflop: XLA's count of the jitted loss-and-gradient step x steps; "
+        "torch on 1 thread; jax rows with shards 2 split each step's batch over 2 CPU devices. "
+        "gflop: XLA's count of the jitted loss-and-gradient step x steps; "
         "bound_s = gflop / peak_gflops (the best matmul rate of the library and dtype in this "
         "run); ratio = epoch time / bound."
     )

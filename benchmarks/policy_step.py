@@ -28,10 +28,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from benchmarks.common import (
-    provenance,
-    write_results,
-)
+from benchmarks.common import provenance, start_jax_with_cpu_devices, write_results
 from benchmarks.model_epoch import peak_rate
 from benchmarks.roofline import xla_flops
 from phbench import PortHamiltonian, default_registry
@@ -44,10 +41,13 @@ from phbench.policy.training import PolicyObjective, PolicySettings
 BENCHMARK = "policy-step"
 COLUMNS = (
     "backend",
+    "shards",
     "batch",
     "gradient",
     "first_step_s",
     "median_step_s",
+    "min_step_s",
+    "max_step_s",
     "gflop",
     "peak_gflops",
     "bound_s",
@@ -55,11 +55,14 @@ COLUMNS = (
 )
 
 
-def objective_and_loss(backend_name: str, batch: int, adjoint: bool) -> tuple[Any, Any, Any]:
+def objective_and_loss(
+    backend_name: str, batch: int, adjoint: bool, shards: int = 1
+) -> tuple[Any, Any, Any]:
     """(objective, loss(params, z0), initial trainable parameters) on ``backend_name``."""
     registry = default_registry()
+    options = {"shards": shards} if backend_name == "jax" else {}
     ph = PortHamiltonian(
-        registry.system("torsional"), registry.backend(backend_name, dtype="float32")
+        registry.system("torsional"), registry.backend(backend_name, dtype="float32", **options)
     )
     task = ph.system.task("swingup")
     controller = registry.info("controller", "oes").factory()
@@ -82,8 +85,10 @@ def objective_and_loss(backend_name: str, batch: int, adjoint: bool) -> tuple[An
     return objective, loss, ph.backend.parameters(params)
 
 
-def run_case(backend_name: str, batch: int, gradient: str, steps: int) -> dict[str, Any]:
-    objective, loss, params = objective_and_loss(backend_name, batch, gradient == "adjoint")
+def run_case(
+    backend_name: str, shards: int, batch: int, gradient: str, steps: int
+) -> dict[str, Any]:
+    objective, loss, params = objective_and_loss(backend_name, batch, gradient == "adjoint", shards)
     optimizer = objective.ph.backend.optimizer(loss, params, objective.settings.optimizer)
     start = time.perf_counter()
     optimizer.step(objective.initial_states(0))
@@ -103,10 +108,13 @@ def run_case(backend_name: str, batch: int, gradient: str, steps: int) -> dict[s
     bound = flops / (peak * 1e9)
     return {
         "backend": backend_name,
+        "shards": shards,
         "batch": batch,
         "gradient": gradient,
         "first_step_s": first,
         "median_step_s": median,
+        "min_step_s": min(times),
+        "max_step_s": max(times),
         "gflop": flops / 1e9,
         "peak_gflops": peak,
         "bound_s": bound,
@@ -120,6 +128,7 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--batches", nargs="+", type=int, default=[256, 32])
     parser.add_argument("--gradients", nargs="+", default=["backprop", "adjoint"])
     parser.add_argument("--steps", type=int, default=3)
+    parser.add_argument("--shards", nargs="+", type=int, default=[1, 2], help="jax rows")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     return parser.parse_args(argv)
 
@@ -128,10 +137,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
     torch.set_num_threads(1)
+    start_jax_with_cpu_devices(max(args.shards))
     machine = provenance()
     rows = [
-        run_case(backend, batch, gradient, args.steps)
+        run_case(backend, shards, batch, gradient, args.steps)
         for backend in args.backends
+        for shards in (args.shards if backend == "jax" else [1])
         for batch in args.batches
         for gradient in args.gradients
     ]
@@ -139,7 +150,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"- command: `python -m benchmarks.policy_step {shlex.join(arguments)}`\n"
         "- oes, torsional swing-up, exact plant, float32, rk4 dt 0.02 s over 3 s, eta 1e-2, "
         f"regularizer on, Adam; median of {args.steps} steps after the first (compiling) one; "
-        "torch on 1 thread. gflop: XLA's count of the jitted loss-and-gradient step (direct "
+        "torch on 1 thread; jax rows with shards 2 split each step's batch over 2 CPU devices. "
+        "gflop: XLA's count of the jitted loss-and-gradient step (direct "
         "backprop); bound_s = gflop / peak_gflops (best float32 matmul rate of the library "
         "in this run); ratio = step / bound."
     )

@@ -4,9 +4,16 @@ The sweep is ``RUNS`` small ``simulate`` runs (planar pendulum on torch, a batch
 initial states, ``--horizon`` s (default 10) at dt = 0.01, one run per seed).
 ``--workers 1`` runs them in this process; ``N > 1`` in a pool of N spawned processes,
 one thread each. Each measurement is a fresh sweep into an empty folder, timed from the
-start of the sweep to its last stored run, so the pool's start-up (each worker imports
-torch) is included. The ratio of the two rates, measured in one run of this script, is the
-scaling from 1 to N workers.
+start of the sweep; the time at which each run's result reaches the sweep is recorded.
+
+- ``total_s``: start to the last stored run, the pool's start-up included;
+- ``startup_s``: start to the N-th finished run (each worker has then imported torch and
+  done its first run, whose warm-up this includes);
+- ``steady_runs_per_min``: the runs after the first N over the time they took, the
+  sweep's throughput once its workers are up; ``median_s`` = 60 / that rate.
+
+The ratios of the rates to those of the first worker count, measured in one run of this
+script, are the scaling (``steady_speedup``, ``total_speedup``).
 
     python -m benchmarks.sweep_throughput [--runs 24] [--horizon 10] [--workers 1 2] [--out DIR]
 """
@@ -15,21 +22,52 @@ from __future__ import annotations
 
 import argparse
 import io
+import shlex
+import sys
 import tempfile
 import time
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
-from benchmarks.common import (
-    machine_summary,
-    markdown_table,
-    provenance,
-    result_stem,
-    write_csv,
-    write_markdown,
-)
+from benchmarks.common import provenance, write_results
 from phbench.sweep.config import parse_config
-from phbench.sweep.executors import make_executor
+from phbench.sweep.executors import Executor, Finished, make_executor
 from phbench.sweep.runner import run_sweep
+from phbench.sweep.spec import RunSpec
+
+BENCHMARK = "sweep-throughput"
+COLUMNS = (
+    "workers",
+    "runs",
+    "total_s",
+    "startup_s",
+    "median_s",
+    "steady_runs_per_min",
+    "steady_speedup",
+    "total_speedup",
+)
+
+
+class Timestamped:
+    """An executor that records when each finished run reaches the caller."""
+
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+        self.description = executor.description
+        self.finished_at: list[float] = []
+
+    def __enter__(self) -> Timestamped:
+        self.executor.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.executor.__exit__(*exc)
+
+    def run(self, runs: Iterable[RunSpec]) -> Iterator[Finished]:
+        for finished in self.executor.run(runs):
+            self.finished_at.append(time.perf_counter())
+            yield finished
 
 
 def small_sweep(runs: int, horizon: float) -> dict[str, object]:
@@ -46,69 +84,58 @@ def small_sweep(runs: int, horizon: float) -> dict[str, object]:
     }
 
 
-def measure(runs: int, horizon: float, workers: int) -> float:
-    """Seconds for a fresh sweep of ``runs`` small runs with ``workers`` workers."""
+def measure(runs: int, horizon: float, workers: int) -> dict[str, Any]:
+    """Total, start-up and steady-state figures of a fresh sweep with ``workers`` workers."""
     config = parse_config(small_sweep(runs, horizon), "throughput.yaml")
+    executor = Timestamped(make_executor("local", workers, None))
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
-        report = run_sweep(
-            config,
-            "throughput.yaml",
-            make_executor("local", workers, None),
-            Path(folder),
-            stream=io.StringIO(),
-        )
-        seconds = time.perf_counter() - start
-    if report.counts.get("ok", 0) != runs:
+        report = run_sweep(config, "throughput.yaml", executor, Path(folder), stream=io.StringIO())
+        total = time.perf_counter() - start
+    if report.counts.get("ok", 0) != runs or runs <= workers:
         raise RuntimeError(f"sweep with {workers} workers did not finish: {report.counts}")
-    return seconds
+    times = executor.finished_at
+    steady_rate = 60 * (runs - workers) / (times[-1] - times[workers - 1])
+    return {
+        "workers": workers,
+        "runs": runs,
+        "horizon_s": horizon,
+        "total_s": total,
+        "startup_s": times[workers - 1] - start,
+        "median_s": 60 / steady_rate,
+        "repeats": runs - workers,
+        "steady_runs_per_min": steady_rate,
+        "total_runs_per_min": 60 * runs / total,
+    }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.sweep_throughput")
     parser.add_argument("--runs", type=int, default=24)
     parser.add_argument("--horizon", type=float, default=10.0)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
-    args = parser.parse_args()
+    return parser.parse_args(argv)
 
+
+def main(argv: Sequence[str] | None = None) -> int:
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    args = parse(arguments)
     machine = provenance()
-    rows = []
-    for workers in args.workers:
-        seconds = measure(args.runs, args.horizon, workers)
-        rows.append(
-            machine
-            | {
-                "workers": workers,
-                "runs": args.runs,
-                "horizon_s": args.horizon,
-                "seconds": f"{seconds:.2f}",
-                "runs_per_minute": f"{60 * args.runs / seconds:.1f}",
-            }
-        )
-        print(f"{workers} workers: {args.runs} runs in {seconds:.1f} s")
-    base = float(rows[0]["runs_per_minute"])
+    rows = [measure(args.runs, args.horizon, workers) for workers in args.workers]
     for row in rows:
-        row["speedup"] = f"{float(row['runs_per_minute']) / base:.2f}"
-    stem = result_stem("sweep-throughput", machine["date"], machine["host"])
-    write_csv(args.out / f"{stem}.csv", rows)
-    table = markdown_table(
-        ["workers", "runs", "seconds", "runs per minute", "speedup vs first"],
-        [
-            [str(r["workers"]), str(r["runs"]), r["seconds"], r["runs_per_minute"], r["speedup"]]
-            for r in rows
-        ],
+        row["steady_speedup"] = row["steady_runs_per_min"] / rows[0]["steady_runs_per_min"]
+        row["total_speedup"] = row["total_runs_per_min"] / rows[0]["total_runs_per_min"]
+    notes = (
+        f"- command: `python -m benchmarks.sweep_throughput {shlex.join(arguments)}`\n"
+        f"- {args.runs} simulate runs (planar, torch float64, batch 4, {args.horizon} s at "
+        "dt 0.01); 1 worker: in this process, N > 1: a spawned pool, one thread each. "
+        "startup_s: until the N-th run; median_s: steady seconds per run (60 / "
+        "steady_runs_per_min); speedups against the first row."
     )
-    command = "python -m benchmarks.sweep_throughput " + " ".join(
-        ["--runs", str(args.runs), "--horizon", str(args.horizon), "--workers"]
-        + [str(workers) for workers in args.workers]
-    )
-    write_markdown(
-        args.out / f"{stem}.md",
-        "Sweep throughput",
-        [machine_summary(machine), f"Command: `{command}`", table],
-    )
+    print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Sweep throughput", notes))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

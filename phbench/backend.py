@@ -34,6 +34,9 @@ Method = Literal["rk4", "dopri5"]
 METHODS: tuple[str, ...] = ("rk4", "dopri5")
 DTYPES: tuple[str, ...] = ("float32", "float64")
 
+#: Environment variable: CPU cores each JAX optimizer step is split over (``shards``).
+JAX_SHARDS_ENV = "PHBENCH_JAX_SHARDS"
+
 #: Kutta's 3/8 rule: (c, a_lower rows, b). Shared by both backends' rk4.
 RK4_TABLEAU = {
     "c": (0.0, 1 / 3, 2 / 3, 1.0),

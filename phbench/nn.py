@@ -71,6 +71,48 @@ def mlp_apply(
     return h
 
 
+def activation_slope(xp: Any, name: str, pre: Array, out: Array) -> Array | None:
+    """act'(pre) from the pre-activation and the output ``out = act(pre)``; None if linear.
+
+    softplus' = sigmoid(pre) = e^(pre - softplus(pre)), tanh' = 1 - tanh^2, relu' = 1[pre > 0].
+    """
+    if name == "softplus":
+        return xp.exp(pre - out)
+    if name == "tanh":
+        return 1.0 - out**2
+    if name == "relu":
+        return xp.where(pre > 0, xp.ones_like(pre), xp.zeros_like(pre))
+    if name == "linear":
+        return None
+    raise PhbenchError(f"unknown activation {name!r} (known: {', '.join(ACTIVATIONS)})")
+
+
+def mlp_apply_with_tangents(
+    xp: Any,
+    layers: Sequence[dict[str, Array]],
+    x: Array,
+    tangents: Sequence[Array],
+    activations: Sequence[str],
+) -> tuple[Array, list[Array]]:
+    """The MLP's output h_L (B, d_L) and its directional derivatives, in one forward pass.
+
+    Each tangent v (B, d_0) is a direction dx of the inputs; it is carried through the
+    layers as v_k = act_k'(a_k) * (v_{k-1} W_k) (forward-mode differentiation, 2-D matmuls
+    only), so the returned v_L = (d h_L / d x) v. With v = d x / d q_i for each coordinate
+    q_i this gives the Jacobian of the output with respect to q column by column, without
+    autodiff inside the caller (the caller's own gradient stays first order).
+    """
+    if len(activations) != len(layers):
+        raise PhbenchError(f"{len(layers)} layers need {len(layers)} activations")
+    h, carried = x, list(tangents)
+    for layer, name in zip(layers, activations, strict=True):
+        pre = h @ layer["w"] + layer["b"]
+        h = activation(xp, name, pre)
+        slope = activation_slope(xp, name, pre, h)
+        carried = [v @ layer["w"] if slope is None else slope * (v @ layer["w"]) for v in carried]
+    return h, carried
+
+
 def tree_map(fn: Any, tree: Any) -> Any:
     """Apply fn to every leaf of a nested dict/list/tuple; keeps the structure."""
     if isinstance(tree, dict):

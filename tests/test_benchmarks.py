@@ -85,32 +85,6 @@ def test_rollout_benchmark_writes_csv_and_markdown(tmp_path: Path) -> None:
         assert (row["compile_s"] != "") == (row["backend"] == "jax")
 
 
-def test_sweep_throughput_benchmark_writes_its_table(tmp_path: Path) -> None:
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "benchmarks.sweep_throughput",
-            "--runs",
-            "2",
-            "--workers",
-            "1",
-            "--out",
-            str(tmp_path),
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stderr
-    [table] = tmp_path.glob("sweep-throughput-*.csv")
-    with table.open() as handle:
-        [row] = list(csv.DictReader(handle))
-    assert row["workers"] == "1" and row["runs"] == "2" and float(row["runs_per_minute"]) > 0
-    assert (tmp_path / table.name.replace(".csv", ".md")).stat().st_size > 0
-
-
 def run_module(module: str, *arguments: str) -> None:
     """``python -m module arguments`` from the repository root; it must exit 0."""
     command = [sys.executable, "-m", module, *arguments]
@@ -166,27 +140,58 @@ def test_roofline_writes_rates_and_xla_counts_a_matmul(tmp_path: Path) -> None:
         assert xla_flops(lambda x, y: x @ y, a, b) == 2 * 8 * 300 * 50
 
 
-def test_model_epoch_benchmark_reports_the_bound_ratio(tmp_path: Path) -> None:
+def test_peer_problem_is_the_same_loss_on_both_backends(tmp_path: Path) -> None:
     run_module(
-        "benchmarks.model_epoch",
-        *("--backends", "torch", "--dtypes", "float32", "--losses", "derivative"),
-        *("--epochs", "1", "--trajectories", "32", "--out", str(tmp_path)),
+        "benchmarks.peer_problem",
+        *("--implementations", "phbench-jax", "phbench-torch", "--gradients", "backprop"),
+        *("--torch-threads", "1", "--batch", "4", "--steps", "1", "--shards", "1"),
+        *("--out", str(tmp_path)),
     )
-    [table] = tmp_path.glob("model-epoch-*.csv")
+    [table] = tmp_path.glob("peer-problem-*.csv")
     with table.open() as handle:
-        [row] = list(csv.DictReader(handle))
-    assert row["steps"] == "2"  # 32 x 16 samples / batch 256
-    assert float(row["gflop"]) > 0 and float(row["ratio"]) > 0
+        jax_row, torch_row = list(csv.DictReader(handle))
+    assert (jax_row["implementation"], torch_row["implementation"]) == (
+        "phbench-jax",
+        "phbench-torch",
+    )
+    # same networks, same initial states, same rk4: the first losses agree (float32)
+    first = float(jax_row["first_loss"])
+    assert abs(first - float(torch_row["first_loss"])) <= 1e-4 * abs(first)
+    assert float(jax_row["gflop"]) > 0 and float(torch_row["ratio"]) > 0
+    assert jax_row["vs_torchdyn"] == ""  # no torchdyn row asked for
 
 
-def test_policy_step_benchmark_reports_the_bound_ratio(tmp_path: Path) -> None:
-    run_module(
-        "benchmarks.policy_step",
-        *("--backends", "torch", "--batches", "2", "--gradients", "backprop"),
-        *("--steps", "1", "--out", str(tmp_path)),
-    )
-    [table] = tmp_path.glob("policy-step-*.csv")
+def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
+    run_module("benchmarks.suite", "--quick", "--out", str(tmp_path))
+    [table] = [path for path in tmp_path.glob("*.csv") if path.name[:4].isdigit()]
     with table.open() as handle:
-        [row] = list(csv.DictReader(handle))
-    assert (row["backend"], row["batch"], row["gradient"]) == ("torch", "2", "backprop")
-    assert float(row["gflop"]) > 0 and float(row["ratio"]) > 0
+        rows = list(csv.DictReader(handle))
+    benchmarks = {row["benchmark"] for row in rows}
+    assert benchmarks == {
+        "roofline",
+        "model-epoch",
+        "policy-step",
+        "peer-problem",
+        "end-to-end",
+        "sweep-throughput",
+    }
+    assert all(float(row["median_s"]) > 0 and row["host"] and row["torch"] for row in rows)
+    bounded = [row for row in rows if row["benchmark"] in ("model-epoch", "policy-step")]
+    assert bounded and all(float(row["ratio"]) > 0 for row in bounded)
+    [epoch] = [row for row in rows if row["benchmark"] == "model-epoch"]
+    assert epoch["case"] == "derivative loss, 1 steps, shards 1"  # 20 x 16 samples / batch 256
+    steps = [row for row in rows if row["benchmark"] == "policy-step"]
+    cases = sorted(row["case"] for row in steps)
+    assert cases == ["oes, adjoint, shards 1", "oes, backprop, shards 1"]
+    [end_to_end] = [row for row in rows if row["benchmark"] == "end-to-end"]
+    assert "peak RSS" in end_to_end["note"]
+    assert (tmp_path / table.name.replace(".csv", ".md")).is_file()
+    # each benchmark's own file is kept beside the combined one
+    [sweep] = tmp_path.glob("sweep-throughput-*.csv")
+    with sweep.open() as handle:
+        one, two = list(csv.DictReader(handle))
+    assert (one["workers"], two["workers"], one["runs"]) == ("1", "2", "3")
+    for row in (one, two):
+        assert 0 < float(row["startup_s"]) < float(row["total_s"])
+        assert float(row["steady_runs_per_min"]) > 0
+    assert float(one["steady_speedup"]) == 1.0

@@ -3,7 +3,9 @@
 ``--dry-run`` lists the runs (run id and swept values) without running them. Runs execute
 in this process (``--workers 1``), in a local pool of processes (default: one per core)
 or on Dask (``--executor dask`` for a local cluster, ``--scheduler tcp://HOST:PORT`` to
-join one). Exit status 1 when a run failed or was lost (a diverged run is a result).
+join one). ``--shards N`` splits every JAX optimizer step of a run over N CPU cores (for a
+single long run with ``--workers 1``; ``PHBENCH_JAX_SHARDS``). Exit status 1 when a run
+failed or was lost (a diverged run is a result).
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ import os
 import sys
 from pathlib import Path
 
+from phbench.backend import JAX_SHARDS_ENV
 from phbench.cli.validate import add_results_option
+from phbench.errors import PhbenchError
 from phbench.sweep.config import load_config
 
 
@@ -30,6 +34,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="worker processes (default: number of cores; 1 runs in this process)",
     )
     parser.add_argument("--scheduler", metavar="ADDRESS", help="join this Dask scheduler")
+    parser.add_argument(
+        "--shards",
+        type=int,
+        default=None,
+        metavar="N",
+        help="split each JAX optimizer step's batch over N CPU cores (use with --workers 1)",
+    )
     rerun = parser.add_mutually_exclusive_group()
     rerun.add_argument(
         "--retry-failed", action="store_true", help="run failed runs again (default: keep them)"
@@ -59,6 +70,10 @@ def run(args: argparse.Namespace) -> int:
     from phbench.sweep.runner import run_sweep
 
     config = load_config(args.config)
+    if args.shards is not None:
+        if args.shards < 1:
+            raise PhbenchError(f"--shards must be at least 1, got {args.shards}")
+        os.environ[JAX_SHARDS_ENV] = str(args.shards)  # read by the jax backend of each run
     executor = make_executor(args.executor, args.workers, args.scheduler)
     rerun = "all" if args.force else "failed" if args.retry_failed else "none"
     report = run_sweep(config, str(args.config), executor, args.results, rerun)

@@ -6,18 +6,31 @@ torchdiffeq's ``rk4``; see ``phbench.backend``), stepping exactly on the request
 ``adjoint=True`` uses ``diffrax.BacksolveAdjoint``, otherwise gradients backpropagate
 through the solver (``RecursiveCheckpointAdjoint``). 64-bit floats are enabled at
 construction so ``float64`` is available; arrays are created with the dtype asked for.
+
+``shards=N`` (CPU only) makes JAX show N CPU devices and splits every optimizer step's batch
+into N parts along its first axis: each device takes the loss and gradient of one part in
+its own thread, then the gradients are averaged, weighted by part size, and one update is
+applied. For a loss that is a mean over the batch (every phbench training loss) this is the
+same step as on one device, spread over N cores; see ``ShardedJaxOptimizer``. Left unset,
+``shards`` comes from the environment variable ``PHBENCH_JAX_SHARDS`` (default 1), which
+``phbench sweep --shards N`` sets for its runs: the split changes how a step is computed,
+not what it computes, so it is not part of a run's spec.
 """
 
 from __future__ import annotations
 
+import contextlib
+import itertools
+import os
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from typing import Any
 
 import numpy as np
 
 from phbench import Backend, hookimpl
-from phbench.backend import RK4_TABLEAU, Method, check_method
+from phbench.backend import JAX_SHARDS_ENV, RK4_TABLEAU, Method, check_method
 from phbench.errors import PhbenchError
 from phbench.nn import tree_map
 from phbench.optim import Optimizer, OptimizerSettings
@@ -49,18 +62,24 @@ def _rk4_solver_class() -> type:
 
 
 class JaxBackend(Backend):
-    """JAX + diffrax. Devices: ``cpu`` (default) or ``gpu`` when present."""
+    """JAX + diffrax. Devices: ``cpu`` (default) or ``gpu`` when present; ``shards``: CPU
+    devices an optimizer step is split over (see the module)."""
 
     name = "jax"
     library = "jax"
 
-    def __init__(self, dtype: str = "float64", device: str = "cpu") -> None:
+    def __init__(
+        self, dtype: str = "float64", device: str = "cpu", shards: int | None = None
+    ) -> None:
         super().__init__(dtype, device)
         import jax
 
         jax.config.update("jax_enable_x64", True)
         import jax.numpy as jnp
 
+        shards = shards_from_environment() if shards is None else shards
+        self.shards = shards
+        self._shard_devices = _cpu_devices(jax, shards) if shards != 1 else None
         try:
             self._device = jax.devices(device.split(":")[0])[0]
         except RuntimeError:
@@ -148,13 +167,60 @@ class JaxBackend(Backend):
     def optimizer(
         self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
     ) -> Optimizer:
-        return JaxOptimizer(loss_fn, params, settings)
+        if self._shard_devices is None:
+            return JaxOptimizer(loss_fn, params, settings)
+        return ShardedJaxOptimizer(loss_fn, params, settings, self._shard_devices)
 
     def key(self, seed: int) -> Any:
         return self._jax.random.PRNGKey(int(seed))
 
     def uniform(self, key: Any, shape: tuple[int, ...], low: float, high: float) -> Any:
         return self._jax.random.uniform(key, shape, dtype=self._jnp_dtype, minval=low, maxval=high)
+
+
+def shards_from_environment() -> int:
+    """The ``PHBENCH_JAX_SHARDS`` environment variable as a positive integer (unset: 1)."""
+    text = os.environ.get(JAX_SHARDS_ENV, "1").strip() or "1"
+    if not text.isdigit() or int(text) < 1:
+        raise PhbenchError(f"{JAX_SHARDS_ENV} must be a positive integer, got {text!r}")
+    return int(text)
+
+
+def _cpu_devices(jax: Any, count: int) -> list[Any]:
+    """``count`` CPU devices; JAX is asked for them if it has not started yet."""
+    if count < 1:
+        raise PhbenchError(f"shards must be at least 1, got {count}")
+    # once jax has started the update raises: the devices it has are all there are
+    with contextlib.suppress(RuntimeError):
+        jax.config.update("jax_num_cpu_devices", count)
+    devices = jax.devices("cpu")
+    if len(devices) < count:
+        raise PhbenchError(
+            f"shards={count} needs {count} CPU devices but jax has {len(devices)}: create "
+            f"the backend before anything else uses jax, or set "
+            f"XLA_FLAGS=--xla_force_host_platform_device_count={count}"
+        )
+    return devices[:count]
+
+
+def _transform(settings: OptimizerSettings) -> Any:
+    """The optax transformation of the settings (see ``JaxOptimizer``)."""
+    import optax
+
+    if settings.steps is None:
+        learning_rate: Any = settings.lr
+    else:
+        learning_rate = optax.cosine_decay_schedule(
+            settings.lr, settings.steps, alpha=settings.final_lr / settings.lr
+        )
+    moments = optax.scale_by_adam() if settings.name == "adam" else optax.scale_by_radam()
+    clipping = [] if settings.clip is None else [optax.clip_by_global_norm(settings.clip)]
+    return optax.chain(
+        *clipping,
+        optax.add_decayed_weights(settings.weight_decay),
+        moments,
+        optax.scale_by_learning_rate(learning_rate),
+    )
 
 
 class JaxOptimizer(Optimizer):
@@ -168,20 +234,7 @@ class JaxOptimizer(Optimizer):
         import jax
         import optax
 
-        if settings.steps is None:
-            learning_rate: Any = settings.lr
-        else:
-            learning_rate = optax.cosine_decay_schedule(
-                settings.lr, settings.steps, alpha=settings.final_lr / settings.lr
-            )
-        moments = optax.scale_by_adam() if settings.name == "adam" else optax.scale_by_radam()
-        clipping = [] if settings.clip is None else [optax.clip_by_global_norm(settings.clip)]
-        transform = optax.chain(
-            *clipping,
-            optax.add_decayed_weights(settings.weight_decay),
-            moments,
-            optax.scale_by_learning_rate(learning_rate),
-        )
+        transform = _transform(settings)
         self.params = params
         self._state = transform.init(params)
 
@@ -194,6 +247,72 @@ class JaxOptimizer(Optimizer):
 
     def step(self, *batch: Any) -> float:
         self.params, self._state, loss = self._update(self.params, self._state, *batch)
+        return float(loss)
+
+
+class ShardedJaxOptimizer(Optimizer):
+    """The ``JaxOptimizer`` step with its batch split over several CPU devices.
+
+    For a batch of B rows split into parts of B_k rows (k = 1..N, ``np.array_split``), part
+    k's loss L_k and gradient g_k are computed on device k, in a thread of its own (JAX
+    releases the GIL while a device computes); then on the first device
+
+        L = sum_k (B_k / B) L_k,   g = sum_k (B_k / B) g_k,
+
+    which is the loss and gradient of the whole batch when the loss is a mean over the rows,
+    and one update of the same optax transformation is applied. ``params`` stay on the first
+    device; the other devices get a copy at every step.
+    """
+
+    def __init__(
+        self,
+        loss_fn: Callable[..., Any],
+        params: Any,
+        settings: OptimizerSettings,
+        devices: Sequence[Any],
+    ) -> None:
+        import jax
+        import optax
+
+        transform = _transform(settings)
+        self.params = params
+        self._state = transform.init(params)
+        self._devices = list(devices)
+        self._jax = jax
+        self._threads = ThreadPoolExecutor(len(self._devices))
+        self._loss_and_grad = jax.jit(jax.value_and_grad(loss_fn))
+
+        def update(params: Any, state: Any, weights: Any, losses: Any, grads: Any) -> Any:
+            loss = sum(w * value for w, value in zip(weights, losses, strict=True))
+            grad = jax.tree.map(
+                lambda *parts: sum(w * g for w, g in zip(weights, parts, strict=True)), *grads
+            )
+            updates, state = transform.update(grad, state, params)
+            return optax.apply_updates(params, updates), state, loss
+
+        self._update = jax.jit(update)
+
+    def _part(self, device: Any, params: Any, arrays: Sequence[Any]) -> tuple[Any, Any]:
+        jax = self._jax
+        local = jax.device_put((params, tuple(arrays)), device)
+        return jax.block_until_ready(self._loss_and_grad(local[0], *local[1]))
+
+    def step(self, *batch: Any) -> float:
+        jax = self._jax
+        rows = batch[0].shape[0]
+        bounds = list(itertools.pairwise(np.linspace(0, rows, len(self._devices) + 1).round()))
+        futures = [
+            self._threads.submit(
+                self._part, device, self.params, [a[int(start) : int(stop)] for a in batch]
+            )
+            for device, (start, stop) in zip(self._devices, bounds, strict=True)
+        ]
+        results = jax.device_put([future.result() for future in futures], self._devices[0])
+        losses, grads = zip(*results, strict=True)
+        weights = tuple(float(stop - start) / rows for start, stop in bounds)
+        self.params, self._state, loss = self._update(
+            self.params, self._state, weights, list(losses), list(grads)
+        )
         return float(loss)
 
 

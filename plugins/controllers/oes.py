@@ -59,7 +59,7 @@ from phbench.controller import (
     state_width,
 )
 from phbench.core import PortHamiltonian
-from phbench.nn import activation, mlp_apply, mlp_init
+from phbench.nn import activation, mlp_apply, mlp_apply_with_tangents, mlp_init
 from phbench.system import Task
 
 Array = Any
@@ -114,22 +114,9 @@ class OptimalEnergyShaping(Controller):
                 else:
                     columns.append(one / scales["q"][j])
             tangents.append(xp.stack(columns, axis=-1))
-        h = features
-        for layer, name in zip(params["potential"], POTENTIAL_ACTIVATIONS, strict=True):
-            pre = h @ layer["w"] + layer["b"]
-            h = activation(xp, name, pre)
-            if name == "softplus":
-                slope = xp.exp(pre - h)  # sigmoid(pre) = e^(pre - softplus(pre))
-            elif name == "tanh":
-                slope = 1.0 - h**2
-            elif name == "linear":
-                slope = None
-            else:  # pragma: no cover - the architecture is fixed above
-                raise ValueError(name)
-            tangents = [
-                tangent @ layer["w"] if slope is None else slope * (tangent @ layer["w"])
-                for tangent in tangents
-            ]
+        h, tangents = mlp_apply_with_tangents(
+            xp, params["potential"], features, tangents, POTENTIAL_ACTIVATIONS
+        )
         gradient = xp.stack([tangent[:, 0] for tangent in tangents], axis=-1)
         return scales["energy"] * h[:, 0], scales["energy"] * gradient
 
