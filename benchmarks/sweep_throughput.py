@@ -2,8 +2,9 @@
 
 The sweep is ``RUNS`` small ``simulate`` runs (planar pendulum on torch, a batch of 4
 initial states, ``--horizon`` s (default 10) at dt = 0.01, one run per seed).
-``--workers 1`` runs them in this process; ``N > 1`` in a pool of N spawned processes,
-one thread each. Each measurement is a fresh sweep into an empty folder, timed from the
+``--workers 1`` runs them in this process; ``N > 1`` in a pool of N spawned processes;
+every worker, this process included, runs torch, BLAS and XLA on one thread
+(``phbench.sweep.executors.limit_threads``), so N workers use N cores. Each measurement is a fresh sweep into an empty folder, timed from the
 start of the sweep; the time at which each run's result reaches the sweep is recorded.
 
 - ``total_s``: start to the last stored run, the pool's start-up included;
@@ -32,7 +33,7 @@ from typing import Any
 
 from benchmarks.common import provenance, write_results
 from phbench.sweep.config import parse_config
-from phbench.sweep.executors import Executor, Finished, make_executor
+from phbench.sweep.executors import Executor, Finished, limit_threads, make_executor
 from phbench.sweep.runner import run_sweep
 from phbench.sweep.spec import RunSpec
 
@@ -121,6 +122,7 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
+    limit_threads()  # one thread in this process too: 1 worker = 1 core, as in the pool
     machine = provenance()
     rows = [measure(args.runs, args.horizon, workers) for workers in args.workers]
     for row in rows:
