@@ -4,8 +4,9 @@ The sweep is ``RUNS`` small ``simulate`` runs (planar pendulum on torch, a batch
 initial states, ``--horizon`` s (default 10) at dt = 0.01, one run per seed).
 ``--workers 1`` runs them in this process; ``N > 1`` in a pool of N spawned processes;
 every worker, this process included, runs torch, BLAS and XLA on one thread
-(``phbench.sweep.executors.limit_threads``), so N workers use N cores. Each measurement is a fresh sweep into an empty folder, timed from the
-start of the sweep; the time at which each run's result reaches the sweep is recorded.
+(``phbench.sweep.executors.limit_threads``), so N workers use N cores. Each measurement is
+a fresh sweep into an empty folder, timed from the start of the sweep; the time at which
+each run's result reaches the sweep is recorded.
 
 - ``total_s``: start to the last stored run, the pool's start-up included;
 - ``startup_s``: start to the N-th finished run (each worker has then imported torch and
