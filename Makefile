@@ -35,8 +35,12 @@ lint: setup
 	$(VENV)/bin/ruff check phbench plugins tests benchmarks examples
 	$(VENV)/bin/ruff format --check phbench plugins tests benchmarks examples
 
+# The performance suite (benchmarks/suite.py), with torchdyn installed as the peer; writes
+# benchmarks/results/<date>-<host>.{csv,md} and one file pair per benchmark.
 bench: setup
-	$(PY) -m benchmarks.rollout_throughput
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[peer]"
+	$(PY) -m pip uninstall --quiet --yes torchvision
+	$(PY) -m benchmarks.suite
 
 clean:
 	rm -rf $(VENV) .pytest_cache

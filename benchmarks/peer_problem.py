@@ -31,7 +31,8 @@ step's batch over two CPU devices (``JaxBackend(shards=2)``), one core each.
 Timed: one whole optimizer step (rollout, gradient, update) on initial states drawn before
 the clock starts; ``first_step_s`` is the first step (JAX: trace and compile), then the
 median, min and max over ``--steps`` steps. ``gflop`` is XLA's count of the jitted
-loss-and-gradient step (direct backprop; the same math everywhere); ``bound_s`` = gflop /
+loss-and-gradient step (direct backprop, all 29 rk4 steps counted: ``benchmarks.roofline.
+steps_flops``; the same math everywhere); ``bound_s`` = gflop /
 the best float32 matmul rate of the row's library measured in this run; ``ratio`` = median
 / bound; ``vs_torchdyn`` = this row's median / torchdyn's fastest median in this run.
 
@@ -58,7 +59,7 @@ import torch
 
 from benchmarks.common import Timing, provenance, start_jax_with_cpu_devices, write_results
 from benchmarks.model_epoch import peak_rate
-from benchmarks.roofline import xla_flops
+from benchmarks.roofline import steps_flops, unrolled_odeint, xla_flops
 from phbench import PortHamiltonian, default_registry
 from phbench.controller import Controller
 from phbench.nn import mlp_apply, mlp_apply_with_tangents, mlp_init
@@ -131,10 +132,14 @@ class PeerEnergyShaping(Controller):
         return -dv_dq - gains * output[:, :, 0]
 
 
-def peer_settings(batch: int, adjoint: bool) -> PolicySettings:
+STEP_S = HORIZON_S / (NODES - 1)
+
+
+def peer_settings(batch: int, adjoint: bool, steps: int = NODES - 1) -> PolicySettings:
+    """The peer problem's settings; ``steps`` rk4 steps of 3/29 s (29: the whole horizon)."""
     return PolicySettings(
-        horizon=HORIZON_S,
-        dt=HORIZON_S / (NODES - 1),
+        horizon=steps * STEP_S,
+        dt=STEP_S,
         batch=batch,
         adjoint=adjoint,
         optimizer=OptimizerSettings(name="adam", lr=LEARNING_RATE, weight_decay=0.0),
@@ -156,14 +161,14 @@ def initial_batches(batch: int, count: int) -> list[np.ndarray]:
 
 
 def phbench_objective(
-    backend_name: str, batch: int, adjoint: bool, shards: int = 1
+    backend_name: str, batch: int, adjoint: bool, shards: int = 1, steps: int = NODES - 1
 ) -> PolicyObjective:
     registry = default_registry()
     options = {"shards": shards} if backend_name == "jax" else {}
     ph = PortHamiltonian(
         registry.system("torsional"), registry.backend(backend_name, dtype="float32", **options)
     )
-    return PolicyObjective(PeerEnergyShaping(), ph, TASK, peer_settings(batch, adjoint))
+    return PolicyObjective(PeerEnergyShaping(), ph, TASK, peer_settings(batch, adjoint, steps))
 
 
 def phbench_stepper(
@@ -245,13 +250,18 @@ def torchdyn_stepper(batch: int, adjoint: bool) -> Callable[[np.ndarray], float]
 
 
 def peer_flops(batch: int) -> float:
-    """XLA's FLOP count of the jitted loss-and-gradient (direct backprop) at ``batch``."""
+    """XLA's FLOP count of the jitted loss-and-gradient (direct backprop) at ``batch``, every
+    rk4 step counted (``benchmarks.roofline.steps_flops``)."""
     import jax
 
-    objective = phbench_objective("jax", batch, adjoint=False)
-    params = objective.ph.backend.parameters(initial_parameters())
-    z0 = objective.ph.backend.asarray(initial_batches(batch, 1)[0])
-    return xla_flops(jax.value_and_grad(objective.loss), params, z0)
+    def count(steps: int) -> float:
+        objective = phbench_objective("jax", batch, adjoint=False, steps=steps)
+        params = objective.ph.backend.parameters(initial_parameters())
+        z0 = objective.ph.backend.asarray(initial_batches(batch, 1)[0])
+        with unrolled_odeint(objective.ph.backend):
+            return xla_flops(jax.value_and_grad(objective.loss), params, z0)
+
+    return steps_flops(count, NODES - 1)
 
 
 def time_steps(step: Callable[[np.ndarray], float], batches: list[np.ndarray]) -> dict[str, Any]:

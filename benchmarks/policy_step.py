@@ -5,14 +5,16 @@ K*(t, z)), rk4 at dt 0.02 s over 3 s, eta 1e-2, dissipation regularizer on, floa
 Adam step of ``phbench.policy.training.PolicyObjective`` per backend, batch (256: the
 paper's regime, 32: the overhead-bound one) and gradient (direct backprop or the adjoint).
 Reported: the first (compiling) step, the median of ``--steps`` steps after it, XLA's FLOP
-count of the jitted loss-and-gradient step with direct backprop (``benchmarks.roofline.
-xla_flops``; the same math on both backends), the bound = FLOPs / the best float32 matmul
-rate of the library measured in the same run, and the ratio step / bound.
+count of the jitted loss-and-gradient step with direct backprop, all 150 rk4 steps counted
+(``benchmarks.roofline.steps_flops``; the same math on both backends), the bound = FLOPs /
+the best float32 matmul rate of the library measured in the same run, and the ratio step /
+bound. JAX rows run with ``shards`` 1 and 2 (``--shards``): 2 splits every step's batch
+over two CPU devices (``JaxBackend(shards=2)``).
 
 Usage::
 
     python -m benchmarks.policy_step [--backends jax torch] [--batches 256 32]
-        [--gradients backprop adjoint] [--steps 3] [--out benchmarks/results]
+        [--gradients backprop adjoint] [--steps 3] [--shards 1 2] [--out benchmarks/results]
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import torch
 
 from benchmarks.common import provenance, start_jax_with_cpu_devices, write_results
 from benchmarks.model_epoch import peak_rate
-from benchmarks.roofline import xla_flops
+from benchmarks.roofline import steps_flops, unrolled_odeint, xla_flops
 from phbench import PortHamiltonian, default_registry
 from phbench.controller import split_constants
 from phbench.nn import tree_map
@@ -39,6 +41,8 @@ from phbench.policy.costs import CostSettings
 from phbench.policy.training import PolicyObjective, PolicySettings
 
 BENCHMARK = "policy-step"
+HORIZON_S = 3.0
+DT = 0.02
 COLUMNS = (
     "backend",
     "shards",
@@ -56,7 +60,7 @@ COLUMNS = (
 
 
 def objective_and_loss(
-    backend_name: str, batch: int, adjoint: bool, shards: int = 1
+    backend_name: str, batch: int, adjoint: bool, shards: int = 1, horizon: float = HORIZON_S
 ) -> tuple[Any, Any, Any]:
     """(objective, loss(params, z0), initial trainable parameters) on ``backend_name``."""
     registry = default_registry()
@@ -67,7 +71,8 @@ def objective_and_loss(
     task = ph.system.task("swingup")
     controller = registry.info("controller", "oes").factory()
     settings = PolicySettings(
-        horizon=3.0,
+        horizon=horizon,
+        dt=DT,
         batch=batch,
         adjoint=adjoint,
         optimizer=OptimizerSettings(lr=3e-3),
@@ -85,6 +90,19 @@ def objective_and_loss(
     return objective, loss, ph.backend.parameters(params)
 
 
+def step_flops(batch: int) -> float:
+    """XLA's FLOPs of the jitted loss-and-gradient step (direct backprop) at ``batch``,
+    every one of the horizon's rk4 steps counted (``benchmarks.roofline.steps_flops``)."""
+    import jax
+
+    def count(steps: int) -> float:
+        objective, loss, params = objective_and_loss("jax", batch, False, horizon=steps * DT)
+        with unrolled_odeint(objective.ph.backend):
+            return xla_flops(jax.value_and_grad(loss), params, objective.initial_states(0))
+
+    return steps_flops(count, round(HORIZON_S / DT))
+
+
 def run_case(
     backend_name: str, shards: int, batch: int, gradient: str, steps: int
 ) -> dict[str, Any]:
@@ -99,10 +117,7 @@ def run_case(
         start = time.perf_counter()
         optimizer.step(z0)
         times.append(time.perf_counter() - start)
-    import jax
-
-    jax_objective, jax_loss, jax_params = objective_and_loss("jax", batch, adjoint=False)
-    flops = xla_flops(jax.value_and_grad(jax_loss), jax_params, jax_objective.initial_states(0))
+    flops = step_flops(batch)
     peak = peak_rate("jax" if backend_name == "jax" else "torch", "float32")
     median = float(np.median(times))
     bound = flops / (peak * 1e9)
@@ -152,8 +167,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"regularizer on, Adam; median of {args.steps} steps after the first (compiling) one; "
         "torch on 1 thread; jax rows with shards 2 split each step's batch over 2 CPU devices. "
         "gflop: XLA's count of the jitted loss-and-gradient step (direct "
-        "backprop); bound_s = gflop / peak_gflops (best float32 matmul rate of the library "
-        "in this run); ratio = step / bound."
+        "backprop), every rk4 step counted (XLA counts a loop body once: counted unrolled at 1 "
+        "and 2 steps, extrapolated); bound_s = gflop / peak_gflops (best float32 matmul rate "
+        "of the library in this run); ratio = step / bound."
     )
     print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Policy step", notes))
     return 0

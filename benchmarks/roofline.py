@@ -8,7 +8,11 @@ is given). The shapes are the hidden layers of the seed's networks (M^-1 300-300
 
 ``xla_flops(fn, *args)`` is the operation count XLA's cost analysis gives for a jitted
 function (forward, autodiff and backward included when ``fn`` computes them): with the best
-achieved rate it gives a time bound, count / rate, for any benchmark.
+achieved rate it gives a time bound, count / rate, for any benchmark. XLA counts the body of
+a loop once, whatever its trip count (tested), so a function that integrates N solver steps
+in a loop is counted with ``unrolled_odeint`` (the same rk4 steps as a Python loop, which
+XLA sees step by step) at 1 and 2 steps, and ``steps_flops`` extrapolates to N: every step
+costs the same.
 
 Usage::
 
@@ -21,10 +25,12 @@ writes ``<out>/roofline-<YYYY-MM-DD>-<host>.csv`` and a ``.md`` beside it.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
+import itertools
 import shlex
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +41,7 @@ from benchmarks.common import (
     time_repeats,
     write_results,
 )
+from phbench.backend import RK4_TABLEAU
 
 BENCHMARK = "roofline"
 #: (k, n) of the hidden layers benchmarked: the seed's M^-1, g, V and controller widths.
@@ -69,6 +76,41 @@ def xla_flops(fn: Callable[..., Any], *args: Any) -> float:
     if isinstance(analysis, list):  # older jax: one dict per computation
         analysis = analysis[0]
     return float(analysis["flops"])
+
+
+@contextlib.contextmanager
+def unrolled_odeint(backend: Any) -> Iterator[None]:
+    """Within the block, ``backend.odeint`` (fixed-step ``rk4`` only) is a Python loop of
+    the rk4 steps of ``phbench.backend.RK4_TABLEAU`` on the grid, the same arithmetic as
+    the solver's, so that XLA's cost analysis sees every step."""
+    c, a, b = RK4_TABLEAU["c"], RK4_TABLEAU["a"], RK4_TABLEAU["b"]
+    xp = backend.xp
+
+    def odeint(f: Any, z0: Any, ts: Any, *, args: Any = None, method: str = "rk4", **_: Any):
+        if method != "rk4":
+            raise ValueError("unrolled_odeint counts fixed-step rk4 only")
+        states = [z0]
+        for t0, t1 in itertools.pairwise(np.asarray(ts, dtype=float)):
+            dt = t1 - t0
+            stages: list[Any] = []
+            for i, ci in enumerate(c):
+                increment = sum(a[i - 1][j] * stages[j] for j in range(i)) if i else 0.0
+                stages.append(f(t0 + ci * dt, states[-1] + dt * increment, args))
+            states.append(states[-1] + dt * sum(bi * k for bi, k in zip(b, stages, strict=True)))
+        return xp.stack(states)
+
+    backend.odeint = odeint
+    try:
+        yield
+    finally:
+        del backend.odeint  # the class's method again
+
+
+def steps_flops(count: Callable[[int], float], steps: int) -> float:
+    """FLOPs at ``steps`` solver steps from the counts at 1 and 2 (``count(k)``):
+    count(1) + (steps - 1) (count(2) - count(1)), every step costing the same."""
+    one, two = count(1), count(2)
+    return one + (steps - 1) * (two - one)
 
 
 def measure(args: argparse.Namespace) -> list[dict[str, Any]]:

@@ -140,6 +140,37 @@ def test_roofline_writes_rates_and_xla_counts_a_matmul(tmp_path: Path) -> None:
         assert xla_flops(lambda x, y: x @ y, a, b) == 2 * 8 * 300 * 50
 
 
+def test_solver_steps_are_all_counted() -> None:
+    """XLA counts a loop body once: the unrolled rk4 is counted step by step, and the
+    extrapolation from 1 and 2 steps gives the count of 5; the unrolled steps are the
+    solver's own arithmetic."""
+    if not importlib.util.find_spec("jax"):
+        return
+    import numpy as np
+
+    from benchmarks.roofline import steps_flops, unrolled_odeint, xla_flops
+    from phbench import default_registry
+
+    backend = default_registry().backend("jax", dtype="float64")
+    w = backend.asarray(np.random.default_rng(0).normal(size=(4, 4)) / 2)
+    z0 = backend.asarray(np.ones((3, 4)))
+
+    def field(t, z, w):  # type: ignore[no-untyped-def]
+        return backend.xp.tanh(z @ w) * (1.0 + t)
+
+    def final(steps: int):  # type: ignore[no-untyped-def]
+        ts = np.linspace(0.0, 0.1 * steps, steps + 1)
+        return lambda w, z0: backend.odeint(field, z0, ts, args=w)[-1].sum()
+
+    looped = backend.to_numpy(final(5)(w, z0))
+    with unrolled_odeint(backend):
+        assert abs(float(final(5)(w, z0)) - float(looped)) < 1e-12
+        counts = {steps: xla_flops(final(steps), w, z0) for steps in (1, 2, 5)}
+    assert counts[2] > counts[1]
+    assert steps_flops(counts.__getitem__, 5) == counts[5]
+    assert xla_flops(final(5), w, z0) < counts[5]  # the solver's loop: its body counted once
+
+
 def test_peer_problem_is_the_same_loss_on_both_backends(tmp_path: Path) -> None:
     run_module(
         "benchmarks.peer_problem",
