@@ -3,22 +3,25 @@
 NeuralPH with the seed's widths (M^-1 300-300-300, V 50-50, g 400-400; tanh) on the
 torsional pendulum; data: 512 trajectories of 15 rk4 steps (16 samples, dt 0.01 s) under
 constant inputs drawn from U(-2, 2), collected on the true plant. One epoch = every
-minibatch of 256 examples once (``phbench.models.training``: derivative loss, 8,192 samples,
-32 steps; rollout loss, windows of 5 rk4 steps, 5,632 windows, 22 steps), one Adam step
-each. Per backend, dtype and loss: the median epoch time over ``--epochs`` epochs after a
-compiling step, and
+minibatch of ``--batches`` examples once (default 256, the training default;
+``phbench.models.training``: derivative loss, 8,192 samples, 32 steps; rollout loss, windows
+of 5 rk4 steps, 5,632 windows, 22 steps), one Adam step each. Per backend, shards (JAX),
+dtype, loss and batch: the median epoch time over ``--epochs`` epochs after a compiling
+step, and
 
 - ``flops``: XLA's count of one jitted loss-and-gradient step (``benchmarks.roofline.
   xla_flops``; forward, the autodiff of H inside the loss and the backward pass) times the
   steps of an epoch: the same math on both backends;
 - ``bound_s``: flops / the best matmul rate of this library and dtype measured in the same
-  run (``benchmarks.roofline``), and ``ratio`` = epoch time / bound (1 = at the roofline).
+  run (``benchmarks.roofline.peak_rate``: the best shape, up to 7,680 rows), and ``ratio`` =
+  epoch time / bound (1 = at the roofline). A minibatch of 256 rows cannot reach that rate:
+  the roofline's own 256-row matmuls run at about half of it.
 
 Usage::
 
     python -m benchmarks.model_epoch [--backends jax torch] [--dtypes float32 float64]
-        [--losses derivative rollout] [--epochs 3] [--trajectories 512]
-        [--out benchmarks/results]
+        [--losses derivative rollout] [--batches 256] [--epochs 3] [--trajectories 512]
+        [--shards 1 2] [--out benchmarks/results]
 """
 
 from __future__ import annotations
@@ -37,10 +40,9 @@ import torch
 from benchmarks.common import (
     provenance,
     start_jax_with_cpu_devices,
-    time_repeats,
     write_results,
 )
-from benchmarks.roofline import LAYERS, matmul_call, xla_flops
+from benchmarks.roofline import peak_rate, xla_flops
 from phbench import PortHamiltonian, default_registry
 from phbench.models.data import collect
 from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
@@ -48,12 +50,12 @@ from phbench.models.training import TrainSettings, examples, minibatches, per_ex
 from phbench.simulate import sample_initial_states
 
 BENCHMARK = "model-epoch"
-BATCH = 256
 COLUMNS = (
     "backend",
     "shards",
     "dtype",
     "loss",
+    "batch",
     "steps",
     "epoch_median_s",
     "epoch_min_s",
@@ -77,24 +79,20 @@ def dataset(trajectories: int) -> Any:
     return system, collect(plant, lambda t, z: u, z0, horizon=0.15, dt=0.01)
 
 
-def peak_rate(library: str, dtype: str) -> float:
-    """The best GFLOP/s of the roofline's matmuls for this library and dtype, now."""
-    rates = []
-    for batch in (256, 7680):
-        for k, n in LAYERS:
-            timing = time_repeats(matmul_call(library, dtype, batch, k, n), 10, budget_s=1.0)
-            rates.append(2 * batch * k * n / timing.median / 1e9)
-    return max(rates)
-
-
 def run_case(
-    backend_name: str, shards: int, dtype: str, loss: str, epochs: int, trajectories: int
+    backend_name: str,
+    shards: int,
+    dtype: str,
+    loss: str,
+    batch: int,
+    epochs: int,
+    trajectories: int,
 ) -> dict[str, Any]:
     registry = default_registry()
     options = {"shards": shards} if backend_name == "jax" else {}
     backend = registry.backend(backend_name, dtype=dtype, **options)
     system, data = dataset(trajectories)
-    settings = TrainSettings(loss=loss, batch_size=BATCH)
+    settings = TrainSettings(loss=loss, batch_size=batch)
     model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
     train = examples(data, settings)
     per_example = per_example_loss(model, backend, settings, data.dt, data.observation)
@@ -103,16 +101,16 @@ def run_case(
         return backend.xp.mean(per_example(params, *arrays))
 
     size = train[0].shape[0]
-    steps = size // BATCH
+    steps = size // batch
     optimizer = backend.optimizer(
         batch_loss, backend.parameters(model.params), settings.optimizer_settings(steps * epochs)
     )
     rng = np.random.default_rng(0)
-    first = next(minibatches(size, BATCH, rng))
+    first = next(minibatches(size, batch, rng))
     optimizer.step(*(backend.asarray(a[first]) for a in train))  # compile / warm up
 
     def epoch() -> None:
-        for index in minibatches(size, BATCH, rng):
+        for index in minibatches(size, batch, rng):
             optimizer.step(*(backend.asarray(a[index]) for a in train))
 
     seconds = []
@@ -129,6 +127,7 @@ def run_case(
         "shards": shards,
         "dtype": dtype,
         "loss": loss,
+        "batch": batch,
         "steps": steps,
         "epoch_median_s": median,
         "epoch_min_s": min(seconds),
@@ -162,6 +161,7 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--backends", nargs="+", default=["jax", "torch"])
     parser.add_argument("--dtypes", nargs="+", default=["float32", "float64"])
     parser.add_argument("--losses", nargs="+", default=["derivative", "rollout"])
+    parser.add_argument("--batches", nargs="+", type=int, default=[256])
     parser.add_argument("--epochs", type=int, default=3)
     parser.add_argument("--trajectories", type=int, default=512)
     parser.add_argument("--shards", nargs="+", type=int, default=[1, 2], help="jax rows")
@@ -176,17 +176,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     start_jax_with_cpu_devices(max(args.shards))
     machine = provenance()
     rows = [
-        run_case(backend, shards, dtype, loss, args.epochs, args.trajectories)
+        run_case(backend, shards, dtype, loss, batch, args.epochs, args.trajectories)
         for backend in args.backends
         for shards in (args.shards if backend == "jax" else [1])
         for dtype in args.dtypes
         for loss in args.losses
+        for batch in args.batches
     ]
     notes = (
         f"- command: `python -m benchmarks.model_epoch {shlex.join(arguments)}`\n"
         "- NeuralPH at the seed's widths on the torsional plant, "
         f"{args.trajectories} trajectories x 15 rk4 "
-        f"steps, batch {BATCH}, Adam; median of {args.epochs} epochs after a compiling step; "
+        f"steps, minibatches of `batch` examples, Adam; median of {args.epochs} epochs after "
+        "a compiling step; "
         "torch on 1 thread; jax rows with shards 2 split each step's batch over 2 CPU devices. "
         "gflop: XLA's count of the jitted loss-and-gradient step x steps; "
         "bound_s = gflop / peak_gflops (the best matmul rate of the library and dtype in this "

@@ -32,7 +32,7 @@ Timed: one whole optimizer step (rollout, gradient, update) on initial states dr
 the clock starts; ``first_step_s`` is the first step (JAX: trace and compile), then the
 median, min and max over ``--steps`` steps. ``gflop`` is XLA's count of the jitted
 loss-and-gradient step (direct backprop, all 29 rk4 steps counted: ``benchmarks.roofline.
-steps_flops``; the same math everywhere); ``bound_s`` = gflop /
+steps_costs``; the same math everywhere; ``gbytes``: XLA's bytes accessed); ``bound_s`` = gflop /
 the best float32 matmul rate of the row's library measured in this run; ``ratio`` = median
 / bound; ``vs_torchdyn`` = this row's median / torchdyn's fastest median in this run.
 
@@ -58,8 +58,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import Timing, provenance, start_jax_with_cpu_devices, write_results
-from benchmarks.model_epoch import peak_rate
-from benchmarks.roofline import steps_flops, unrolled_odeint, xla_flops
+from benchmarks.roofline import peak_rate, steps_costs, unrolled_odeint, xla_costs
 from phbench import PortHamiltonian, default_registry
 from phbench.controller import Controller
 from phbench.nn import mlp_apply, mlp_apply_with_tangents, mlp_init
@@ -97,6 +96,7 @@ COLUMNS = (
     "min_s",
     "max_s",
     "gflop",
+    "gbytes",
     "bound_s",
     "ratio",
     "vs_torchdyn",
@@ -249,19 +249,19 @@ def torchdyn_stepper(batch: int, adjoint: bool) -> Callable[[np.ndarray], float]
     return step
 
 
-def peer_flops(batch: int) -> float:
-    """XLA's FLOP count of the jitted loss-and-gradient (direct backprop) at ``batch``, every
-    rk4 step counted (``benchmarks.roofline.steps_flops``)."""
+def peer_costs(batch: int) -> dict[str, float]:
+    """XLA's costs of the jitted loss-and-gradient (direct backprop) at ``batch``, every rk4
+    step counted (``benchmarks.roofline.steps_costs``)."""
     import jax
 
-    def count(steps: int) -> float:
+    def count(steps: int) -> dict[str, float]:
         objective = phbench_objective("jax", batch, adjoint=False, steps=steps)
         params = objective.ph.backend.parameters(initial_parameters())
         z0 = objective.ph.backend.asarray(initial_batches(batch, 1)[0])
         with unrolled_odeint(objective.ph.backend):
-            return xla_flops(jax.value_and_grad(objective.loss), params, z0)
+            return xla_costs(jax.value_and_grad(objective.loss), params, z0)
 
-    return steps_flops(count, NODES - 1)
+    return steps_costs(count, NODES - 1)
 
 
 def time_steps(step: Callable[[np.ndarray], float], batches: list[np.ndarray]) -> dict[str, Any]:
@@ -349,12 +349,14 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
 def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
     """Every case's row, with the FLOP bound and the ratio to torchdyn's fastest step."""
     rows = [run_case(*case, args) for case in cases(args)]
-    flops = peer_flops(args.batch)
+    costs = peer_costs(args.batch)
+    flops = costs["flops"]
     peaks = {library: peak_rate(library, "float32") for library in ("jax", "torch")}
     peer = [row["median_s"] for row in rows if row["implementation"] == "torchdyn"]
     for row in rows:
         library = "jax" if row["implementation"] == "phbench-jax" else "torch"
         row["gflop"] = flops / 1e9
+        row["gbytes"] = costs["bytes accessed"] / 1e9
         row["peak_gflops"] = peaks[library]
         row["bound_s"] = flops / (peaks[library] * 1e9)
         row["ratio"] = row["median_s"] / row["bound_s"]

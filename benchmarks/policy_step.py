@@ -6,7 +6,7 @@ Adam step of ``phbench.policy.training.PolicyObjective`` per backend, batch (256
 paper's regime, 32: the overhead-bound one) and gradient (direct backprop or the adjoint).
 Reported: the first (compiling) step, the median of ``--steps`` steps after it, XLA's FLOP
 count of the jitted loss-and-gradient step with direct backprop, all 150 rk4 steps counted
-(``benchmarks.roofline.steps_flops``; the same math on both backends), the bound = FLOPs /
+(``benchmarks.roofline.steps_costs``; the same math on both backends), the bound = FLOPs /
 the best float32 matmul rate of the library measured in the same run, and the ratio step /
 bound. JAX rows run with ``shards`` 1 and 2 (``--shards``): 2 splits every step's batch
 over two CPU devices (``JaxBackend(shards=2)``).
@@ -31,8 +31,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import provenance, start_jax_with_cpu_devices, write_results
-from benchmarks.model_epoch import peak_rate
-from benchmarks.roofline import steps_flops, unrolled_odeint, xla_flops
+from benchmarks.roofline import peak_rate, steps_costs, unrolled_odeint, xla_costs
 from phbench import PortHamiltonian, default_registry
 from phbench.controller import split_constants
 from phbench.nn import tree_map
@@ -53,6 +52,7 @@ COLUMNS = (
     "min_step_s",
     "max_step_s",
     "gflop",
+    "gbytes",
     "peak_gflops",
     "bound_s",
     "ratio",
@@ -90,17 +90,17 @@ def objective_and_loss(
     return objective, loss, ph.backend.parameters(params)
 
 
-def step_flops(batch: int) -> float:
-    """XLA's FLOPs of the jitted loss-and-gradient step (direct backprop) at ``batch``,
-    every one of the horizon's rk4 steps counted (``benchmarks.roofline.steps_flops``)."""
+def step_costs(batch: int) -> dict[str, float]:
+    """XLA's costs of the jitted loss-and-gradient step (direct backprop) at ``batch``,
+    every one of the horizon's rk4 steps counted (``benchmarks.roofline.steps_costs``)."""
     import jax
 
-    def count(steps: int) -> float:
+    def count(steps: int) -> dict[str, float]:
         objective, loss, params = objective_and_loss("jax", batch, False, horizon=steps * DT)
         with unrolled_odeint(objective.ph.backend):
-            return xla_flops(jax.value_and_grad(loss), params, objective.initial_states(0))
+            return xla_costs(jax.value_and_grad(loss), params, objective.initial_states(0))
 
-    return steps_flops(count, round(HORIZON_S / DT))
+    return steps_costs(count, round(HORIZON_S / DT))
 
 
 def run_case(
@@ -117,7 +117,8 @@ def run_case(
         start = time.perf_counter()
         optimizer.step(z0)
         times.append(time.perf_counter() - start)
-    flops = step_flops(batch)
+    costs = step_costs(batch)
+    flops = costs["flops"]
     peak = peak_rate("jax" if backend_name == "jax" else "torch", "float32")
     median = float(np.median(times))
     bound = flops / (peak * 1e9)
@@ -131,6 +132,8 @@ def run_case(
         "min_step_s": min(times),
         "max_step_s": max(times),
         "gflop": flops / 1e9,
+        "gtranscendentals": costs["transcendentals"] / 1e9,
+        "gbytes": costs["bytes accessed"] / 1e9,
         "peak_gflops": peak,
         "bound_s": bound,
         "ratio": median / bound,
@@ -169,7 +172,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "gflop: XLA's count of the jitted loss-and-gradient step (direct "
         "backprop), every rk4 step counted (XLA counts a loop body once: counted unrolled at 1 "
         "and 2 steps, extrapolated); bound_s = gflop / peak_gflops (best float32 matmul rate "
-        "of the library in this run); ratio = step / bound."
+        "of the library in this run); ratio = step / bound; gbytes: XLA's bytes accessed by the "
+        "step's operations (GB)."
     )
     print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Policy step", notes))
     return 0

@@ -11,8 +11,9 @@ function (forward, autodiff and backward included when ``fn`` computes them): wi
 achieved rate it gives a time bound, count / rate, for any benchmark. XLA counts the body of
 a loop once, whatever its trip count (tested), so a function that integrates N solver steps
 in a loop is counted with ``unrolled_odeint`` (the same rk4 steps as a Python loop, which
-XLA sees step by step) at 1 and 2 steps, and ``steps_flops`` extrapolates to N: every step
-costs the same.
+XLA sees step by step) at 1 and 2 steps, and ``steps_costs`` extrapolates to N: every step
+costs the same. ``xla_costs`` adds XLA's counts of transcendental functions and of bytes
+accessed, which show where a step far from its FLOP bound spends its time.
 
 Usage::
 
@@ -31,6 +32,7 @@ import itertools
 import shlex
 import sys
 from collections.abc import Callable, Iterator, Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -68,14 +70,25 @@ def matmul_call(library: str, dtype: str, batch: int, k: int, n: int) -> Callabl
     return lambda: product(left, right).block_until_ready()
 
 
-def xla_flops(fn: Callable[..., Any], *args: Any) -> float:
-    """Floating-point operations of ``jax.jit(fn)(*args)`` by XLA's cost analysis."""
+#: The quantities of XLA's cost analysis that the benchmarks record.
+COSTS = ("flops", "transcendentals", "bytes accessed")
+
+
+def xla_costs(fn: Callable[..., Any], *args: Any) -> dict[str, float]:
+    """XLA's cost analysis of ``jax.jit(fn)(*args)``: floating-point operations,
+    transcendental functions evaluated, and bytes read and written by its operations (after
+    fusion: the operands of every fused kernel, an upper bound on memory traffic)."""
     import jax
 
     analysis = jax.jit(fn).lower(*args).compile().cost_analysis()
     if isinstance(analysis, list):  # older jax: one dict per computation
         analysis = analysis[0]
-    return float(analysis["flops"])
+    return {key: float(analysis.get(key, 0.0)) for key in COSTS}
+
+
+def xla_flops(fn: Callable[..., Any], *args: Any) -> float:
+    """Floating-point operations of ``jax.jit(fn)(*args)`` by XLA's cost analysis."""
+    return xla_costs(fn, *args)["flops"]
 
 
 @contextlib.contextmanager
@@ -106,11 +119,24 @@ def unrolled_odeint(backend: Any) -> Iterator[None]:
         del backend.odeint  # the class's method again
 
 
-def steps_flops(count: Callable[[int], float], steps: int) -> float:
-    """FLOPs at ``steps`` solver steps from the counts at 1 and 2 (``count(k)``):
-    count(1) + (steps - 1) (count(2) - count(1)), every step costing the same."""
+@cache
+def peak_rate(library: str, dtype: str) -> float:
+    """The best achieved GFLOP/s of the roofline's matmuls for this library and dtype:
+    the fastest of 10 calls per shape, the best shape; measured once per process."""
+    rates = []
+    for batch in (256, 7680):
+        for k, n in LAYERS:
+            timing = time_repeats(matmul_call(library, dtype, batch, k, n), 10, budget_s=1.0)
+            rates.append(2 * batch * k * n / timing.minimum / 1e9)
+    return max(rates)
+
+
+def steps_costs(count: Callable[[int], dict[str, float]], steps: int) -> dict[str, float]:
+    """Costs at ``steps`` solver steps from those at 1 and 2 (``count(k)``, e.g. ``xla_costs``
+    under ``unrolled_odeint``): count(1) + (steps - 1) (count(2) - count(1)) per quantity,
+    every step costing the same."""
     one, two = count(1), count(2)
-    return one + (steps - 1) * (two - one)
+    return {key: one[key] + (steps - 1) * (two[key] - one[key]) for key in one}
 
 
 def measure(args: argparse.Namespace) -> list[dict[str, Any]]:

@@ -56,7 +56,7 @@ Row = Mapping[str, str]
 ARGUMENTS: dict[str, tuple[str, str]] = {
     "roofline": ("", "--batches 8 --repeats 2"),
     "model_epoch": (
-        "",
+        "--batches 256 1024 --shards 1",
         "--backends torch --dtypes float32 --losses derivative --epochs 1 --trajectories 20 "
         "--shards 1",
     ),
@@ -117,7 +117,6 @@ def roofline(row: Row) -> dict[str, str]:
 def model_epoch(row: Row) -> dict[str, str]:
     return {
         "case": f"{row['loss']} loss, {row['steps']} steps, shards {row['shards']}",
-        "batch": "256",
         "median_s": row["epoch_median_s"],
         "min_s": row["epoch_min_s"],
         "max_s": row.get("epoch_max_s", ""),

@@ -148,7 +148,7 @@ def test_solver_steps_are_all_counted() -> None:
         return
     import numpy as np
 
-    from benchmarks.roofline import steps_flops, unrolled_odeint, xla_flops
+    from benchmarks.roofline import steps_costs, unrolled_odeint, xla_costs
     from phbench import default_registry
 
     backend = default_registry().backend("jax", dtype="float64")
@@ -165,10 +165,11 @@ def test_solver_steps_are_all_counted() -> None:
     looped = backend.to_numpy(final(5)(w, z0))
     with unrolled_odeint(backend):
         assert abs(float(final(5)(w, z0)) - float(looped)) < 1e-12
-        counts = {steps: xla_flops(final(steps), w, z0) for steps in (1, 2, 5)}
-    assert counts[2] > counts[1]
-    assert steps_flops(counts.__getitem__, 5) == counts[5]
-    assert xla_flops(final(5), w, z0) < counts[5]  # the solver's loop: its body counted once
+        counts = {steps: xla_costs(final(steps), w, z0) for steps in (1, 2, 5)}
+    assert counts[2]["flops"] > counts[1]["flops"]
+    assert steps_costs(counts.__getitem__, 5) == counts[5]
+    looped_flops = xla_costs(final(5), w, z0)["flops"]
+    assert looped_flops < counts[5]["flops"]  # the solver's loop: its body counted once
 
 
 def test_peer_problem_is_the_same_loss_on_both_backends(tmp_path: Path) -> None:

@@ -203,6 +203,14 @@ def _cpu_devices(jax: Any, count: int) -> list[Any]:
     return devices[:count]
 
 
+def _committed_state(jax: Any, state: Any, params: Any) -> Any:
+    """The optimizer state placed on the parameters' device. optax creates some leaves (Adam's
+    step count) uncommitted; after the first step they are committed, and jit would compile
+    the step a second time for the changed placement."""
+    leaves = jax.tree.leaves(params)
+    return jax.device_put(state, leaves[0].sharding) if leaves else state
+
+
 def _transform(settings: OptimizerSettings) -> Any:
     """The optax transformation of the settings (see ``JaxOptimizer``)."""
     import optax
@@ -236,7 +244,7 @@ class JaxOptimizer(Optimizer):
 
         transform = _transform(settings)
         self.params = params
-        self._state = transform.init(params)
+        self._state = _committed_state(jax, transform.init(params), params)
 
         def update(params: Any, state: Any, *batch: Any) -> tuple[Any, Any, Any]:
             loss, grads = jax.value_and_grad(loss_fn)(params, *batch)
@@ -276,7 +284,7 @@ class ShardedJaxOptimizer(Optimizer):
 
         transform = _transform(settings)
         self.params = params
-        self._state = transform.init(params)
+        self._state = _committed_state(jax, transform.init(params), params)
         self._devices = list(devices)
         self._jax = jax
         self._threads = ThreadPoolExecutor(len(self._devices))
