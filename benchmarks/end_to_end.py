@@ -8,9 +8,9 @@ certificate. The settings are the loop's defaults (``phbench.sweep.colearn_kind.
 ColearnOptions``): the seed's solver steps (rk4, 0.01 s for the model data, 0.02 s for the
 policy), 0.15 s step-excited trajectories, T = 3 s, eta 1e-2; a NeuralPH of 2 x 64 tanh
 layers per network and 200 policy steps of batch 64 per phi-step (``--model-hidden``,
-``--batch``, ``--iters``, ``--rounds``, ``--warmup-states``, ``--test`` and ``--backend``
-change them). Every JAX optimizer step is split over ``--shards`` CPU cores (default 2, as
-``phbench sweep --shards 2 --workers 1``).
+``--model-layers``, ``--batch``, ``--iters``, ``--rounds``, ``--warmup-states``,
+``--test`` and ``--backend`` change them). Every JAX optimizer step is split over
+``--shards`` CPU cores (default 2, as ``phbench sweep --shards 2 --workers 1``).
 
 Recorded: the wall time of the sweep (start to stored run), the phase times of the run
 (``iterations.seconds``), and the peak resident memory of this process
@@ -19,8 +19,8 @@ Recorded: the wall time of the sweep (start to stored run), the phase times of t
 
 Usage::
 
-    python -m benchmarks.end_to_end [--model-hidden 64] [--batch 64] [--iters 200]
-        [--out benchmarks/results]
+    python -m benchmarks.end_to_end [--model-hidden 64] [--model-layers 2] [--batch 64]
+        [--iters 200] [--shards 2] [--out benchmarks/results]
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ COLUMNS = (
     "dtype",
     "batch",
     "model_hidden",
+    "model_layers",
     "policy_steps",
     "status",
     "warmup_s",
@@ -76,6 +77,7 @@ def colearn_config(args: argparse.Namespace) -> dict[str, Any]:
                 "controller": "oes",
                 "eta": 0.01,
                 "model_hidden": args.model_hidden,
+                "model_layers": args.model_layers,
                 "batch": args.batch,
                 "iters": args.iters,
                 "rounds": args.rounds,
@@ -114,6 +116,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "batch": args.batch,
         "rounds": args.rounds,
         "model_hidden": args.model_hidden,
+        "model_layers": args.model_layers,
         "policy_steps": args.iters,
         "status": status,
         "warmup_s": float(warmup.iloc[0]) if len(warmup) else float("nan"),
@@ -129,6 +132,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.end_to_end")
     parser.add_argument("--model-hidden", type=int, default=64)
+    parser.add_argument("--model-layers", type=int, default=2)
     parser.add_argument("--batch", type=int, default=64)
     parser.add_argument("--iters", type=int, default=200)
     parser.add_argument("--rounds", type=int, default=3)

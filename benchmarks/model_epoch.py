@@ -12,8 +12,9 @@ step, and
 - ``flops``: XLA's count of one jitted loss-and-gradient step (``benchmarks.roofline.
   xla_flops``; forward, the autodiff of H inside the loss and the backward pass) times the
   steps of an epoch: the same math on both backends;
-- ``bound_s``: flops / the best matmul rate of this library and dtype measured in the same
-  run (``benchmarks.roofline.peak_rate``: the best shape, up to 7,680 rows), and ``ratio`` =
+- ``bound_s``: flops / the machine's best matmul rate for the dtype measured in the same
+  run (``benchmarks.roofline.machine_peak``: either library, every core, the best shape up
+  to 7,680 rows), and ``ratio`` =
   epoch time / bound (1 = at the roofline). A minibatch of 256 rows cannot reach that rate:
   the roofline's own 256-row matmuls run at about half of it.
 
@@ -42,7 +43,7 @@ from benchmarks.common import (
     start_jax_with_cpu_devices,
     write_results,
 )
-from benchmarks.roofline import peak_rate, xla_flops
+from benchmarks.roofline import machine_peak, xla_flops
 from phbench import PortHamiltonian, default_registry
 from phbench.models.data import collect
 from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
@@ -119,7 +120,7 @@ def run_case(
         epoch()
         seconds.append(time.perf_counter() - start)
     flops = step_flops(system, settings, data, dtype, train, first) * steps
-    peak = peak_rate("jax" if backend_name == "jax" else "torch", dtype)
+    peak = machine_peak(dtype)
     median = float(np.median(seconds))
     bound = flops / (peak * 1e9)
     return {
@@ -191,8 +192,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "a compiling step; "
         "torch on 1 thread; jax rows with shards 2 split each step's batch over 2 CPU devices. "
         "gflop: XLA's count of the jitted loss-and-gradient step x steps; "
-        "bound_s = gflop / peak_gflops (the best matmul rate of the library and dtype in this "
-        "run); ratio = epoch time / bound."
+        "bound_s = gflop / peak_gflops (the machine's best matmul rate for the dtype in this "
+        "run, either library); ratio = epoch time / bound."
     )
     print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Model epoch", notes))
     return 0

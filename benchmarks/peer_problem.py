@@ -32,9 +32,10 @@ Timed: one whole optimizer step (rollout, gradient, update) on initial states dr
 the clock starts; ``first_step_s`` is the first step (JAX: trace and compile), then the
 median, min and max over ``--steps`` steps. ``gflop`` is XLA's count of the jitted
 loss-and-gradient step (direct backprop, all 29 rk4 steps counted: ``benchmarks.roofline.
-steps_costs``; the same math everywhere; ``gbytes``: XLA's bytes accessed); ``bound_s`` = gflop /
-the best float32 matmul rate of the row's library measured in this run; ``ratio`` = median
-/ bound; ``vs_torchdyn`` = this row's median / torchdyn's fastest median in this run.
+steps_costs``; the same math everywhere; ``gbytes``: XLA's bytes accessed); ``bound_s`` =
+gflop / the machine's best float32 matmul rate measured in this run (either library, every
+core); ``ratio`` = median / bound; ``vs_torchdyn`` = this row's median / torchdyn's fastest
+median in this run.
 
 Usage::
 
@@ -58,7 +59,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import Timing, provenance, start_jax_with_cpu_devices, write_results
-from benchmarks.roofline import peak_rate, steps_costs, unrolled_odeint, xla_costs
+from benchmarks.roofline import machine_peak, steps_costs, unrolled_odeint, xla_costs
 from phbench import PortHamiltonian, default_registry
 from phbench.controller import Controller
 from phbench.nn import mlp_apply, mlp_apply_with_tangents, mlp_init
@@ -351,14 +352,13 @@ def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
     rows = [run_case(*case, args) for case in cases(args)]
     costs = peer_costs(args.batch)
     flops = costs["flops"]
-    peaks = {library: peak_rate(library, "float32") for library in ("jax", "torch")}
+    peak = machine_peak("float32")
     peer = [row["median_s"] for row in rows if row["implementation"] == "torchdyn"]
     for row in rows:
-        library = "jax" if row["implementation"] == "phbench-jax" else "torch"
         row["gflop"] = flops / 1e9
         row["gbytes"] = costs["bytes accessed"] / 1e9
-        row["peak_gflops"] = peaks[library]
-        row["bound_s"] = flops / (peaks[library] * 1e9)
+        row["peak_gflops"] = peak
+        row["bound_s"] = flops / (peak * 1e9)
         row["ratio"] = row["median_s"] / row["bound_s"]
         row["vs_torchdyn"] = row["median_s"] / min(peer) if peer else ""
     return rows

@@ -7,7 +7,7 @@ paper's regime, 32: the overhead-bound one) and gradient (direct backprop or the
 Reported: the first (compiling) step, the median of ``--steps`` steps after it, XLA's FLOP
 count of the jitted loss-and-gradient step with direct backprop, all 150 rk4 steps counted
 (``benchmarks.roofline.steps_costs``; the same math on both backends), the bound = FLOPs /
-the best float32 matmul rate of the library measured in the same run, and the ratio step /
+the machine's best float32 matmul rate measured in the same run, and the ratio step /
 bound. JAX rows run with ``shards`` 1 and 2 (``--shards``): 2 splits every step's batch
 over two CPU devices (``JaxBackend(shards=2)``).
 
@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import provenance, start_jax_with_cpu_devices, write_results
-from benchmarks.roofline import peak_rate, steps_costs, unrolled_odeint, xla_costs
+from benchmarks.roofline import machine_peak, steps_costs, unrolled_odeint, xla_costs
 from phbench import PortHamiltonian, default_registry
 from phbench.controller import split_constants
 from phbench.nn import tree_map
@@ -119,7 +119,7 @@ def run_case(
         times.append(time.perf_counter() - start)
     costs = step_costs(batch)
     flops = costs["flops"]
-    peak = peak_rate("jax" if backend_name == "jax" else "torch", "float32")
+    peak = machine_peak("float32")
     median = float(np.median(times))
     bound = flops / (peak * 1e9)
     return {
@@ -171,9 +171,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "torch on 1 thread; jax rows with shards 2 split each step's batch over 2 CPU devices. "
         "gflop: XLA's count of the jitted loss-and-gradient step (direct "
         "backprop), every rk4 step counted (XLA counts a loop body once: counted unrolled at 1 "
-        "and 2 steps, extrapolated); bound_s = gflop / peak_gflops (best float32 matmul rate "
-        "of the library in this run); ratio = step / bound; gbytes: XLA's bytes accessed by the "
-        "step's operations (GB)."
+        "and 2 steps, extrapolated); bound_s = gflop / peak_gflops (the machine's best float32 "
+        "matmul rate in this run, either library); ratio = step / bound; gbytes: XLA's bytes "
+        "accessed by the step's operations (GB)."
     )
     print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Policy step", notes))
     return 0

@@ -29,6 +29,7 @@ import argparse
 import contextlib
 import importlib.util
 import itertools
+import os
 import shlex
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -122,13 +123,28 @@ def unrolled_odeint(backend: Any) -> Iterator[None]:
 @cache
 def peak_rate(library: str, dtype: str) -> float:
     """The best achieved GFLOP/s of the roofline's matmuls for this library and dtype:
-    the fastest of 10 calls per shape, the best shape; measured once per process."""
-    rates = []
-    for batch in (256, 7680):
-        for k, n in LAYERS:
-            timing = time_repeats(matmul_call(library, dtype, batch, k, n), 10, budget_s=1.0)
-            rates.append(2 * batch * k * n / timing.minimum / 1e9)
+    the fastest of 10 calls per shape, the best shape; measured once per process, torch on
+    every core (its thread setting is restored after)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(os.cpu_count() or 1)
+    try:
+        rates = []
+        for batch in (256, 7680):
+            for k, n in LAYERS:
+                call = matmul_call(library, dtype, batch, k, n)
+                timing = time_repeats(call, 10, budget_s=1.0)
+                rates.append(2 * batch * k * n / timing.minimum / 1e9)
+    finally:
+        torch.set_num_threads(threads)
     return max(rates)
+
+
+def machine_peak(dtype: str) -> float:
+    """The machine's matmul bound for ``dtype``: the best ``peak_rate`` of the libraries
+    installed (GFLOP/s), the rate every benchmark's FLOP bound divides by."""
+    return max(peak_rate(library, dtype) for library in available_libraries())
 
 
 def steps_costs(count: Callable[[int], dict[str, float]], steps: int) -> dict[str, float]:

@@ -71,7 +71,7 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
         "--backend torch --model-hidden 4 --batch 2 --iters 1 --rounds 1 --warmup-states 2 "
         "--test 2 --shards 1",
     ),
-    "sweep_throughput": ("", "--runs 3 --horizon 0.1"),
+    "sweep_throughput": ("", "--runs 3 --horizon 0.1 --repeats 1 --spin 1000"),
 }
 #: Benchmark module -> the name of the files it writes.
 FILE_NAMES = {module: module.replace("_", "-") for module in ARGUMENTS}
@@ -155,12 +155,12 @@ def end_to_end(row: Row) -> dict[str, str]:
 
 def sweep_throughput(row: Row) -> dict[str, str]:
     return {
-        "case": f"{row['workers']} worker(s), {row['runs']} runs",
+        "case": f"{row['workers']} worker(s), {row['runs']} runs, round {row['repeat']}",
         "backend": "torch",
         "dtype": "float64",
         "batch": "4",
         "note": f"steady speedup {number(row['steady_speedup'])}, total "
-        f"{number(row['total_speedup'])}",
+        f"{number(row['total_speedup'])}, machine ceiling {number(row['machine_scaling'])}",
     }
 
 

@@ -12,10 +12,16 @@ each run's result reaches the sweep is recorded.
 - ``startup_s``: start to the N-th finished run (each worker has then imported torch and
   done its first run, whose warm-up this includes);
 - ``steady_runs_per_min``: the runs after the first N over the time they took, the
-  sweep's throughput once its workers are up; ``median_s`` = 60 / that rate.
+  sweep's throughput once its workers are up; ``median_s`` = 60 / that rate;
+- ``run_wall_s``: the median of the runs' own wall times (``runs.wall_time_s``, measured in
+  the worker), which shows whether N workers slow each other down.
 
-The ratios of the rates to those of the first worker count, measured in one run of this
-script, are the scaling (``steady_speedup``, ``total_speedup``).
+The ratios of the rates to those of the first worker count in the same round (``--repeats``
+rounds, each over every worker count in turn, so that the machine's drift hits all alike)
+are the scaling (``steady_speedup``, ``total_speedup``). ``machine_scaling`` is the
+ceiling the machine itself allows, measured in the same run: N processes running the same
+pure-Python loop side by side against one alone (N x time alone / time side by side; 2 on
+two independent cores, less where the cores share more than they say).
 
     python -m benchmarks.sweep_throughput [--runs 24] [--horizon 10] [--workers 1 2] [--out DIR]
 """
@@ -24,7 +30,9 @@ from __future__ import annotations
 
 import argparse
 import io
+import multiprocessing
 import shlex
+import statistics
 import sys
 import tempfile
 import time
@@ -37,17 +45,21 @@ from phbench.sweep.config import parse_config
 from phbench.sweep.executors import Executor, Finished, limit_threads, make_executor
 from phbench.sweep.runner import run_sweep
 from phbench.sweep.spec import RunSpec
+from phbench.sweep.store import Store
 
 BENCHMARK = "sweep-throughput"
 COLUMNS = (
+    "repeat",
     "workers",
     "runs",
     "total_s",
     "startup_s",
     "median_s",
     "steady_runs_per_min",
+    "run_wall_s",
     "steady_speedup",
     "total_speedup",
+    "machine_scaling",
 )
 
 
@@ -94,6 +106,7 @@ def measure(runs: int, horizon: float, workers: int) -> dict[str, Any]:
         start = time.perf_counter()
         report = run_sweep(config, "throughput.yaml", executor, Path(folder), stream=io.StringIO())
         total = time.perf_counter() - start
+        run_walls = Store(report.folder).load()["runs"]["wall_time_s"]
     if report.counts.get("ok", 0) != runs or runs <= workers:
         raise RuntimeError(f"sweep with {workers} workers did not finish: {report.counts}")
     times = executor.finished_at
@@ -108,7 +121,35 @@ def measure(runs: int, horizon: float, workers: int) -> dict[str, Any]:
         "repeats": runs - workers,
         "steady_runs_per_min": steady_rate,
         "total_runs_per_min": 60 * runs / total,
+        "run_wall_s": float(run_walls.median()),
     }
+
+
+def spin(iterations: int) -> float:
+    """Seconds of a pure-Python loop of ``iterations`` multiply-adds (one core's work)."""
+    start = time.perf_counter()
+    total = 0
+    for i in range(iterations):
+        total += i * i
+    return time.perf_counter() - start
+
+
+def machine_scaling(workers: int, iterations: int, repeats: int = 3) -> float:
+    """How much faster ``workers`` processes finish ``workers`` equal CPU-bound loops than
+    one process finishes one: ``workers`` x (time alone) / (mean time side by side), each
+    the best of ``repeats``. The ceiling of any N-worker speedup on this machine, measured
+    in the same run (1 for one worker)."""
+    if workers == 1:
+        return 1.0
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers) as pool:
+        pool.map(spin, [1000] * workers)  # start the processes first
+        alone = min(pool.apply(spin, (iterations,)) for _ in range(repeats))
+        together = min(
+            statistics.mean(pool.map(spin, [iterations] * workers, chunksize=1))
+            for _ in range(repeats)
+        )
+    return workers * alone / together
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:
@@ -116,6 +157,8 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--runs", type=int, default=24)
     parser.add_argument("--horizon", type=float, default=10.0)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--repeats", type=int, default=2, help="rounds over the worker counts")
+    parser.add_argument("--spin", type=int, default=20_000_000, help="machine_scaling loop")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     return parser.parse_args(argv)
 
@@ -125,10 +168,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse(arguments)
     limit_threads()  # one thread in this process too: 1 worker = 1 core, as in the pool
     machine = provenance()
-    rows = [measure(args.runs, args.horizon, workers) for workers in args.workers]
-    for row in rows:
-        row["steady_speedup"] = row["steady_runs_per_min"] / rows[0]["steady_runs_per_min"]
-        row["total_speedup"] = row["total_runs_per_min"] / rows[0]["total_runs_per_min"]
+    rows = []
+    for repeat in range(args.repeats):  # the worker counts alternate: drift hits them alike
+        measured = [measure(args.runs, args.horizon, workers) for workers in args.workers]
+        for row in measured:
+            row["repeat"] = repeat
+            row["steady_speedup"] = row["steady_runs_per_min"] / measured[0]["steady_runs_per_min"]
+            row["total_speedup"] = row["total_runs_per_min"] / measured[0]["total_runs_per_min"]
+            row["machine_scaling"] = machine_scaling(row["workers"], args.spin)
+        rows += measured
     notes = (
         f"- command: `python -m benchmarks.sweep_throughput {shlex.join(arguments)}`\n"
         f"- {args.runs} simulate runs (planar, torch float64, batch 4, {args.horizon} s at "

@@ -27,7 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "colearn", help="co-learn a pH model and a controller; evaluate on the true plant"
     )
-    add_run_arguments(parser, controller=True)
+    add_run_arguments(parser, controller=True, dtype="float32")
     parser.add_argument("--iters", type=int, default=3, help="K, outer iterations (default 3)")
     parser.add_argument("--paradigm", default="learned", choices=PARADIGMS)
     parser.add_argument("--mode", default="alternating", choices=("alternating", "joint"))

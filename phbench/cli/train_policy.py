@@ -29,7 +29,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "train-policy", help="train a controller on the exact plant and evaluate it"
     )
-    add_run_arguments(parser, controller=True)
+    add_run_arguments(parser, controller=True, dtype="float32")
     parser.add_argument("--iters", type=int, default=200, help="optimizer steps")
     parser.add_argument("--batch", type=int, default=64, help="initial states per step")
     parser.add_argument("--horizon", type=float, default=3.0, help="training horizon T (s)")
