@@ -190,9 +190,11 @@ def _cpu_devices(jax: Any, count: int) -> list[Any]:
     """``count`` CPU devices; JAX is asked for them if it has not started yet."""
     if count < 1:
         raise PhbenchError(f"shards must be at least 1, got {count}")
-    # once jax has started the update raises: the devices it has are all there are
-    with contextlib.suppress(RuntimeError):
-        jax.config.update("jax_num_cpu_devices", count)
+    # asks for more CPU devices, never fewer than asked for before; once jax has started the
+    # update raises: the devices it has are all there are
+    if jax.config.jax_num_cpu_devices < count:
+        with contextlib.suppress(RuntimeError):
+            jax.config.update("jax_num_cpu_devices", count)
     devices = jax.devices("cpu")
     if len(devices) < count:
         raise PhbenchError(
