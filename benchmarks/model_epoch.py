@@ -22,7 +22,7 @@ Usage::
 
     python -m benchmarks.model_epoch [--backends jax torch] [--dtypes float32 float64]
         [--losses derivative rollout] [--batches 256] [--epochs 3] [--trajectories 512]
-        [--shards 1 2] [--out benchmarks/results]
+        [--shards 1 2] [--torch-threads 1] [--out benchmarks/results]
 """
 
 from __future__ import annotations
@@ -54,6 +54,7 @@ BENCHMARK = "model-epoch"
 COLUMNS = (
     "backend",
     "shards",
+    "torch_threads",
     "dtype",
     "loss",
     "batch",
@@ -83,6 +84,7 @@ def dataset(trajectories: int) -> Any:
 def run_case(
     backend_name: str,
     shards: int,
+    threads: int,
     dtype: str,
     loss: str,
     batch: int,
@@ -92,6 +94,7 @@ def run_case(
     registry = default_registry()
     options = {"shards": shards} if backend_name == "jax" else {}
     backend = registry.backend(backend_name, dtype=dtype, **options)
+    torch.set_num_threads(threads)
     system, data = dataset(trajectories)
     settings = TrainSettings(loss=loss, batch_size=batch)
     model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
@@ -126,6 +129,7 @@ def run_case(
     return {
         "backend": backend_name,
         "shards": shards,
+        "torch_threads": threads if backend_name == "torch" else "",
         "dtype": dtype,
         "loss": loss,
         "batch": batch,
@@ -166,6 +170,7 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--epochs", type=int, default=3)
     parser.add_argument("--trajectories", type=int, default=512)
     parser.add_argument("--shards", nargs="+", type=int, default=[1, 2], help="jax rows")
+    parser.add_argument("--torch-threads", nargs="+", type=int, default=[1], help="torch rows")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     return parser.parse_args(argv)
 
@@ -173,13 +178,13 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
-    torch.set_num_threads(1)
     start_jax_with_cpu_devices(max(args.shards))
     machine = provenance()
     rows = [
-        run_case(backend, shards, dtype, loss, batch, args.epochs, args.trajectories)
+        run_case(backend, shards, threads, dtype, loss, batch, args.epochs, args.trajectories)
         for backend in args.backends
         for shards in (args.shards if backend == "jax" else [1])
+        for threads in (args.torch_threads if backend == "torch" else [1])
         for dtype in args.dtypes
         for loss in args.losses
         for batch in args.batches
@@ -190,7 +195,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.trajectories} trajectories x 15 rk4 "
         f"steps, minibatches of `batch` examples, Adam; median of {args.epochs} epochs after "
         "a compiling step; "
-        "torch on 1 thread; jax rows with shards 2 split each step's batch over 2 CPU devices. "
+        "torch rows on `torch_threads` intra-op threads; jax rows with shards 2 split each "
+        "step's batch over 2 CPU devices. "
         "gflop: XLA's count of the jitted loss-and-gradient step x steps; "
         "bound_s = gflop / peak_gflops (the machine's best matmul rate for the dtype in this "
         "run, either library); ratio = epoch time / bound."

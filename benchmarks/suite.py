@@ -15,7 +15,8 @@ benchmark do not leak into the next), with ``OMP_NUM_THREADS=1``:
 6. ``sweep_throughput``: small runs with 1 and 2 workers.
 
 Each benchmark writes its own ``<benchmark>-<date>-<host>.{csv,md}``; the suite then reads
-those files back and writes ``<date>-<host>.csv`` and ``.md`` beside them: one row per
+back today's file of every benchmark in the folder (``--only`` reruns some and keeps the
+others' files) and writes ``<date>-<host>.csv`` and ``.md`` beside them: one row per
 case with the machine and library versions (every provenance column), the benchmark, the
 case, backend, dtype, batch, the median and spread (min, max) over the repeats, the time
 bound from the in-run FLOP count and matmul rate, the ratio to it, and a note with the
@@ -56,7 +57,7 @@ Row = Mapping[str, str]
 ARGUMENTS: dict[str, tuple[str, str]] = {
     "roofline": ("", "--batches 8 --repeats 2"),
     "model_epoch": (
-        "--batches 256 1024 --shards 1",
+        "--batches 256 1024 --shards 1 --torch-threads 1 2",
         "--backends torch --dtypes float32 --losses derivative --epochs 1 --trajectories 20 "
         "--shards 1",
     ),
@@ -116,7 +117,8 @@ def roofline(row: Row) -> dict[str, str]:
 
 def model_epoch(row: Row) -> dict[str, str]:
     return {
-        "case": f"{row['loss']} loss, {row['steps']} steps, shards {row['shards']}",
+        "case": f"{row['loss']} loss, {row['steps']} steps, shards {row['shards']}"
+        + (f", {row['torch_threads']} thread(s)" if row.get("torch_threads") else ""),
         "median_s": row["epoch_median_s"],
         "min_s": row["epoch_min_s"],
         "max_s": row.get("epoch_max_s", ""),
@@ -213,8 +215,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         full, quick = ARGUMENTS[module]
         arguments = (quick if args.quick else full).split()
         seconds[module] = run_benchmark(module, arguments, args.out)
-        stem = result_stem(FILE_NAMES[module], machine["date"], machine["host"])
-        rows += [suite_row(module, row) for row in read_rows(args.out / f"{stem}.csv")]
+    for module in ARGUMENTS:  # today's file of every benchmark in the folder, rerun or not
+        path = args.out / f"{result_stem(FILE_NAMES[module], machine['date'], machine['host'])}.csv"
+        if path.is_file():
+            rows += [suite_row(module, row) for row in read_rows(path)]
     stem = result_stem("suite", machine["date"], machine["host"]).removeprefix("suite-")
     write_csv(args.out / f"{stem}.csv", rows)
     table = markdown_table(COLUMNS, [[number(row[c]) for c in COLUMNS] for row in rows])

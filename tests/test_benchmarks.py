@@ -211,7 +211,7 @@ def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
     bounded = [row for row in rows if row["benchmark"] in ("model-epoch", "policy-step")]
     assert bounded and all(float(row["ratio"]) > 0 for row in bounded)
     [epoch] = [row for row in rows if row["benchmark"] == "model-epoch"]
-    assert epoch["case"] == "derivative loss, 1 steps, shards 1"  # 20 x 16 samples / batch 256
+    assert epoch["case"] == "derivative loss, 1 steps, shards 1, 1 thread(s)"  # 320 / 256
     steps = [row for row in rows if row["benchmark"] == "policy-step"]
     cases = sorted(row["case"] for row in steps)
     assert cases == ["oes, adjoint, shards 1", "oes, backprop, shards 1"]
