@@ -17,7 +17,7 @@ accessed, which show where a step far from its FLOP bound spends its time.
 
 Usage::
 
-    python -m benchmarks.roofline [--batches 256 7680] [--repeats 20] [--threads 1]
+    python -m benchmarks.roofline [--batches 256 7680] [--repeats 20] [--threads 1 2]
         [--out benchmarks/results]
 
 writes ``<out>/roofline-<YYYY-MM-DD>-<host>.csv`` and a ``.md`` beside it.
@@ -49,7 +49,18 @@ from phbench.backend import RK4_TABLEAU
 BENCHMARK = "roofline"
 #: (k, n) of the hidden layers benchmarked: the seed's M^-1, g, V and controller widths.
 LAYERS: tuple[tuple[int, int], ...] = ((300, 300), (400, 400), (50, 50), (64, 64))
-COLUMNS = ("library", "dtype", "batch", "k", "n", "repeats", "median_s", "min_s", "gflops")
+COLUMNS = (
+    "library",
+    "torch_threads",
+    "dtype",
+    "batch",
+    "k",
+    "n",
+    "repeats",
+    "median_s",
+    "min_s",
+    "gflops",
+)
 
 
 def matmul_call(library: str, dtype: str, batch: int, k: int, n: int) -> Callable[[], object]:
@@ -156,26 +167,33 @@ def steps_costs(count: Callable[[int], dict[str, float]], steps: int) -> dict[st
 
 
 def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """One row per library, torch thread count (jax: XLA's own threading), dtype and shape."""
+    import torch
+
     rows = []
     for library in args.libraries:
-        for dtype in ("float32", "float64"):
-            for batch in args.batches:
-                for k, n in LAYERS:
-                    call = matmul_call(library, dtype, batch, k, n)
-                    timing = time_repeats(call, args.repeats, budget_s=2.0)
-                    rows.append(
-                        {
-                            "library": library,
-                            "dtype": dtype,
-                            "batch": batch,
-                            "k": k,
-                            "n": n,
-                            "repeats": timing.repeats,
-                            "median_s": timing.median,
-                            "min_s": timing.minimum,
-                            "gflops": 2 * batch * k * n / timing.median / 1e9,
-                        }
-                    )
+        for threads in args.threads if library == "torch" else [""]:
+            if threads:
+                torch.set_num_threads(threads)
+            for dtype in ("float32", "float64"):
+                for batch in args.batches:
+                    for k, n in LAYERS:
+                        call = matmul_call(library, dtype, batch, k, n)
+                        timing = time_repeats(call, args.repeats, budget_s=2.0)
+                        rows.append(
+                            {
+                                "library": library,
+                                "torch_threads": threads,
+                                "dtype": dtype,
+                                "batch": batch,
+                                "k": k,
+                                "n": n,
+                                "repeats": timing.repeats,
+                                "median_s": timing.median,
+                                "min_s": timing.minimum,
+                                "gflops": 2 * batch * k * n / timing.median / 1e9,
+                            }
+                        )
     return rows
 
 
@@ -189,7 +207,9 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--libraries", nargs="+", default=available_libraries())
     parser.add_argument("--batches", nargs="+", type=int, default=[256, 7680])
     parser.add_argument("--repeats", type=int, default=20)
-    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument(
+        "--threads", nargs="+", type=int, default=[1, 2], help="torch intra-op threads"
+    )
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     return parser.parse_args(argv)
 
@@ -197,9 +217,6 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
-    import torch
-
-    torch.set_num_threads(args.threads)
     machine = provenance()
     rows = measure(args)
     best = {
@@ -210,14 +227,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         for dtype in ("float32", "float64")
     }
     peaks = ", ".join(f"{lib} {dtype} {rate:.1f}" for (lib, dtype), rate in best.items())
+    bounds = ", ".join(f"{dtype} {machine_peak(dtype):.1f}" for dtype in ("float32", "float64"))
     notes = (
         f"- command: `python -m benchmarks.roofline {shlex.join(arguments)}`\n"
         f"- one (batch, k) @ (k, n) matmul, 2 batch k n FLOPs, median of up to {args.repeats} "
-        f"calls within 2 s; torch on {args.threads} thread(s), jax (XLA CPU) with its own "
-        f"threads after compilation.\n- best achieved GFLOP/s: {peaks}"
+        f"calls within 2 s; torch on `torch_threads` thread(s), jax (XLA CPU) with its own "
+        f"threads after compilation.\n- best achieved GFLOP/s (medians): {peaks}\n"
+        f"- the machine's matmul bound (`machine_peak`: fastest call, either library, every "
+        f"core), the rate the other benchmarks divide by: {bounds}"
     )
-    context = machine | {"torch_threads": str(args.threads)}
-    table = write_results(args.out, BENCHMARK, context, rows, COLUMNS, "Roofline", notes)
+    table = write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Roofline", notes)
     print(table)
     print(notes)
     return 0

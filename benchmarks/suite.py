@@ -55,7 +55,7 @@ Row = Mapping[str, str]
 
 #: Benchmark module -> (arguments of the full run, arguments of ``--quick``).
 ARGUMENTS: dict[str, tuple[str, str]] = {
-    "roofline": ("", "--batches 8 --repeats 2"),
+    "roofline": ("", "--batches 8 --repeats 2 --threads 1"),
     "model_epoch": (
         "--batches 256 1024 --shards 1 --torch-threads 1 2",
         "--backends torch --dtypes float32 --losses derivative --epochs 1 --trajectories 20 "
@@ -107,7 +107,7 @@ def number(text: str) -> str:
 
 def roofline(row: Row) -> dict[str, str]:
     return {
-        "case": fields(row, "k", "n"),
+        "case": fields(row, "k", "n", "torch_threads"),
         "backend": row["library"],
         "median_s": row["median_s"],
         "min_s": row["min_s"],

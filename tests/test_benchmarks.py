@@ -125,7 +125,10 @@ def test_certificate_benchmark_writes_one_row_per_system_and_scale(tmp_path: Pat
 
 
 def test_roofline_writes_rates_and_xla_counts_a_matmul(tmp_path: Path) -> None:
-    run_module("benchmarks.roofline", "--batches", "8", "--repeats", "2", "--out", str(tmp_path))
+    run_module(
+        "benchmarks.roofline",
+        *("--batches", "8", "--repeats", "2", "--threads", "1", "--out", str(tmp_path)),
+    )
     [table] = tmp_path.glob("roofline-*.csv")
     with table.open() as handle:
         rows = list(csv.DictReader(handle))
