@@ -32,6 +32,7 @@ import shlex
 import sys
 import time
 from collections.abc import Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -69,9 +70,10 @@ COLUMNS = (
 )
 
 
+@cache
 def dataset(trajectories: int) -> Any:
     """(system, data): trajectories x 16 samples of the true torsional plant under constant
-    inputs."""
+    inputs; collected once per process (every case trains on the same data)."""
     registry = default_registry()
     system = registry.system("torsional")
     plant = PortHamiltonian(system, registry.backend("torch", dtype="float64"))
@@ -79,6 +81,16 @@ def dataset(trajectories: int) -> Any:
     inputs = np.random.default_rng(1).uniform(-2, 2, (trajectories, 1))
     u = plant.backend.asarray(inputs)
     return system, collect(plant, lambda t, z: u, z0, horizon=0.15, dt=0.01)
+
+
+def batch_loss_of(model: NeuralPH, backend: Any, settings: TrainSettings, data: Any) -> Any:
+    """The mean training loss of a minibatch, ``loss(params, *arrays)``, on ``backend``."""
+    per_example = per_example_loss(model, backend, settings, data.dt, data.observation)
+
+    def batch_loss(params: Any, *arrays: Any) -> Any:
+        return backend.xp.mean(per_example(params, *arrays))
+
+    return batch_loss
 
 
 def run_case(
@@ -99,11 +111,7 @@ def run_case(
     settings = TrainSettings(loss=loss, batch_size=batch)
     model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
     train = examples(data, settings)
-    per_example = per_example_loss(model, backend, settings, data.dt, data.observation)
-
-    def batch_loss(params: Any, *arrays: Any) -> Any:
-        return backend.xp.mean(per_example(params, *arrays))
-
+    batch_loss = batch_loss_of(model, backend, settings, data)
     size = train[0].shape[0]
     steps = size // batch
     optimizer = backend.optimizer(
@@ -122,7 +130,7 @@ def run_case(
         start = time.perf_counter()
         epoch()
         seconds.append(time.perf_counter() - start)
-    flops = step_flops(system, settings, data, dtype, train, first) * steps
+    flops = epoch_flops(dtype, loss, batch, trajectories)
     peak = machine_peak(dtype)
     median = float(np.median(seconds))
     bound = flops / (peak * 1e9)
@@ -144,21 +152,22 @@ def run_case(
     }
 
 
-def step_flops(
-    system: Any, settings: TrainSettings, data: Any, dtype: str, train: Any, index: np.ndarray
-) -> float:
-    """XLA's FLOPs of one loss-and-gradient step on a batch (jax, ``dtype``)."""
+@cache
+def epoch_flops(dtype: str, loss: str, batch: int, trajectories: int) -> float:
+    """XLA's FLOPs of one epoch: one jitted loss-and-gradient step on a minibatch (jax,
+    ``dtype``) times the steps of an epoch; the same math for every backend, so counted once
+    per (dtype, loss, batch, trajectories)."""
     import jax
 
+    system, data = dataset(trajectories)
+    settings = TrainSettings(loss=loss, batch_size=batch)
     backend = default_registry().backend("jax", dtype=dtype)
     model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
-    per_example = per_example_loss(model, backend, settings, data.dt, data.observation)
-
-    def batch_loss(params: Any, *arrays: Any) -> Any:
-        return backend.xp.mean(per_example(params, *arrays))
-
-    batch = [backend.asarray(a[index]) for a in train]
-    return xla_flops(jax.value_and_grad(batch_loss), backend.parameters(model.params), *batch)
+    train = examples(data, settings)
+    index = next(minibatches(train[0].shape[0], batch, np.random.default_rng(0)))
+    arrays = [backend.asarray(a[index]) for a in train]
+    step = jax.value_and_grad(batch_loss_of(model, backend, settings, data))
+    return xla_flops(step, backend.parameters(model.params), *arrays) * (train[0].shape[0] // batch)
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:

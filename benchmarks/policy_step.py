@@ -24,6 +24,7 @@ import shlex
 import sys
 import time
 from collections.abc import Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -90,9 +91,11 @@ def objective_and_loss(
     return objective, loss, ph.backend.parameters(params)
 
 
+@cache
 def step_costs(batch: int) -> dict[str, float]:
     """XLA's costs of the jitted loss-and-gradient step (direct backprop) at ``batch``,
-    every one of the horizon's rk4 steps counted (``benchmarks.roofline.steps_costs``)."""
+    every one of the horizon's rk4 steps counted (``benchmarks.roofline.steps_costs``); the
+    same for every backend, shards and gradient, so counted once per batch."""
     import jax
 
     def count(steps: int) -> dict[str, float]:

@@ -176,9 +176,9 @@ ADAPTERS: dict[str, Callable[[Row], dict[str, str]]] = {
 }
 
 
-def suite_row(module: str, row: Row) -> dict[str, str]:
+def suite_row(module: str, row: Row, provenance_keys: Sequence[str]) -> dict[str, str]:
     """A benchmark's CSV row in the suite's columns (provenance columns kept first)."""
-    machine = {key: row[key] for key in provenance() if key in row}
+    machine = {key: row[key] for key in provenance_keys if key in row}
     common = {column: row.get(column, "") for column in COLUMNS}
     return machine | common | {"benchmark": FILE_NAMES[module]} | ADAPTERS[module](row)
 
@@ -218,7 +218,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for module in ARGUMENTS:  # today's file of every benchmark in the folder, rerun or not
         path = args.out / f"{result_stem(FILE_NAMES[module], machine['date'], machine['host'])}.csv"
         if path.is_file():
-            rows += [suite_row(module, row) for row in read_rows(path)]
+            rows += [suite_row(module, row, list(machine)) for row in read_rows(path)]
     stem = result_stem("suite", machine["date"], machine["host"]).removeprefix("suite-")
     write_csv(args.out / f"{stem}.csv", rows)
     table = markdown_table(COLUMNS, [[number(row[c]) for c in COLUMNS] for row in rows])

@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[1]
 EXPECTED_COLUMNS = [
     "date",
@@ -147,8 +149,7 @@ def test_solver_steps_are_all_counted() -> None:
     """XLA counts a loop body once: the unrolled rk4 is counted step by step, and the
     extrapolation from 1 and 2 steps gives the count of 5; the unrolled steps are the
     solver's own arithmetic."""
-    if not importlib.util.find_spec("jax"):
-        return
+    pytest.importorskip("jax")
     import numpy as np
 
     from benchmarks.roofline import steps_costs, unrolled_odeint, xla_costs

@@ -78,7 +78,6 @@ class JaxBackend(Backend):
         import jax.numpy as jnp
 
         shards = shards_from_environment() if shards is None else shards
-        self.shards = shards
         self._shard_devices = _cpu_devices(jax, shards) if shards != 1 else None
         try:
             self._device = jax.devices(device.split(":")[0])[0]
@@ -205,6 +204,13 @@ def _cpu_devices(jax: Any, count: int) -> list[Any]:
     return devices[:count]
 
 
+@cache
+def _thread_pool(count: int) -> ThreadPoolExecutor:
+    """One pool of ``count`` threads per process, shared by every sharded optimizer (a
+    co-learning run makes many optimizers; each would otherwise keep its own idle threads)."""
+    return ThreadPoolExecutor(count, thread_name_prefix="phbench-shard")
+
+
 def _committed_state(jax: Any, state: Any, params: Any) -> Any:
     """The optimizer state placed on the parameters' device. optax creates some leaves (Adam's
     step count) uncommitted; after the first step they are committed, and jit would compile
@@ -263,9 +269,10 @@ class JaxOptimizer(Optimizer):
 class ShardedJaxOptimizer(Optimizer):
     """The ``JaxOptimizer`` step with its batch split over several CPU devices.
 
-    For a batch of B rows split into parts of B_k rows (k = 1..N, ``np.array_split``), part
-    k's loss L_k and gradient g_k are computed on device k, in a thread of its own (JAX
-    releases the GIL while a device computes); then on the first device
+    For a batch of B rows split into N consecutive parts of B_k rows (k = 1..N, as equal as
+    the rows allow), part k's loss L_k and gradient g_k are computed on device k, in a
+    thread of its own (JAX releases the GIL while a device computes); then on the first
+    device
 
         L = sum_k (B_k / B) L_k,   g = sum_k (B_k / B) g_k,
 
@@ -289,7 +296,7 @@ class ShardedJaxOptimizer(Optimizer):
         self._state = _committed_state(jax, transform.init(params), params)
         self._devices = list(devices)
         self._jax = jax
-        self._threads = ThreadPoolExecutor(len(self._devices))
+        self._threads = _thread_pool(len(self._devices))
         self._loss_and_grad = jax.jit(jax.value_and_grad(loss_fn))
 
         def update(params: Any, state: Any, weights: Any, losses: Any, grads: Any) -> Any:
