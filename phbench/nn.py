@@ -44,16 +44,37 @@ def mlp_init(
 
 
 def activation(xp: Any, name: str, x: Array) -> Array:
-    """Apply the named activation; softplus(x) = log(1 + e^x), computed stably."""
+    """Apply the named activation (softplus: see ``softplus``)."""
     if name == "tanh":
         return xp.tanh(x)
     if name == "softplus":
-        return xp.logaddexp(x, xp.zeros_like(x))
+        return softplus(xp, x)
     if name == "relu":
         return xp.maximum(x, xp.zeros_like(x))
     if name == "linear":
         return x
     raise PhbenchError(f"unknown activation {name!r} (known: {', '.join(ACTIVATIONS)})")
+
+
+def softplus(xp: Any, x: Array) -> Array:
+    """softplus(x) = log(1 + e^x), computed as max(x, 0) + log(1 + e^-|x|).
+
+    The form never overflows. Its error is within a unit in the last place of the result
+    plus, below x = 0, the absolute rounding of 1 + e^-|x| (6e-8 in float32, 1.1e-16 in
+    float64): where e^-|x| is smaller, the result is max(x, 0), so softplus(x) is 0 below
+    about x = -17 (float32) or -37 (float64) instead of e^x. It avoids the log1p and NaN
+    select of ``logaddexp``, which on XLA's CPU backend take 1.35x as long per element (243
+    vs 180 us for a 2048 x 64 array; softplus was 28 % of the peer problem's step,
+    ``benchmarks/README.md``).
+
+    max(x, 0) and |x| are selects on x > 0, so autodiff gives softplus' = sigmoid with full
+    relative accuracy for every x: 1 - e^-x / (1 + e^-x) above 0, e^x / (1 + e^x) at and
+    below 0 (1/2 at 0, where jnp.maximum's derivative at the tie would leave a layer that
+    starts at zero, ``zero_last``, without gradient).
+    """
+    positive = x > 0
+    magnitude = xp.where(positive, x, -x)
+    return xp.where(positive, x, xp.zeros_like(x)) + xp.log(1.0 + xp.exp(-magnitude))
 
 
 def mlp_apply(
