@@ -244,9 +244,17 @@ def diagonal_matrices(xp: Any, diagonals: Array) -> Array:
 
 
 def left_pseudo_inverse_apply(xp: Any, matrix: Array, vector: Array) -> Array:
-    """A^+ x = (A^T A)^-1 A^T x for full-column-rank A (B, r, c) and x (B, r): (B, c)."""
+    """A^+ x = (A^T A)^-1 A^T x for full-column-rank A (B, r, c) and x (B, r): (B, c).
+
+    With one column (c = 1, a single input channel) A^T A is a scalar per row and the solve
+    is a division; a batched 1 x 1 ``solve`` costs an LU factorisation and two triangular
+    solves per call (7 % of a compiled oes policy step, ``benchmarks/kernel_profile.py``).
+    """
     transpose = xp.matrix_transpose(matrix)
-    return xp.linalg.solve(transpose @ matrix, matvec(transpose, vector)[:, :, None])[:, :, 0]
+    projected = matvec(transpose, vector)
+    if matrix.shape[-1] == 1:
+        return projected / (transpose @ matrix)[:, :, 0]
+    return xp.linalg.solve(transpose @ matrix, projected[:, :, None])[:, :, 0]
 
 
 def gain_params(settings: ControllerSettings, proportional: int, derivative: int) -> Any:

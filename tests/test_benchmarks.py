@@ -197,6 +197,24 @@ def test_peer_problem_is_the_same_loss_on_both_backends(tmp_path: Path) -> None:
     assert jax_row["vs_torchdyn"] == ""  # no torchdyn row asked for
 
 
+def test_kernel_profile_accounts_for_the_step(tmp_path: Path) -> None:
+    """The profile's rows share out all kernel time, and a step of the peer problem runs
+    matmuls (XLA's ``dot`` or YNNPACK's ``ynn_fusion``) among its kernels."""
+    pytest.importorskip("jax")
+    run_module(
+        "benchmarks.kernel_profile",
+        *("--problem", "peer", "--batch", "4", "--shards", "1", "--steps", "1"),
+        *("--min-share", "0", "--out", str(tmp_path)),
+    )
+    [table] = tmp_path.glob("kernel-profile-peer-*.csv")
+    with table.open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert abs(sum(float(row["share"]) for row in rows) - 1.0) < 1e-9
+    assert {"dot", "ynn_fusion"} & {row["kind"] for row in rows}
+    assert all(float(row["per_step"]) > 0 and float(row["us_each"]) >= 0 for row in rows)
+    assert "cores busy on average" in table.with_suffix(".md").read_text()
+
+
 def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
     run_module("benchmarks.suite", "--quick", "--out", str(tmp_path))
     [table] = [path for path in tmp_path.glob("*.csv") if path.name[:4].isdigit()]

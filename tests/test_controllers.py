@@ -41,6 +41,16 @@ def test_the_four_controllers_are_registered() -> None:
     assert set(CONTROLLERS) <= set(default_registry().names("controller"))
 
 
+@pytest.mark.parametrize("columns", [1, 2])
+def test_left_pseudo_inverse_apply_is_the_least_squares_solution(columns: int) -> None:
+    """A^+ x for a batch of full-column-rank A (3 x c): numpy's pseudo-inverse, one column
+    (the division) and two (the solve) alike."""
+    rng = np.random.default_rng(0)
+    matrix, vector = rng.normal(size=(5, 3, columns)), rng.normal(size=(5, 3))
+    expected = np.einsum("bcr,br->bc", np.linalg.pinv(matrix), vector)
+    np.testing.assert_allclose(left_pseudo_inverse_apply(np, matrix, vector), expected, rtol=1e-12)
+
+
 def test_oes_shaping_term_reduces_to_the_input_channel_form() -> None:
     """u = -G^+ F^T grad_z V* - K* g^T dH/dp (grad V* and grad H by autodiff) equals the
     controller's u (forward tangents, -(g^T g)^-1 g^T dV*/dq), on a plant with g = 1.7."""

@@ -1,0 +1,258 @@
+"""Where a compiled step's time goes: XLA's CPU kernels of one loss-and-gradient step.
+
+The program profiled is ``jax.jit(jax.value_and_grad(loss))`` of a benchmark's problem at
+the batch one device runs (``--batch`` / ``--shards``: with 2 shards each CPU device runs
+this program on its half), float32, adjoint or backprop:
+
+- ``peer``: the peer problem of ``benchmarks.peer_problem`` (batch 2048 over 2 shards);
+- ``policy``: the ``oes`` policy step of ``benchmarks.policy_step`` (batch 256 over 2)
+  over ``--horizon`` s (default 3, the benchmark's);
+- ``model``: a derivative-loss minibatch of ``benchmarks.model_epoch`` (NeuralPH at the
+  seed's widths; batch 1024, one shard, plain backprop: no solver inside this loss).
+
+After two untimed calls (compilation, warm-up), ``--steps`` calls run under
+``jax.profiler.trace``; the trace is read back with ``jax.profiler.ProfileData`` and the
+time that XLA's worker threads spent in each kernel is summed per kind (the kernel's HLO
+name without its ``.N`` suffix: ``ynn_fusion`` a matmul run by the YNNPACK library, ``dot``
+one by XLA's own emitter, ``..._fusion`` a fused element-wise loop named after its first
+operations) and output shape (from the compiled HLO). Columns: ``per_step`` (kernels of
+that kind and shape per step), ``us_each``, ``ms_per_step``, ``share`` (of all kernel time).
+The notes give the wall time per step, the kernel time per step (summed over threads:
+kernel / wall is the average number of busy cores) and the kernel count per step. Rows
+below ``--min-share`` are summed into one ``(rest)`` row. The notes also give the trace's
+coverage, the time from its first kernel to its last over the profiled steps' wall time:
+below 90 % the profiler dropped events, and the notes say so (profile fewer steps or a
+shorter horizon).
+
+Usage::
+
+    python -m benchmarks.kernel_profile [--problem peer] [--batch 2048] [--shards 2]
+        [--gradient adjoint] [--steps 2] [--horizon 3] [--out benchmarks/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shlex
+import sys
+import tempfile
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from benchmarks.common import provenance, write_results
+
+BENCHMARK = "kernel-profile"
+PROBLEMS = ("peer", "policy", "model")
+DEFAULT_BATCH = {"peer": 2048, "policy": 256, "model": 1024}
+COLUMNS = (
+    "problem",
+    "gradient",
+    "batch",
+    "kind",
+    "shape",
+    "per_step",
+    "us_each",
+    "ms_per_step",
+    "share",
+)
+#: Trace events that are not kernels: the executor's own spans and loop containers.
+NOT_KERNELS = re.compile(r"^(ThunkExecutor|end: |while|conditional|call)")
+INSTRUCTION = re.compile(r"^\s*(?:ROOT )?%([\w.\-]+) = ([a-z0-9]+\[[\d,]*\])", re.MULTILINE)
+
+
+def problem_step(
+    problem: str, batch: int, adjoint: bool, horizon: float
+) -> tuple[Callable[..., Any], tuple]:
+    """(loss_and_grad, its arguments) of ``problem`` at ``batch`` on the jax backend
+    (``horizon``: the policy problem's, in s)."""
+    import jax
+
+    if problem == "peer":
+        from benchmarks.peer_problem import initial_batches, initial_parameters, phbench_objective
+
+        objective = phbench_objective("jax", batch, adjoint)
+        backend = objective.ph.backend
+        arguments = (
+            backend.parameters(initial_parameters()),
+            backend.asarray(initial_batches(batch, 1)[0]),
+        )
+        return jax.value_and_grad(objective.loss), arguments
+    if problem == "model":
+        return model_step(batch)
+    from benchmarks.policy_step import objective_and_loss
+
+    objective, loss, params = objective_and_loss("jax", batch, adjoint, horizon=horizon)
+    return jax.value_and_grad(loss), (params, objective.initial_states(0))
+
+
+def model_step(batch: int) -> tuple[Callable[..., Any], tuple]:
+    """The model epoch's derivative-loss value_and_grad and one minibatch (float32)."""
+    import jax
+    import numpy as np
+
+    from benchmarks.model_epoch import batch_loss_of, dataset
+    from phbench import default_registry
+    from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
+    from phbench.models.training import TrainSettings, examples, minibatches
+
+    system, data = dataset(512)
+    settings = TrainSettings(loss="derivative", batch_size=batch)
+    backend = default_registry().backend("jax", dtype="float32")
+    model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
+    train = examples(data, settings)
+    rows = next(minibatches(train[0].shape[0], batch, np.random.default_rng(0)))
+    arrays = tuple(backend.asarray(array[rows]) for array in train)
+    step = jax.value_and_grad(batch_loss_of(model, backend, settings, data))
+    return step, (backend.parameters(model.params), *arrays)
+
+
+def output_shapes(hlo: str) -> dict[str, str]:
+    """HLO instruction name -> its output shape, e.g. ``dot.12`` -> ``f32[1024,64]``."""
+    return dict(INSTRUCTION.findall(hlo))
+
+
+def kernel_times(trace_folder: Path) -> tuple[Counter, Counter, float]:
+    """(nanoseconds, count) per kernel name over every XLA worker thread of the trace, and
+    the seconds from the first kernel's start to the last one's end."""
+    import jax
+
+    [trace] = trace_folder.rglob("*.xplane.pb")
+    profile = jax.profiler.ProfileData.from_file(str(trace))
+    nanoseconds: Counter = Counter()
+    counts: Counter = Counter()
+    first, last = float("inf"), float("-inf")
+    for plane in profile.planes:
+        for line in plane.lines:
+            if not line.name.startswith("tf_XLA"):
+                continue
+            for event in line.events:
+                if not NOT_KERNELS.match(event.name):
+                    nanoseconds[event.name] += event.duration_ns
+                    counts[event.name] += 1
+                    first, last = min(first, event.start_ns), max(last, event.end_ns)
+    return nanoseconds, counts, max(last - first, 0.0) / 1e9
+
+
+def profile(args: argparse.Namespace) -> tuple[list[dict[str, Any]], dict[str, float]]:
+    """The table's rows and the per-step totals (wall, kernel time, kernel count)."""
+    import jax
+
+    per_device = args.batch // args.shards
+    step, arguments = problem_step(
+        args.problem, per_device, args.gradient == "adjoint", args.horizon
+    )
+    compiled = jax.jit(step)
+    for _ in range(2):
+        jax.block_until_ready(compiled(*arguments))
+    shapes = output_shapes(compiled.lower(*arguments).compile().as_text())
+    with tempfile.TemporaryDirectory() as folder:
+        with jax.profiler.trace(folder):
+            start = time.perf_counter()
+            for _ in range(args.steps):
+                jax.block_until_ready(compiled(*arguments))
+            wall = (time.perf_counter() - start) / args.steps
+        nanoseconds, counts, span = kernel_times(Path(folder))
+    grouped: Counter = Counter()
+    grouped_counts: Counter = Counter()
+    for name, total in nanoseconds.items():
+        key = (re.sub(r"\.\d+$", "", name), shapes.get(name, ""))
+        grouped[key] += total
+        grouped_counts[key] += counts[name]
+    kernel_total = sum(grouped.values())
+    rows: list[dict[str, Any]] = []
+    rest = [0, 0]
+    for (kind, shape), total in grouped.most_common():
+        share = total / kernel_total
+        if share < args.min_share:
+            rest[0] += total
+            rest[1] += grouped_counts[(kind, shape)]
+            continue
+        rows.append(row(args, per_device, kind, shape, total, grouped_counts[(kind, shape)], share))
+    if rest[1]:
+        rows.append(row(args, per_device, "(rest)", "", rest[0], rest[1], rest[0] / kernel_total))
+    totals = {
+        "wall_s": wall,
+        "kernel_s": kernel_total / 1e9 / args.steps,
+        "kernels": sum(grouped_counts.values()) / args.steps,
+        "coverage": span / (wall * args.steps),
+    }
+    return rows, totals
+
+
+def row(
+    args: argparse.Namespace,
+    batch: int,
+    kind: str,
+    shape: str,
+    nanoseconds: float,
+    count: int,
+    share: float,
+) -> dict[str, Any]:
+    return {
+        "problem": args.problem,
+        "gradient": args.gradient,
+        "batch": batch,
+        "kind": kind,
+        "shape": shape,
+        "per_step": count / args.steps,
+        "us_each": nanoseconds / count / 1e3,
+        "ms_per_step": nanoseconds / args.steps / 1e6,
+        "share": share,
+    }
+
+
+def parse(argv: Sequence[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.kernel_profile")
+    parser.add_argument("--problem", choices=PROBLEMS, default="peer")
+    parser.add_argument("--batch", type=int, default=None, help="peer 2048, policy 256, model 1024")
+    parser.add_argument("--shards", type=int, default=2)
+    parser.add_argument("--gradient", choices=("adjoint", "backprop"), default="adjoint")
+    parser.add_argument("--steps", type=int, default=2)
+    parser.add_argument("--horizon", type=float, default=3.0, help="policy problem (s)")
+    parser.add_argument("--min-share", type=float, default=0.01)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    args = parser.parse_args(argv)
+    if args.batch is None:
+        args.batch = DEFAULT_BATCH[args.problem]
+    if args.problem == "model":  # no solver inside the loss: plain backprop, one device
+        args.shards, args.gradient = 1, "backprop"
+    if args.shards < 1 or args.batch < args.shards:
+        parser.error(f"--batch {args.batch} cannot be split over --shards {args.shards}")
+    return args
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    arguments = sys.argv[1:] if argv is None else list(argv)
+    args = parse(arguments)
+    rows, totals = profile(args)
+    horizon = f", horizon {args.horizon:g} s" if args.problem == "policy" else ""
+    coverage = totals["coverage"]
+    truncated = (
+        f"\n- **the trace is truncated**: its kernels span {coverage:.0%} of the profiled "
+        "time (the profiler dropped events); profile fewer steps or a shorter horizon"
+        if coverage < 0.9
+        else ""
+    )
+    notes = (
+        f"- command: `python -m benchmarks.kernel_profile {shlex.join(arguments)}`\n"
+        f"- the {args.problem} problem's jitted loss-and-gradient ({args.gradient}, float32"
+        f"{horizon}) "
+        f"at batch {args.batch // args.shards}, the part one of {args.shards} shard(s) runs; "
+        f"{args.steps} profiled steps; the columns are described in "
+        "`benchmarks/kernel_profile.py`\n"
+        f"- per step: wall {totals['wall_s']:.4g} s, kernel time {totals['kernel_s']:.4g} s "
+        f"over XLA's threads ({totals['kernel_s'] / totals['wall_s']:.2f} cores busy on "
+        f"average), {totals['kernels']:.0f} kernels; the trace's kernels span "
+        f"{coverage:.0%} of the profiled time{truncated}"
+    )
+    name = f"{BENCHMARK}-{args.problem}"
+    print(write_results(args.out, name, provenance(), rows, COLUMNS, "Kernel profile", notes))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
