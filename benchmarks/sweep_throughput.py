@@ -18,7 +18,9 @@ each run's result reaches the sweep is recorded.
 
 The ratios of the rates to those of the first worker count in the same round (``--repeats``
 rounds, each over every worker count in turn, so that the machine's drift hits all alike)
-are the scaling (``steady_speedup``, ``total_speedup``). ``machine_scaling`` is the
+are the scaling (``steady_speedup``, ``total_speedup``); the notes give each worker count's
+median steady speedup over the rounds and its range (this machine drifts from minute to
+minute, so one round alone says little). ``machine_scaling`` is the
 ceiling the machine itself allows, measured in the same run: N processes running the same
 pure-Python loop side by side against one alone (N x time alone / time side by side; 2 on
 two independent cores, less where the cores share more than they say).
@@ -152,12 +154,28 @@ def machine_scaling(workers: int, iterations: int, repeats: int = 3) -> float:
     return workers * alone / together
 
 
+def speedup_summary(rows: Sequence[dict[str, Any]], workers: Sequence[int]) -> str:
+    """One line per worker count after the first: the median steady speedup over the
+    rounds, its range and the median machine ceiling."""
+    lines = []
+    for count in workers[1:]:
+        mine = [row for row in rows if row["workers"] == count]
+        speedups = [row["steady_speedup"] for row in mine]
+        ceiling = statistics.median(row["machine_scaling"] for row in mine)
+        lines.append(
+            f"- {count} workers: median steady speedup {statistics.median(speedups):.3g} over "
+            f"{len(speedups)} round(s) (range {min(speedups):.3g}-{max(speedups):.3g}); "
+            f"median machine ceiling {ceiling:.3g}"
+        )
+    return "\n".join(lines)
+
+
 def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.sweep_throughput")
     parser.add_argument("--runs", type=int, default=24)
     parser.add_argument("--horizon", type=float, default=10.0)
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    parser.add_argument("--repeats", type=int, default=2, help="rounds over the worker counts")
+    parser.add_argument("--repeats", type=int, default=4, help="rounds over the worker counts")
     parser.add_argument("--spin", type=int, default=20_000_000, help="machine_scaling loop")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
     return parser.parse_args(argv)
@@ -182,7 +200,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"- {args.runs} simulate runs (planar, torch float64, batch 4, {args.horizon} s at "
         "dt 0.01); 1 worker: in this process, N > 1: a spawned pool, one thread each. "
         "startup_s: until the N-th run; median_s: steady seconds per run (60 / "
-        "steady_runs_per_min); speedups against the first row."
+        "steady_runs_per_min); speedups against the first row of the same round.\n"
+        + speedup_summary(rows, args.workers)
     )
     print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Sweep throughput", notes))
     return 0
