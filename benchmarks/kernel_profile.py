@@ -59,8 +59,9 @@ COLUMNS = (
     "ms_per_step",
     "share",
 )
-#: Trace events that are not kernels: the executor's own spans and loop containers.
-NOT_KERNELS = re.compile(r"^(ThunkExecutor|end: |while|conditional|call)")
+#: Trace events that are not kernels: the runtime's own spans (``ThunkExecutor::Execute``,
+#: ``ThreadpoolListener::Record``, ...: every name with ``::``), loop containers, end marks.
+NOT_KERNELS = re.compile(r"^(end: |while|conditional|call)|::")
 INSTRUCTION = re.compile(r"^\s*(?:ROOT )?%([\w.\-]+) = ([a-z0-9]+\[[\d,]*\])", re.MULTILINE)
 
 
@@ -130,7 +131,7 @@ def kernel_times(trace_folder: Path) -> tuple[Counter, Counter, float]:
             if not line.name.startswith("tf_XLA"):
                 continue
             for event in line.events:
-                if not NOT_KERNELS.match(event.name):
+                if not NOT_KERNELS.search(event.name):
                     nanoseconds[event.name] += event.duration_ns
                     counts[event.name] += 1
                     first, last = min(first, event.start_ns), max(last, event.end_ns)

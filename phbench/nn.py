@@ -63,8 +63,8 @@ def softplus(xp: Any, x: Array) -> Array:
     plus, below x = 0, the absolute rounding of 1 + e^-|x| (6e-8 in float32, 1.1e-16 in
     float64): where e^-|x| is smaller, the result is max(x, 0), so softplus(x) is 0 below
     about x = -17 (float32) or -37 (float64) instead of e^x. It avoids the log1p and NaN
-    select of ``logaddexp``, which on XLA's CPU backend take 1.35x-1.6x as long per element
-    (in the peer problem's compiled step, 135 against 82-92 us per 1024 x 64 array, where
+    select of ``logaddexp``, which on XLA's CPU backend take 1.3x-1.6x as long per element
+    (in the peer problem's compiled step, 135 against 82-101 us per 1024 x 64 array, where
     softplus was a fifth of the kernel time: ``benchmarks/README.md``).
 
     max(x, 0) and |x| are selects on x > 0, so autodiff gives softplus' = sigmoid with full
