@@ -67,48 +67,22 @@ INSTRUCTION = re.compile(r"^\s*(?:ROOT )?%([\w.\-]+) = ([a-z0-9]+\[[\d,]*\])", r
 
 def problem_step(
     problem: str, batch: int, adjoint: bool, horizon: float
-) -> tuple[Callable[..., Any], tuple]:
-    """(loss_and_grad, its arguments) of ``problem`` at ``batch`` on the jax backend
-    (``horizon``: the policy problem's, in s)."""
-    import jax
-
+) -> tuple[Callable[..., Any], tuple[Any, ...]]:
+    """(loss_and_grad, its arguments) of ``problem`` at ``batch`` on the jax backend, as the
+    benchmark's own FLOP count builds it (``horizon``: the policy problem's, in s)."""
     if problem == "peer":
-        from benchmarks.peer_problem import initial_batches, initial_parameters, phbench_objective
+        from benchmarks.peer_problem import gradient_step
 
-        objective = phbench_objective("jax", batch, adjoint)
-        backend = objective.ph.backend
-        arguments = (
-            backend.parameters(initial_parameters()),
-            backend.asarray(initial_batches(batch, 1)[0]),
-        )
-        return jax.value_and_grad(objective.loss), arguments
-    if problem == "model":
-        return model_step(batch)
-    from benchmarks.policy_step import objective_and_loss
+        step, arguments, _ = gradient_step(batch, adjoint)
+    elif problem == "policy":
+        from benchmarks.policy_step import gradient_step
 
-    objective, loss, params = objective_and_loss("jax", batch, adjoint, horizon=horizon)
-    return jax.value_and_grad(loss), (params, objective.initial_states(0))
+        step, arguments, _ = gradient_step(batch, adjoint, horizon)
+    else:
+        from benchmarks.model_epoch import gradient_step
 
-
-def model_step(batch: int) -> tuple[Callable[..., Any], tuple]:
-    """The model epoch's derivative-loss value_and_grad and one minibatch (float32)."""
-    import jax
-    import numpy as np
-
-    from benchmarks.model_epoch import batch_loss_of, dataset
-    from phbench import default_registry
-    from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
-    from phbench.models.training import TrainSettings, examples, minibatches
-
-    system, data = dataset(512)
-    settings = TrainSettings(loss="derivative", batch_size=batch)
-    backend = default_registry().backend("jax", dtype="float32")
-    model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
-    train = examples(data, settings)
-    rows = next(minibatches(train[0].shape[0], batch, np.random.default_rng(0)))
-    arrays = tuple(backend.asarray(array[rows]) for array in train)
-    step = jax.value_and_grad(batch_loss_of(model, backend, settings, data))
-    return step, (backend.parameters(model.params), *arrays)
+        step, arguments, _ = gradient_step("float32", "derivative", batch, 512)
+    return step, arguments
 
 
 def output_shapes(hlo: str) -> dict[str, str]:

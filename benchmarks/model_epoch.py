@@ -31,7 +31,7 @@ import argparse
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -152,11 +152,12 @@ def run_case(
     }
 
 
-@cache
-def epoch_flops(dtype: str, loss: str, batch: int, trajectories: int) -> float:
-    """XLA's FLOPs of one epoch: one jitted loss-and-gradient step on a minibatch (jax,
-    ``dtype``) times the steps of an epoch; the same math for every backend, so counted once
-    per (dtype, loss, batch, trajectories)."""
+def gradient_step(
+    dtype: str, loss: str, batch: int, trajectories: int
+) -> tuple[Callable[..., Any], tuple[Any, ...], int]:
+    """(value_and_grad of the mean minibatch loss on jax in ``dtype``, its arguments: the
+    initial parameters and the first minibatch, the optimizer steps of an epoch): the program
+    that the FLOP count and ``benchmarks.kernel_profile`` look at."""
     import jax
 
     system, data = dataset(trajectories)
@@ -165,9 +166,18 @@ def epoch_flops(dtype: str, loss: str, batch: int, trajectories: int) -> float:
     model = NeuralPH(system, NeuralPHSettings(), init_params(system, NeuralPHSettings(), 0))
     train = examples(data, settings)
     index = next(minibatches(train[0].shape[0], batch, np.random.default_rng(0)))
-    arrays = [backend.asarray(a[index]) for a in train]
+    arguments = (backend.parameters(model.params), *(backend.asarray(a[index]) for a in train))
     step = jax.value_and_grad(batch_loss_of(model, backend, settings, data))
-    return xla_flops(step, backend.parameters(model.params), *arrays) * (train[0].shape[0] // batch)
+    return step, arguments, train[0].shape[0] // batch
+
+
+@cache
+def epoch_flops(dtype: str, loss: str, batch: int, trajectories: int) -> float:
+    """XLA's FLOPs of one epoch: one jitted loss-and-gradient step on a minibatch (jax,
+    ``dtype``) times the steps of an epoch; the same math for every backend, so counted once
+    per (dtype, loss, batch, trajectories)."""
+    step, arguments, steps = gradient_step(dtype, loss, batch, trajectories)
+    return xla_flops(step, *arguments) * steps
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:

@@ -250,17 +250,31 @@ def torchdyn_stepper(batch: int, adjoint: bool) -> Callable[[np.ndarray], float]
     return step
 
 
+def gradient_step(
+    batch: int, adjoint: bool, steps: int = NODES - 1
+) -> tuple[Callable[..., Any], tuple[Any, ...], Any]:
+    """(value_and_grad of phbench's peer loss on jax, its arguments: the initial parameters
+    and the first batch of initial states, the backend): the program that the FLOP count
+    and ``benchmarks.kernel_profile`` look at."""
+    import jax
+
+    objective = phbench_objective("jax", batch, adjoint, steps=steps)
+    backend = objective.ph.backend
+    arguments = (
+        backend.parameters(initial_parameters()),
+        backend.asarray(initial_batches(batch, 1)[0]),
+    )
+    return jax.value_and_grad(objective.loss), arguments, backend
+
+
 def peer_costs(batch: int) -> dict[str, float]:
     """XLA's costs of the jitted loss-and-gradient (direct backprop) at ``batch``, every rk4
     step counted (``benchmarks.roofline.steps_costs``)."""
-    import jax
 
     def count(steps: int) -> dict[str, float]:
-        objective = phbench_objective("jax", batch, adjoint=False, steps=steps)
-        params = objective.ph.backend.parameters(initial_parameters())
-        z0 = objective.ph.backend.asarray(initial_batches(batch, 1)[0])
-        with unrolled_odeint(objective.ph.backend):
-            return xla_costs(jax.value_and_grad(objective.loss), params, z0)
+        step, arguments, backend = gradient_step(batch, adjoint=False, steps=steps)
+        with unrolled_odeint(backend):
+            return xla_costs(step, *arguments)
 
     return steps_costs(count, NODES - 1)
 

@@ -23,7 +23,7 @@ import argparse
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -91,17 +91,28 @@ def objective_and_loss(
     return objective, loss, ph.backend.parameters(params)
 
 
+def gradient_step(
+    batch: int, adjoint: bool, horizon: float = HORIZON_S
+) -> tuple[Callable[..., Any], tuple[Any, ...], Any]:
+    """(value_and_grad of the oes policy loss on jax, its arguments: the initial trainable
+    parameters and the first batch of initial states, the backend): the program that the
+    FLOP count and ``benchmarks.kernel_profile`` look at."""
+    import jax
+
+    objective, loss, params = objective_and_loss("jax", batch, adjoint, horizon=horizon)
+    return jax.value_and_grad(loss), (params, objective.initial_states(0)), objective.ph.backend
+
+
 @cache
 def step_costs(batch: int) -> dict[str, float]:
     """XLA's costs of the jitted loss-and-gradient step (direct backprop) at ``batch``,
     every one of the horizon's rk4 steps counted (``benchmarks.roofline.steps_costs``); the
     same for every backend, shards and gradient, so counted once per batch."""
-    import jax
 
     def count(steps: int) -> dict[str, float]:
-        objective, loss, params = objective_and_loss("jax", batch, False, horizon=steps * DT)
-        with unrolled_odeint(objective.ph.backend):
-            return xla_costs(jax.value_and_grad(loss), params, objective.initial_states(0))
+        step, arguments, backend = gradient_step(batch, adjoint=False, horizon=steps * DT)
+        with unrolled_odeint(backend):
+            return xla_costs(step, *arguments)
 
     return steps_costs(count, round(HORIZON_S / DT))
 

@@ -248,13 +248,14 @@ def left_pseudo_inverse_apply(xp: Any, matrix: Array, vector: Array) -> Array:
 
     With one column (c = 1, a single input channel) A^T A is a scalar per row and the solve
     is a division; a batched 1 x 1 ``solve`` costs an LU factorisation and two triangular
-    solves per call (7 % of a compiled oes policy step, ``benchmarks/kernel_profile.py``).
+    solves per call (6.6 % of a compiled oes policy step's kernel time,
+    ``benchmarks/kernel_profile.py``).
     """
     transpose = xp.matrix_transpose(matrix)
-    projected = matvec(transpose, vector)
+    gram, projected = transpose @ matrix, matvec(transpose, vector)
     if matrix.shape[-1] == 1:
-        return projected / (transpose @ matrix)[:, :, 0]
-    return xp.linalg.solve(transpose @ matrix, projected[:, :, None])[:, :, 0]
+        return projected / gram[:, :, 0]
+    return xp.linalg.solve(gram, projected[:, :, None])[:, :, 0]
 
 
 def gain_params(settings: ControllerSettings, proportional: int, derivative: int) -> Any:

@@ -198,17 +198,20 @@ def test_peer_problem_is_the_same_loss_on_both_backends(tmp_path: Path) -> None:
 
 
 def test_kernel_profile_accounts_for_the_step(tmp_path: Path) -> None:
-    """The profile's rows share out all kernel time, and a step of the peer problem runs
-    matmuls (XLA's ``dot`` or YNNPACK's ``ynn_fusion``) among its kernels."""
+    """The profile's rows, the ``(rest)`` row of the kinds below the threshold included,
+    share out all kernel time, and a step of the peer problem runs matmuls (XLA's ``dot``
+    or YNNPACK's ``ynn_fusion``) among its kernels."""
     pytest.importorskip("jax")
     run_module(
         "benchmarks.kernel_profile",
         *("--problem", "peer", "--batch", "4", "--shards", "1", "--steps", "1"),
-        *("--min-share", "0", "--out", str(tmp_path)),
+        *("--min-share", "0.02", "--out", str(tmp_path)),
     )
     [table] = tmp_path.glob("kernel-profile-peer-*.csv")
     with table.open() as handle:
         rows = list(csv.DictReader(handle))
+    assert rows[-1]["kind"] == "(rest)"
+    assert all(float(row["share"]) >= 0.02 for row in rows[:-1])
     assert abs(sum(float(row["share"]) for row in rows) - 1.0) < 1e-9
     assert {"dot", "ynn_fusion"} & {row["kind"] for row in rows}
     assert all(float(row["per_step"]) > 0 and float(row["us_each"]) >= 0 for row in rows)
