@@ -1,10 +1,20 @@
 """Roofline of this machine at the networks' matmul shapes, and XLA's FLOP counts.
 
-Achieved GFLOP/s of one dense matmul (B, k) @ (k, n), 2 B k n floating-point operations,
-per library (torch, jax), dtype (float32, float64) and shape, measured in the run (median
-over repeats; jax timed after compilation, blocking on the result; torch on the threads it
-is given). The shapes are the hidden layers of the seed's networks (M^-1 300-300-300, g
-400-400, V 50-50, the controllers' 64-64) at the batches the benchmarks use.
+Achieved GFLOP/s of one dense matmul, 2 B k n floating-point operations, per library
+(torch, jax), dtype (float32, float64), shape and product, measured in the run (median over
+repeats; jax timed after compilation, blocking on the result; torch on the threads it is
+given). The shapes are the hidden layers of the seed's networks (M^-1 300-300-300, g
+400-400, V 50-50, the controllers' 64-64) at the batches the benchmarks use; the products
+are the three that training a layer y = x W computes (``PRODUCTS``):
+
+- ``forward``: y = x W, (B, k) @ (k, n) (also every forward tangent v W);
+- ``input-gradient``: dx = dy W^T, (B, n) @ (k, n)^T;
+- ``weight-gradient``: dW = x^T dy, (B, k)^T @ (B, n), a contraction over the batch.
+
+Each library gets the transposes as autodiff gives them (a transposed view in torch, the
+dot's dimension numbers in XLA), so a slow product shows up here as it does in a training
+step. ``peak_rate`` and ``machine_peak``, the rate every FLOP bound divides by, take the
+fastest forward product: the bound stays the most optimistic one.
 
 ``xla_flops(fn, *args)`` is the operation count XLA's cost analysis gives for a jitted
 function (forward, autodiff and backward included when ``fn`` computes them): with the best
@@ -17,8 +27,8 @@ accessed, which show where a step far from its FLOP bound spends its time.
 
 Usage::
 
-    python -m benchmarks.roofline [--batches 256 7680] [--repeats 20] [--threads 1 2]
-        [--out benchmarks/results]
+    python -m benchmarks.roofline [--batches 256 1024 7680] [--repeats 20] [--threads 1 2]
+        [--products forward input-gradient weight-gradient] [--out benchmarks/results]
 
 writes ``<out>/roofline-<YYYY-MM-DD>-<host>.csv`` and a ``.md`` beside it.
 """
@@ -49,10 +59,18 @@ from phbench.backend import RK4_TABLEAU
 BENCHMARK = "roofline"
 #: (k, n) of the hidden layers benchmarked: the seed's M^-1, g, V and controller widths.
 LAYERS: tuple[tuple[int, int], ...] = ((300, 300), (400, 400), (50, 50), (64, 64))
+#: product -> (left operand's shape, right operand's shape, the product) for batch B and a
+#: (k, n) layer; every one is 2 B k n FLOPs.
+PRODUCTS: dict[str, tuple[Callable[[int, int, int], tuple[int, int]], ...]] = {
+    "forward": (lambda b, k, n: (b, k), lambda b, k, n: (k, n)),
+    "input-gradient": (lambda b, k, n: (b, n), lambda b, k, n: (k, n)),
+    "weight-gradient": (lambda b, k, n: (b, k), lambda b, k, n: (b, n)),
+}
 COLUMNS = (
     "library",
     "torch_threads",
     "dtype",
+    "product",
     "batch",
     "k",
     "n",
@@ -63,23 +81,36 @@ COLUMNS = (
 )
 
 
-def matmul_call(library: str, dtype: str, batch: int, k: int, n: int) -> Callable[[], object]:
-    """A call that computes one (batch, k) @ (k, n) product and waits for it."""
+def multiply(product: str, left: Any, right: Any) -> Any:
+    """``product`` of the two operands (any array library with ``@`` and ``.T``)."""
+    if product == "forward":
+        return left @ right
+    if product == "input-gradient":
+        return left @ right.T
+    return left.T @ right
+
+
+def matmul_call(
+    library: str, dtype: str, batch: int, k: int, n: int, product: str = "forward"
+) -> Callable[[], object]:
+    """A call that computes one ``product`` (``PRODUCTS``) of a (k, n) layer at ``batch``
+    and waits for it."""
     rng = np.random.default_rng(0)
-    a = rng.standard_normal((batch, k)).astype(dtype)
-    b = rng.standard_normal((k, n)).astype(dtype)
+    left_shape, right_shape = (shape(batch, k, n) for shape in PRODUCTS[product])
+    a = rng.standard_normal(left_shape).astype(dtype)
+    b = rng.standard_normal(right_shape).astype(dtype)
     if library == "torch":
         import torch
 
         left, right = torch.from_numpy(a), torch.from_numpy(b)
-        return lambda: left @ right
+        return lambda: multiply(product, left, right)
     import jax
 
     jax.config.update("jax_enable_x64", True)
     left, right = jax.numpy.asarray(a), jax.numpy.asarray(b)
-    product = jax.jit(lambda x, y: x @ y)
-    product(left, right).block_until_ready()  # compile outside the timing
-    return lambda: product(left, right).block_until_ready()
+    compiled = jax.jit(lambda x, y: multiply(product, x, y))
+    compiled(left, right).block_until_ready()  # compile outside the timing
+    return lambda: compiled(left, right).block_until_ready()
 
 
 #: The quantities of XLA's cost analysis that the benchmarks record.
@@ -133,8 +164,8 @@ def unrolled_odeint(backend: Any) -> Iterator[None]:
 
 @cache
 def peak_rate(library: str, dtype: str) -> float:
-    """The best achieved GFLOP/s of the roofline's matmuls for this library and dtype:
-    the fastest of 10 calls per shape, the best shape; measured once per process, torch on
+    """The best achieved GFLOP/s of the roofline's forward matmuls for this library and
+    dtype: the fastest of 10 calls per shape, the best shape; measured once per process, torch on
     every core (its thread setting is restored after)."""
     import torch
 
@@ -167,7 +198,8 @@ def steps_costs(count: Callable[[int], dict[str, float]], steps: int) -> dict[st
 
 
 def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
-    """One row per library, torch thread count (jax: XLA's own threading), dtype and shape."""
+    """One row per library, torch thread count (jax: XLA's own threading), dtype, product and
+    shape."""
     import torch
 
     rows = []
@@ -175,26 +207,36 @@ def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
         for threads in args.threads if library == "torch" else [""]:
             if threads:
                 torch.set_num_threads(threads)
-            for dtype in ("float32", "float64"):
-                for batch in args.batches:
-                    for k, n in LAYERS:
-                        call = matmul_call(library, dtype, batch, k, n)
-                        timing = time_repeats(call, args.repeats, budget_s=2.0)
-                        rows.append(
-                            {
-                                "library": library,
-                                "torch_threads": threads,
-                                "dtype": dtype,
-                                "batch": batch,
-                                "k": k,
-                                "n": n,
-                                "repeats": timing.repeats,
-                                "median_s": timing.median,
-                                "min_s": timing.minimum,
-                                "gflops": 2 * batch * k * n / timing.median / 1e9,
-                            }
-                        )
+            cases = itertools.product(("float32", "float64"), args.products, args.batches, LAYERS)
+            for dtype, product, batch, (k, n) in cases:
+                call = matmul_call(library, dtype, batch, k, n, product)
+                timing = time_repeats(call, args.repeats, budget_s=2.0)
+                rows.append(
+                    {
+                        "library": library,
+                        "torch_threads": threads,
+                        "dtype": dtype,
+                        "product": product,
+                        "batch": batch,
+                        "k": k,
+                        "n": n,
+                        "repeats": timing.repeats,
+                        "median_s": timing.median,
+                        "min_s": timing.minimum,
+                        "gflops": 2 * batch * k * n / timing.median / 1e9,
+                    }
+                )
     return rows
+
+
+def best_rates(rows: Sequence[dict[str, Any]]) -> dict[str, dict[tuple[str, str], float]]:
+    """{product: {(library, dtype): best median GFLOP/s}} over the measured rows."""
+    best: dict[str, dict[tuple[str, str], float]] = {}
+    for row in rows:
+        rates = best.setdefault(row["product"], {})
+        key = (row["library"], row["dtype"])
+        rates[key] = max(rates.get(key, 0.0), row["gflops"])
+    return best
 
 
 def available_libraries() -> list[str]:
@@ -205,8 +247,9 @@ def available_libraries() -> list[str]:
 def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.roofline")
     parser.add_argument("--libraries", nargs="+", default=available_libraries())
-    parser.add_argument("--batches", nargs="+", type=int, default=[256, 7680])
+    parser.add_argument("--batches", nargs="+", type=int, default=[256, 1024, 7680])
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--products", nargs="+", choices=list(PRODUCTS), default=list(PRODUCTS))
     parser.add_argument(
         "--threads", nargs="+", type=int, default=[1, 2], help="torch intra-op threads"
     )
@@ -219,22 +262,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse(arguments)
     machine = provenance()
     rows = measure(args)
-    best = {
-        (library, dtype): max(
-            row["gflops"] for row in rows if (row["library"], row["dtype"]) == (library, dtype)
-        )
-        for library in args.libraries
-        for dtype in ("float32", "float64")
-    }
-    peaks = ", ".join(f"{lib} {dtype} {rate:.1f}" for (lib, dtype), rate in best.items())
+    peaks = "; ".join(
+        f"{product}: "
+        + ", ".join(f"{lib} {dtype} {rate:.1f}" for (lib, dtype), rate in best.items())
+        for product, best in best_rates(rows).items()
+    )
     bounds = ", ".join(f"{dtype} {machine_peak(dtype):.1f}" for dtype in ("float32", "float64"))
     notes = (
         f"- command: `python -m benchmarks.roofline {shlex.join(arguments)}`\n"
-        f"- one (batch, k) @ (k, n) matmul, 2 batch k n FLOPs, median of up to {args.repeats} "
-        f"calls within 2 s; torch on `torch_threads` thread(s), jax (XLA CPU) with its own "
-        f"threads after compilation.\n- best achieved GFLOP/s (medians): {peaks}\n"
-        f"- the machine's matmul bound (`machine_peak`: fastest call, either library, every "
-        f"core), the rate the other benchmarks divide by: {bounds}"
+        f"- one matmul of 2 batch k n FLOPs per row (`product`: forward (batch, k) @ (k, n), "
+        f"input-gradient (batch, n) @ (k, n)^T, weight-gradient (batch, k)^T @ (batch, n)), "
+        f"median of up to {args.repeats} calls within 2 s; torch on `torch_threads` "
+        f"thread(s), jax (XLA CPU) with its own threads after compilation.\n"
+        f"- best achieved GFLOP/s (medians) per product: {peaks}\n"
+        f"- the machine's matmul bound (`machine_peak`: fastest forward call, either library, "
+        f"every core), the rate the other benchmarks divide by: {bounds}"
     )
     table = write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Roofline", notes)
     print(table)

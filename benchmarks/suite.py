@@ -107,7 +107,7 @@ def number(text: str) -> str:
 
 def roofline(row: Row) -> dict[str, str]:
     return {
-        "case": fields(row, "k", "n", "torch_threads"),
+        "case": fields(row, "product", "k", "n", "torch_threads"),
         "backend": row["library"],
         "median_s": row["median_s"],
         "min_s": row["min_s"],

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from benchmarks.roofline import PRODUCTS, multiply
+
 REPO = Path(__file__).resolve().parents[1]
 EXPECTED_COLUMNS = [
     "date",
@@ -134,7 +136,8 @@ def test_roofline_writes_rates_and_xla_counts_a_matmul(tmp_path: Path) -> None:
     [table] = tmp_path.glob("roofline-*.csv")
     with table.open() as handle:
         rows = list(csv.DictReader(handle))
-    assert len(rows) == len(available_backends()) * 2 * 4  # libraries x dtypes x layers
+    assert len(rows) == len(available_backends()) * 2 * 3 * 4  # libraries, dtypes, products, layers
+    assert {row["product"] for row in rows} == set(PRODUCTS)
     assert all(float(row["gflops"]) > 0 for row in rows)
     if importlib.util.find_spec("jax"):
         import numpy as np
@@ -143,6 +146,22 @@ def test_roofline_writes_rates_and_xla_counts_a_matmul(tmp_path: Path) -> None:
 
         a, b = np.ones((8, 300), np.float32), np.ones((300, 50), np.float32)
         assert xla_flops(lambda x, y: x @ y, a, b) == 2 * 8 * 300 * 50
+
+
+@pytest.mark.parametrize("product", list(PRODUCTS))
+def test_roofline_products_are_the_layer_s_training_products(product: str) -> None:
+    """forward x W, input-gradient dy W^T, weight-gradient x^T dy, on numpy operands of the
+    shapes ``PRODUCTS`` gives for B = 5 and a (3, 2) layer; each is 2 B k n FLOPs."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    batch, k, n = 5, 3, 2
+    x, w, dy = rng.normal(size=(batch, k)), rng.normal(size=(k, n)), rng.normal(size=(batch, n))
+    operands = {"forward": (x, w), "input-gradient": (dy, w), "weight-gradient": (x, dy)}
+    expected = {"forward": x @ w, "input-gradient": dy @ w.T, "weight-gradient": x.T @ dy}
+    left, right = operands[product]
+    assert [shape(batch, k, n) for shape in PRODUCTS[product]] == [left.shape, right.shape]
+    np.testing.assert_allclose(multiply(product, left, right), expected[product])
 
 
 def test_solver_steps_are_all_counted() -> None:
