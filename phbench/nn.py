@@ -7,7 +7,9 @@ A multilayer perceptron with layer sizes (d_0, d_1, ..., d_L) has parameters
 
 with ``act_k`` one of ``tanh``, ``softplus``, ``relu`` or ``linear``. Parameters are created
 in numpy (so every backend starts from the same numbers for a seed) and converted with
-``Backend.parameters``; the forward pass is written against the array namespace ``xp``.
+``Backend.parameters``; the forward pass is written against the array namespace ``xp``
+(products by ``xp.matmul``: the JAX backend's namespace gives it a native weight gradient,
+``phbench_plugins.backends.native_kernels``).
 Initialisation: W_k, b_k ~ U(-1/sqrt(d_{k-1}), 1/sqrt(d_{k-1})) (PyTorch's default for
 ``nn.Linear``); ``zero_last=True`` starts the last layer at zero.
 """
@@ -102,7 +104,7 @@ def mlp_apply(
         raise PhbenchError(f"{len(layers)} layers need {len(layers)} activations")
     h = x
     for layer, name in zip(layers, activations, strict=True):
-        h = activation(xp, name, h @ layer["w"] + layer["b"])
+        h = activation(xp, name, xp.matmul(h, layer["w"]) + layer["b"])
     return h
 
 
@@ -141,10 +143,13 @@ def mlp_apply_with_tangents(
         raise PhbenchError(f"{len(layers)} layers need {len(layers)} activations")
     h, carried = x, list(tangents)
     for layer, name in zip(layers, activations, strict=True):
-        pre = h @ layer["w"] + layer["b"]
+        pre = xp.matmul(h, layer["w"]) + layer["b"]
         h = activation(xp, name, pre)
         slope = activation_slope(xp, name, pre, h)
-        carried = [v @ layer["w"] if slope is None else slope * (v @ layer["w"]) for v in carried]
+        carried = [
+            xp.matmul(v, layer["w"]) if slope is None else slope * xp.matmul(v, layer["w"])
+            for v in carried
+        ]
     return h, carried
 
 

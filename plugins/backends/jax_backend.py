@@ -15,6 +15,10 @@ same step as on one device, spread over N cores; see ``ShardedJaxOptimizer``. Le
 ``shards`` comes from the environment variable ``PHBENCH_JAX_SHARDS`` (default 1), which
 ``phbench sweep --shards N`` sets for its runs: the split changes how a step is computed,
 not what it computes, so it is not part of a run's spec.
+
+On CPU, ``xp`` is jax.numpy with phbench's ``matmul``, whose weight gradient at the networks'
+narrow layers is a native kernel compiled on first use (``native_kernels``;
+``PHBENCH_JAX_NATIVE=0`` turns it off). It also changes how, not what.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+from phbench_plugins.backends import native_kernels
 
 from phbench import Backend, hookimpl
 from phbench.backend import JAX_SHARDS_ENV, RK4_TABLEAU, Method, check_method
@@ -61,6 +66,19 @@ def _rk4_solver_class() -> type:
     return ThreeEighthsRK4
 
 
+class NativeNamespace:
+    """jax.numpy, except ``matmul``: phbench's, whose weight gradient at narrow layers is
+    the native CPU kernel (``native_kernels``; the backend's ``xp`` on CPU devices).
+    Everything else is looked up on jax.numpy."""
+
+    def __init__(self, jnp: Any) -> None:
+        self._jnp = jnp
+        self.matmul = native_kernels.matmul
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._jnp, name)
+
+
 class JaxBackend(Backend):
     """JAX + diffrax. Devices: ``cpu`` (default) or ``gpu`` when present; ``shards``: CPU
     devices an optimizer step is split over (see the module)."""
@@ -85,7 +103,8 @@ class JaxBackend(Backend):
             raise PhbenchError(f"device {device!r} asked for, but jax sees none") from None
         self._jax = jax
         self._jnp_dtype = getattr(jnp, dtype)
-        self.xp = jnp
+        # the native kernel is a CPU custom call: other devices keep jax.numpy's own matmul
+        self.xp = NativeNamespace(jnp) if self._device.platform == "cpu" else jnp
 
     def versions(self) -> dict[str, str]:
         import diffrax
