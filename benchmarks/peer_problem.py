@@ -30,12 +30,15 @@ step's batch over two CPU devices (``JaxBackend(shards=2)``), one core each.
 
 Timed: one whole optimizer step (rollout, gradient, update) on initial states drawn before
 the clock starts; ``first_step_s`` is the first step (JAX: trace and compile), then the
-median, min and max over ``--steps`` steps. ``gflop`` is XLA's count of the jitted
-loss-and-gradient step (direct backprop, all 29 rk4 steps counted: ``benchmarks.roofline.
-steps_costs``; the same math everywhere; ``gbytes``: XLA's bytes accessed); ``bound_s`` =
-gflop / the machine's best float32 matmul rate measured in this run (either library, every
-core); ``ratio`` = median / bound; ``vs_torchdyn`` = this row's median / torchdyn's fastest
-median in this run.
+median, min and max over ``--steps`` steps. The timed steps run in rounds, round r taking
+step r of every case one after the other (each at its own torch thread count), so that the
+machine's drift during the run (this 2-core machine's load moves a step by 20-40 % within
+minutes) falls on every case alike and the ratios between cases are measured side by side.
+``gflop`` is XLA's count of the jitted loss-and-gradient step (direct backprop, all 29 rk4
+steps counted: ``benchmarks.roofline.steps_costs``; the same math everywhere; ``gbytes``:
+XLA's bytes accessed); ``bound_s`` = gflop / the machine's best float32 matmul rate measured
+in this run (either library, every core); ``ratio`` = median / bound; ``vs_torchdyn`` = this
+row's median / torchdyn's fastest median in this run.
 
 Usage::
 
@@ -279,27 +282,6 @@ def peer_costs(batch: int) -> dict[str, float]:
     return steps_costs(count, NODES - 1)
 
 
-def time_steps(step: Callable[[np.ndarray], float], batches: list[np.ndarray]) -> dict[str, Any]:
-    """The first step's loss and seconds, then the timing of the remaining steps."""
-    start = time.perf_counter()
-    first_loss = step(batches[0])
-    first = time.perf_counter() - start
-    seconds = []
-    for z0 in batches[1:]:
-        start = time.perf_counter()
-        step(z0)
-        seconds.append(time.perf_counter() - start)
-    timing = Timing(tuple(seconds))
-    return {
-        "first_loss": first_loss,
-        "first_step_s": first,
-        "median_s": timing.median,
-        "min_s": timing.minimum,
-        "max_s": timing.maximum,
-        "repeats": timing.repeats,
-    }
-
-
 def torchdyn_installed() -> bool:
     try:
         import torchdyn  # noqa: F401
@@ -323,26 +305,64 @@ def cases(args: argparse.Namespace) -> list[tuple[str, str, int | None, int]]:
     return selected
 
 
-def run_case(
-    implementation: str, gradient: str, threads: int | None, shards: int, args: argparse.Namespace
-) -> dict[str, Any]:
+def make_stepper(
+    implementation: str, gradient: str, threads: int | None, shards: int, batch: int
+) -> Callable[[np.ndarray], float]:
+    """One optimizer step of a case per call (torch's thread count set by the caller)."""
     adjoint = gradient == "adjoint"
+    if implementation == "torchdyn":
+        return torchdyn_stepper(batch, adjoint)
+    return phbench_stepper(implementation.removeprefix("phbench-"), batch, adjoint, shards)
+
+
+def use_threads(threads: int | None) -> None:
+    """torch's intra-op thread count for a torch case (None: a JAX case, left as it is)."""
     if threads is not None:
         torch.set_num_threads(threads)
-    if implementation == "torchdyn":
-        step = torchdyn_stepper(args.batch, adjoint)
-    else:
-        backend = implementation.removeprefix("phbench-")
-        step = phbench_stepper(backend, args.batch, adjoint, shards)
-    row = {
-        "implementation": implementation,
-        "shards": shards,
-        "gradient": gradient,
-        "torch_threads": "" if threads is None else threads,
-        "dtype": "float32",
-        "batch": args.batch,
-    }
-    return row | time_steps(step, initial_batches(args.batch, args.steps + 1))
+
+
+def time_cases(
+    selected: Sequence[tuple[str, str, int | None, int]], args: argparse.Namespace
+) -> list[dict[str, Any]]:
+    """Each case's first step (JAX compiles there) case by case, then ``args.steps`` timed
+    rounds of one step of every case; one row per case."""
+    batches = initial_batches(args.batch, args.steps + 1)
+    steppers, firsts = [], []
+    for implementation, gradient, threads, shards in selected:
+        use_threads(threads)
+        step = make_stepper(implementation, gradient, threads, shards, args.batch)
+        start = time.perf_counter()
+        loss = step(batches[0])
+        steppers.append(step)
+        firsts.append((loss, time.perf_counter() - start))
+    seconds: list[list[float]] = [[] for _ in selected]
+    for z0 in batches[1:]:
+        for case, step, record in zip(selected, steppers, seconds, strict=True):
+            use_threads(case[2])
+            start = time.perf_counter()
+            step(z0)
+            record.append(time.perf_counter() - start)
+    rows = []
+    for case, (loss, first), record in zip(selected, firsts, seconds, strict=True):
+        implementation, gradient, threads, shards = case
+        timing = Timing(tuple(record))
+        rows.append(
+            {
+                "implementation": implementation,
+                "shards": shards,
+                "gradient": gradient,
+                "torch_threads": "" if threads is None else threads,
+                "dtype": "float32",
+                "batch": args.batch,
+                "first_loss": loss,
+                "first_step_s": first,
+                "median_s": timing.median,
+                "min_s": timing.minimum,
+                "max_s": timing.maximum,
+                "repeats": timing.repeats,
+            }
+        )
+    return rows
 
 
 def parse(argv: Sequence[str]) -> argparse.Namespace:
@@ -363,7 +383,7 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
 
 def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
     """Every case's row, with the FLOP bound and the ratio to torchdyn's fastest step."""
-    rows = [run_case(*case, args) for case in cases(args)]
+    rows = time_cases(cases(args), args)
     costs = peer_costs(args.batch)
     flops = costs["flops"]
     peak = machine_peak("float32")
@@ -393,7 +413,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"- torchdyn {machine['torchdyn']}; the problem, the timing and the columns are "
         "described in `benchmarks/peer_problem.py`. JAX keeps XLA's default CPU threading; "
         "torch rows run at `torch_threads` intra-op threads; jax rows with `shards` 2 split "
-        "each step's batch over 2 CPU devices (one thread each, gradients averaged)."
+        "each step's batch over 2 CPU devices (one thread each, gradients averaged). The "
+        "timed steps run in rounds of one step of every case, so that drift falls on all."
     )
     print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Peer problem", notes))
     return 0
