@@ -306,7 +306,7 @@ def cases(args: argparse.Namespace) -> list[tuple[str, str, int | None, int]]:
 
 
 def make_stepper(
-    implementation: str, gradient: str, threads: int | None, shards: int, batch: int
+    implementation: str, gradient: str, shards: int, batch: int
 ) -> Callable[[np.ndarray], float]:
     """One optimizer step of a case per call (torch's thread count set by the caller)."""
     adjoint = gradient == "adjoint"
@@ -330,15 +330,15 @@ def time_cases(
     steppers, firsts = [], []
     for implementation, gradient, threads, shards in selected:
         use_threads(threads)
-        step = make_stepper(implementation, gradient, threads, shards, args.batch)
+        step = make_stepper(implementation, gradient, shards, args.batch)
         start = time.perf_counter()
         loss = step(batches[0])
         steppers.append(step)
         firsts.append((loss, time.perf_counter() - start))
     seconds: list[list[float]] = [[] for _ in selected]
     for z0 in batches[1:]:
-        for case, step, record in zip(selected, steppers, seconds, strict=True):
-            use_threads(case[2])
+        for (_, _, threads, _), step, record in zip(selected, steppers, seconds, strict=True):
+            use_threads(threads)
             start = time.perf_counter()
             step(z0)
             record.append(time.perf_counter() - start)

@@ -45,7 +45,7 @@ import sys
 from collections.abc import Callable, Iterator, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -59,12 +59,26 @@ from phbench.backend import RK4_TABLEAU
 BENCHMARK = "roofline"
 #: (k, n) of the hidden layers benchmarked: the seed's M^-1, g, V and controller widths.
 LAYERS: tuple[tuple[int, int], ...] = ((300, 300), (400, 400), (50, 50), (64, 64))
-#: product -> (left operand's shape, right operand's shape, the product) for batch B and a
-#: (k, n) layer; every one is 2 B k n FLOPs.
-PRODUCTS: dict[str, tuple[Callable[[int, int, int], tuple[int, int]], ...]] = {
-    "forward": (lambda b, k, n: (b, k), lambda b, k, n: (k, n)),
-    "input-gradient": (lambda b, k, n: (b, n), lambda b, k, n: (k, n)),
-    "weight-gradient": (lambda b, k, n: (b, k), lambda b, k, n: (b, n)),
+
+
+class Product(NamedTuple):
+    """One of a layer's training products for batch B and a (k, n) layer: its operands'
+    shapes and how it multiplies them (any array library with ``@`` and ``.T``); each is
+    2 B k n FLOPs."""
+
+    left_shape: Callable[[int, int, int], tuple[int, int]]
+    right_shape: Callable[[int, int, int], tuple[int, int]]
+    apply: Callable[[Any, Any], Any]
+
+
+PRODUCTS: dict[str, Product] = {
+    "forward": Product(lambda b, k, n: (b, k), lambda b, k, n: (k, n), lambda x, w: x @ w),
+    "input-gradient": Product(
+        lambda b, k, n: (b, n), lambda b, k, n: (k, n), lambda dy, w: dy @ w.T
+    ),
+    "weight-gradient": Product(
+        lambda b, k, n: (b, k), lambda b, k, n: (b, n), lambda x, dy: x.T @ dy
+    ),
 }
 COLUMNS = (
     "library",
@@ -82,12 +96,8 @@ COLUMNS = (
 
 
 def multiply(product: str, left: Any, right: Any) -> Any:
-    """``product`` of the two operands (any array library with ``@`` and ``.T``)."""
-    if product == "forward":
-        return left @ right
-    if product == "input-gradient":
-        return left @ right.T
-    return left.T @ right
+    """``product`` (``PRODUCTS``) of the two operands."""
+    return PRODUCTS[product].apply(left, right)
 
 
 def matmul_call(
@@ -96,7 +106,8 @@ def matmul_call(
     """A call that computes one ``product`` (``PRODUCTS``) of a (k, n) layer at ``batch``
     and waits for it."""
     rng = np.random.default_rng(0)
-    left_shape, right_shape = (shape(batch, k, n) for shape in PRODUCTS[product])
+    left_shape = PRODUCTS[product].left_shape(batch, k, n)
+    right_shape = PRODUCTS[product].right_shape(batch, k, n)
     a = rng.standard_normal(left_shape).astype(dtype)
     b = rng.standard_normal(right_shape).astype(dtype)
     if library == "torch":

@@ -160,7 +160,8 @@ def test_roofline_products_are_the_layer_s_training_products(product: str) -> No
     operands = {"forward": (x, w), "input-gradient": (dy, w), "weight-gradient": (x, dy)}
     expected = {"forward": x @ w, "input-gradient": dy @ w.T, "weight-gradient": x.T @ dy}
     left, right = operands[product]
-    assert [shape(batch, k, n) for shape in PRODUCTS[product]] == [left.shape, right.shape]
+    shapes = PRODUCTS[product].left_shape(batch, k, n), PRODUCTS[product].right_shape(batch, k, n)
+    assert shapes == (left.shape, right.shape)
     np.testing.assert_allclose(multiply(product, left, right), expected[product])
 
 

@@ -12,7 +12,7 @@ registers while the batch streams through.
 ``matmul(a, b)`` is ``jnp.matmul`` whose weight gradient, for a 2-D batch of rows times a
 narrow 2-D weight matrix (``uses_native``), is that kernel (``dense``); every other case is
 ``jnp.matmul`` itself. Reverse mode, reverse over reverse (a training gradient through an
-autodiff of H) and forward mode through the backward pass work (``_differentiable``).
+autodiff of H) and forward mode through the backward pass work (``_differentiable_dense``).
 
 The kernel is compiled on first use with the C++ compiler ``$CXX`` (default ``g++``),
 ``-O3 -march=native``, against the FFI headers that jaxlib ships, into
@@ -133,8 +133,12 @@ def native_available() -> bool:
 
 
 def native_weight_gradient(x: Any, g: Any) -> Any:
-    """x^T g for x (B, k) and g (B, n) by the native kernel: shape (k, n), x's dtype."""
+    """x^T g for x (B, k) and g (B, n) by the native kernel: shape (k, n), x's dtype (the
+    kernel is built and registered here if it is not yet)."""
     import jax
+
+    if not native_available():
+        raise RuntimeError("phbench's native weight-gradient kernel is not available")
 
     name = TARGETS[x.dtype.name][0]
     result = jax.ShapeDtypeStruct((x.shape[1], g.shape[1]), x.dtype)
@@ -142,8 +146,8 @@ def native_weight_gradient(x: Any, g: Any) -> Any:
 
 
 @cache
-def _differentiable() -> tuple[Any, Any]:
-    """(weight_gradient, dense) with their derivatives (built on first use).
+def _differentiable_dense() -> Any:
+    """``dense`` with its derivatives (built on first use).
 
     ``dense(x, w) = x @ w`` is a ``jax.custom_vjp``: its backward pass is x_bar = y_bar W^T
     and W_bar = ``weight_gradient(x, y_bar)``, the native kernel. ``weight_gradient(x, g) =
@@ -176,17 +180,12 @@ def _differentiable() -> tuple[Any, Any]:
         return y_bar @ w.T, weight_gradient(x, y_bar)
 
     dense.defvjp(dense_forward, dense_backward)
-    return weight_gradient, dense
-
-
-def weight_gradient(x: Any, g: Any) -> Any:
-    """x^T g by the native kernel, differentiable in forward and reverse mode (jnp tangent)."""
-    return _differentiable()[0](x, g)
+    return dense
 
 
 def dense(x: Any, w: Any) -> Any:
     """x @ w whose weight gradient in reverse mode is the native kernel."""
-    return _differentiable()[1](x, w)
+    return _differentiable_dense()(x, w)
 
 
 #: The widest layer (k and n) the native kernel takes: wider ones, XLA's dot runs at close
