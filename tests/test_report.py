@@ -15,7 +15,7 @@ import yaml
 import phbench.results as results
 from phbench.cli.main import main
 from phbench.cli.plot import KIND_HELP
-from phbench.report.bootstrap import mean_intervals
+from phbench.report.bootstrap import mean_interval
 from phbench.report.data import Results
 from phbench.report.figures import KIND_NAMES
 from phbench.report.result_figures import value_text
@@ -246,11 +246,11 @@ def test_failed_runs_and_diverged_episodes_are_counted() -> None:
 
 
 def test_bootstrap_is_seeded_and_resamples_runs_first() -> None:
-    values = {"x": np.array([0.0, 0.0, 0.0, 10.0, 10.0, 10.0])}
-    one = mean_intervals(values, [6], resamples=300, seed=3)
-    assert one == mean_intervals(values, [6], resamples=300, seed=3)
+    flat = np.array([[0.0, 0.0, 0.0, 10.0, 10.0, 10.0]])
+    one = mean_interval(flat, resamples=300, seed=3)
+    assert one == mean_interval(flat, resamples=300, seed=3)
     # two runs of constant episodes: only resampling the runs can move the mean
-    low, high = mean_intervals(values, [3, 3], resamples=300, seed=3)["x"]
+    low, high = mean_interval(np.array([[0.0] * 3, [10.0] * 3]), resamples=300, seed=3)
     assert (low, high) == (0.0, 10.0)
 
 

@@ -1,11 +1,11 @@
 # Planar pendulum regulation to z* = (0, 0) (paper Fig. "State-Regulation by Optimal EB-PBC"):
 # oes co-learned with a NeuralPH model, the pendulum's mass, length and input gain drawn per
 # seed from U(0, 2) (`parameters: sample`), D = 0, evaluated on the true plant over 200 test
-# states from U([-2 pi, 2 pi] x [-pi, pi]) for 5 s: 3 runs. The seed shows phase portraits
+# states from U([-2 pi, 2 pi] x [-pi, pi]) for 5 s: 5 seeds (each its own plant draw). The seed shows phase portraits
 # only (every trajectory regulated to the origin), no numbers.
-#   phbench sweep configs/paper/planar-regulation.yaml
-#   phbench report results/planar-regulation --by seed
-#   phbench plot results/planar-regulation --kind phase,model_fit,convergence
+#   phbench sweep configs/paper/planar-regulation.yaml --results evidence
+#   phbench report evidence/planar-regulation --by seed
+#   phbench plot evidence/planar-regulation --kind phase,model_fit,convergence
 name: planar-regulation
 experiment:
   kind: colearn
@@ -21,5 +21,6 @@ base:
     horizon: 3.0
     test: 200
     eval_horizon: 5.0
+    checkpoints: 50
 sweep:
-  seeds: [0, 1, 2]
+  seeds: [0, 1, 2, 3, 4]

@@ -20,7 +20,9 @@ from pathlib import Path
 
 from phbench.cli.arguments import add_run_arguments
 from phbench.errors import PhbenchError
+from phbench.policy.evaluation import TEST_SEED
 from phbench.registry import default_registry
+from phbench.seeds import stream
 
 DEFAULT_FOLDER = Path("results") / "fit-model"
 
@@ -123,15 +125,17 @@ def run(args: argparse.Namespace) -> int:
         plant,
         task,
         args.trajectories,
-        seed=args.seed,
+        seed=stream(args.seed, "warmup_data"),
         observation=args.observation,
         noise_std=args.noise,
     )
-    model = NeuralPH(system, settings, init_params(system, settings, args.seed))
+    model = NeuralPH(
+        system, settings, init_params(system, settings, stream(args.seed, "model_init"))
+    )
     result = fit(model, data, backend, train)
     learned = PortHamiltonian(model.with_params(tree_map(backend.asarray, result.params)), backend)
 
-    z0 = backend.to_numpy(sample_initial_states(plant, task, args.eval_states, args.seed + 1))
+    z0 = backend.to_numpy(sample_initial_states(plant, task, args.eval_states, TEST_SEED))
     ts, z, z_hat = rollouts(plant, learned, z0, args.eval_T, 0.01, data.observation)
     errors = rollout_error_table(ts, *relative_errors(z, z_hat, system.periodic))
     grid = q_grid(system, task.q_box, 41 if system.n == 1 else 21)

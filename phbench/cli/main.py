@@ -16,6 +16,7 @@ from phbench.cli import (
     certify,
     check_plugin,
     colearn,
+    docs,
     fit_model,
     list_plugins,
     new_plugin,
@@ -41,6 +42,7 @@ COMMANDS = (
     report,
     plot,
     certify,
+    docs,
     check_plugin,
     new_plugin,
 )

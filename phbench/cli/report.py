@@ -49,12 +49,25 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="figures to embed in report.md (default FOLDER/figures, from phbench plot)",
     )
+    parser.add_argument(
+        "--compare",
+        metavar="COLUMN=A,B",
+        help="paired comparison of the runs with COLUMN=A against COLUMN=B on the same seeds "
+        "and test states (e.g. controller=oes,pd_plus): difference, ratio, P(A better), verdict",
+    )
+    parser.add_argument(
+        "--training",
+        action="store_true",
+        help="also the training-length table: effort and success against optimizer steps "
+        "over seeds, with the convergence rule (runs with option checkpoints)",
+    )
     parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples")
     parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from phbench.report.compare import parse_compare
     from phbench.report.data import grouping, load_results
     from phbench.report.document import check_formats, write_report
     from phbench.report.tables import markdown_table
@@ -64,12 +77,31 @@ def run(args: argparse.Namespace) -> int:
     formats = check_formats(args.format)
     results = load_results(args.folder)
     by = grouping(results, args.by)
+    compare = parse_compare(results, args.compare) if args.compare else None
+    if compare is not None and compare.column not in by:
+        by = [*by, compare.column]
     out = args.out if args.out is not None else args.folder / "report"
     figures = args.figures if args.figures is not None else args.folder / "figures"
-    table, written = write_report(
-        results, by, formats, out, figures, resamples=args.resamples, seed=args.seed
+    table, compared, written = write_report(
+        results,
+        by,
+        formats,
+        out,
+        figures,
+        resamples=args.resamples,
+        seed=args.seed,
+        compare=compare,
     )
     print(markdown_table(table, by), end="")
+    if compared:
+        print("\n" + compared, end="")
+    if args.training:
+        from phbench.report.training import markdown_training, training_table
+
+        text = markdown_training(training_table(results, by), by)
+        (out / "training.md").write_text(text)
+        print("\n" + text, end="")
+        written.append(out / "training.md")
     for path in written:
         print(f"wrote {path}")
     return 0

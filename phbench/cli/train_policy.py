@@ -50,10 +50,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from phbench.colearn.steps import initial_policy, phi_step
     from phbench.core import PortHamiltonian
-    from phbench.policy.baselines import grid_search
     from phbench.policy.evaluation import evaluate_controller, summarize
-    from phbench.policy.training import PolicyObjective, train_policy
     from phbench.sweep.policy_kind import PolicyOptions
 
     if args.test < 1:
@@ -83,11 +82,8 @@ def run(args: argparse.Namespace) -> int:
     controller = options.make_controller()
     settings = replace(options.policy_settings(args.seed), adjoint=args.adjoint)
     lr = settings.optimizer.lr
-    objective = PolicyObjective(controller, ph, task, settings)
-    params = controller.init_params(np.random.default_rng(args.seed), ph, task)
-    if is_gain:
-        params, _ = grid_search(objective, params)
-    result = train_policy(objective, params)
+    params = initial_policy(controller, ph, task, settings, args.seed, gain_grid=True)
+    result = phi_step(controller, ph, task, settings, params, 0)
     episodes = evaluate_controller(
         controller, result.params, ph, task, count=args.test, horizon=args.eval_T
     )

@@ -57,7 +57,8 @@ from phbench.errors import PhbenchError
 from phbench.models.data import collect, step_excitation
 from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 from phbench.models.training import TrainSettings, fit
-from phbench.policy.training import PolicySettings
+from phbench.policy.training import Checkpoint, PolicySettings
+from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import System, Task
 
@@ -130,6 +131,9 @@ class ColearnResult:
             phase ``final``: ``warmup`` and ``final``), ``distribution`` and
             ``records.MODEL_ERROR_COLUMNS``.
         curves: loss per step of every phase (``steps.curve_rows``).
+        convergence: the policy on the true plant at the checkpoints of every policy
+            optimization (``PolicySettings.checkpoints``): ``iteration``, ``phase``,
+            ``step`` and the ``summarize`` columns; empty without checkpoints.
         status: ``ok``, or ``diverged`` when a model fit diverged.
         message: why it diverged.
     """
@@ -140,6 +144,7 @@ class ColearnResult:
     iterations: pd.DataFrame
     model_error: pd.DataFrame
     curves: pd.DataFrame
+    convergence: pd.DataFrame = field(default_factory=pd.DataFrame)
     status: str = "ok"
     message: str = ""
 
@@ -161,6 +166,7 @@ class _Recorder:
         self.iterations: list[dict[str, Any]] = []
         self.errors: list[dict[str, Any]] = []
         self.curves: list[pd.DataFrame] = []
+        self.convergence: list[dict[str, Any]] = []
         self.episodes = pd.DataFrame()
 
     def __call__(
@@ -188,6 +194,20 @@ class _Recorder:
         if self.report is not None:
             self.report(phase, iteration, loss)
 
+    def checkpoint(self, iteration: int, phase: str, design: PortHamiltonian) -> Checkpoint:
+        """The ``train_policy`` callback that scores the policy designed on ``design`` on
+        the true plant at each checkpoint step (rows of ``convergence``)."""
+
+        def score(step: int, params: Any) -> None:
+            _, summary = evaluate_policy(
+                self.controller, params, self.plant, design, self.task, self.settings
+            )
+            self.convergence.append(
+                {"iteration": iteration, "phase": phase, "step": step} | summary
+            )
+
+        return score
+
     def compare_models(
         self,
         iteration: int,
@@ -210,6 +230,7 @@ class _Recorder:
             pd.DataFrame(self.iterations),
             pd.DataFrame(self.errors),
             pd.concat(self.curves, ignore_index=True),
+            pd.DataFrame(self.convergence),
             status,
             message,
         )
@@ -230,9 +251,17 @@ def colearn(
     data_options = {"horizon": settings.step_horizon, "dt": settings.data_dt}
     with no_graph(backend):
         step = step_excitation(
-            plant, task, settings.warmup_states, seed=settings.seed, **data_options
+            plant,
+            task,
+            settings.warmup_states,
+            seed=stream(settings.seed, "warmup_data"),
+            **data_options,
         )
-    model = NeuralPH(system, settings.model, init_params(system, settings.model, settings.seed))
+    model = NeuralPH(
+        system,
+        settings.model,
+        init_params(system, settings.model, stream(settings.seed, "model_init")),
+    )
     fitted = fit(model, step, backend, settings.warmup_fit)
     theta = fitted.params
     design = bind(model, theta, backend)
@@ -247,7 +276,9 @@ def colearn(
     pool = None
     length = len(step.t)
     for k in range(1, settings.iters + 1):
-        z0 = sample_initial_states(plant, task, settings.policy_trajectories, settings.seed + k)
+        z0 = sample_initial_states(
+            plant, task, settings.policy_trajectories, stream(settings.seed, "policy_data", k)
+        )
         with no_graph(backend):
             excited = collect(
                 plant,
@@ -258,7 +289,7 @@ def colearn(
             )
         cut = windows(excited, length)
         pool = cut if pool is None else concatenate([pool, cut])
-        data = mixture(step, pool, settings.mix, settings.seed + k)
+        data = mixture(step, pool, settings.mix, stream(settings.seed, "mixture", k))
         if settings.mode == "joint":
             tree, losses = joint_step(
                 model.with_params(theta),
@@ -281,7 +312,8 @@ def colearn(
         record(k, "theta", design, phi, fitted.history)
         if fitted.status == "diverged":
             return record.result(phi, theta, "diverged", f"theta-step {k} fit {fitted.message}")
-        trained = phi_step(controller, design, task, settings.policy, phi, k)
+        checkpoint = record.checkpoint(k, "phi", design)
+        trained = phi_step(controller, design, task, settings.policy, phi, k, checkpoint)
         phi = trained.params
         record(k, "phi", design, phi, trained.losses)
     if settings.iters:
@@ -309,6 +341,8 @@ def train_on_plant(
     design = PortHamiltonian(design_system, backend)
     record = _Recorder(controller, plant, task, records, report)
     phi = initial_policy(controller, design, task, policy, seed, gain_grid)
-    trained = phi_step(controller, design, task, policy, phi, 0)
+    trained = phi_step(
+        controller, design, task, policy, phi, 0, record.checkpoint(0, "phi", design)
+    )
     record(0, "phi", design, trained.params, trained.losses)
     return record.result(trained.params, None)

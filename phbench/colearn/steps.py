@@ -40,7 +40,14 @@ from phbench.models.neural_ph import NeuralPH
 from phbench.models.training import TrainSettings, examples, minibatches
 from phbench.nn import tree_map
 from phbench.policy.baselines import grid_search
-from phbench.policy.training import PolicyObjective, PolicySettings, TrainingResult, train_policy
+from phbench.policy.training import (
+    Checkpoint,
+    PolicyObjective,
+    PolicySettings,
+    TrainingResult,
+    train_policy,
+)
+from phbench.seeds import stream
 from phbench.system import Task
 
 
@@ -100,7 +107,8 @@ def initial_policy(
 ) -> Any:
     """phi_0: ``init_params`` from ``seed``; gain controllers then take the best point of
     the coarse gain grid on ``design`` (``phbench.policy.baselines``) when ``gain_grid``."""
-    params = controller.init_params(np.random.default_rng(seed), design, task)
+    rng = np.random.default_rng(stream(seed, "controller_init"))
+    params = controller.init_params(rng, design, task)
     if gain_grid and is_gain_controller(params):
         params, _ = grid_search(PolicyObjective(controller, design, task, settings), params)
     return params
@@ -113,11 +121,13 @@ def phi_step(
     settings: PolicySettings,
     params: Any,
     iteration: int,
+    checkpoint: Checkpoint | None = None,
 ) -> TrainingResult:
     """Re-optimize the policy on ``design`` from ``params``; iteration k draws its batches
-    from seeds seed + k iters, ..., so no two iterations train on the same states."""
-    shifted = replace(settings, seed=settings.seed + iteration * settings.iters)
-    return train_policy(PolicyObjective(controller, design, task, shifted), params)
+    from the run seed's stream ``phi_step`` at index k, so no two iterations (and no two
+    seeds) train on the same states. ``checkpoint`` goes to ``train_policy``."""
+    shifted = replace(settings, seed=stream(settings.seed, "phi_step", iteration))
+    return train_policy(PolicyObjective(controller, design, task, shifted), params, checkpoint)
 
 
 def joint_step(
@@ -136,7 +146,7 @@ def joint_step(
     Returns the numpy parameters and the joint loss before each step.
     """
     z, zdot, u = examples(data, TrainSettings(loss="derivative"))
-    shifted = replace(settings, seed=settings.seed + iteration * settings.iters)
+    shifted = replace(settings, seed=stream(settings.seed, "phi_step", iteration))
     states = PolicyObjective(controller, bind(model, params["model"], backend), task, shifted)
     policy, constants = split_constants(controller, params["policy"])
     fixed = tree_map(backend.asarray, constants)

@@ -37,6 +37,7 @@ import numpy as np
 from phbench.backend import Method, time_grid
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
+from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
@@ -205,7 +206,7 @@ def step_excitation(
         plant.backend.asarray(z0),
         horizon,
         dt,
-        seed=seed + 1,
+        seed=stream(seed, "measurement_noise"),
         **options,
     )
 

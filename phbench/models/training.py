@@ -41,6 +41,7 @@ from phbench.models.losses import derivative_loss, rollout_loss
 from phbench.models.neural_ph import NeuralPH
 from phbench.nn import tree_map
 from phbench.optim import OptimizerSettings
+from phbench.seeds import stream
 from phbench.simulate import no_graph
 
 LOSSES: tuple[str, ...] = ("derivative", "rollout")
@@ -194,7 +195,9 @@ def fit(
     """Fit the model's parameters (``model.params``, numpy) to ``data``; see the module."""
     settings = settings or TrainSettings()
     start = time.perf_counter()
-    train_index, val_index = split_indices(len(data), settings.validation_fraction, settings.seed)
+    train_index, val_index = split_indices(
+        len(data), settings.validation_fraction, stream(settings.seed, "validation_split")
+    )
     train = examples(data.subset(train_index), settings)
     val = examples(data.subset(val_index), settings)
     size = train[0].shape[0]
@@ -210,7 +213,7 @@ def fit(
         batch_loss, backend.parameters(model.params), settings.optimizer_settings(steps)
     )
     val_loss_fn = backend.jit(per_example)
-    rng = np.random.default_rng(settings.seed + 1)
+    rng = np.random.default_rng(stream(settings.seed, "minibatches"))
     best_params = model.params
     best_val, best_epoch = math.inf, 0
     first_loss: float | None = None

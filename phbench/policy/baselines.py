@@ -18,6 +18,7 @@ import numpy as np
 
 from phbench.errors import PhbenchError
 from phbench.policy.training import PolicyObjective
+from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 
 #: Default grids, log-spaced (N m/rad and N m s/rad for torque inputs): 12 x 10 points.
@@ -45,10 +46,12 @@ def grid_search(
 ) -> tuple[Any, list[dict[str, float]]]:
     """The best grid point's parameters and one row (kp, kd, loss) per grid point.
 
-    Scored on ``GRID_STATES`` initial states from the training seed (``settings.seed``):
+    Scored on ``GRID_STATES`` initial states from the training seed's ``gain_grid`` stream:
     more than a training batch, so that the choice is not decided by one batch's noise.
     """
-    z0 = sample_initial_states(objective.ph, objective.task, GRID_STATES, objective.settings.seed)
+    z0 = sample_initial_states(
+        objective.ph, objective.task, GRID_STATES, stream(objective.settings.seed, "gain_grid")
+    )
     rows = [
         {"kp": kp, "kd": kd, "loss": objective.evaluate(gain_tree(template, kp, kd), z0)}
         for kp, kd in itertools.product(kp_grid, kd_grid)

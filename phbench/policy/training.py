@@ -2,7 +2,8 @@
 phi-step; Section 5 training details).
 
 Each iteration draws a batch of B initial states from the task distribution
-(``sample_initial_states``, seed ``seed + iteration``; the batch shape never changes, so
+(``sample_initial_states``, stream ``policy_batch`` of ``seed``, index ``iteration``
+(``phbench.seeds``); the batch shape never changes, so
 JAX compiles the training step once), integrates the closed loop of the MODEL ``ph``
 (true, perturbed or learned) with ``backend.odeint`` over [0, T] on the grid of step dt,
 with the effort integral as an extra state coordinate,
@@ -44,6 +45,7 @@ from phbench.policy.costs import (
     state_error,
     terminal_cost,
 )
+from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
@@ -59,9 +61,11 @@ class PolicySettings:
     iters: optimizer steps.
     method: ``rk4`` (default) or ``dopri5``.
     adjoint: gradients by the continuous adjoint instead of backpropagation.
-    seed: seed of the first batch of initial states (iteration k uses seed + k).
+    seed: seed of the batches of initial states (step k: ``stream(seed, "policy_batch", k)``).
     optimizer: Adam/RAdam settings.
     cost: the task cost and regularizer.
+    checkpoints: every this many steps (and before the first and after the last), the
+        parameters go to ``train_policy``'s ``checkpoint`` callback; 0: never.
     """
 
     horizon: float = 3.0
@@ -75,10 +79,19 @@ class PolicySettings:
         default_factory=lambda: OptimizerSettings(name="adam", lr=1e-3, weight_decay=1e-4)
     )
     cost: CostSettings = field(default_factory=CostSettings)
+    checkpoints: int = 0
 
     def __post_init__(self) -> None:
         if self.batch < 1 or self.iters < 0:
             raise PhbenchError(f"batch must be >= 1 and iters >= 0, got {self.batch}, {self.iters}")
+        if self.checkpoints < 0:
+            raise PhbenchError(f"checkpoints must be >= 0, got {self.checkpoints}")
+
+    def is_checkpoint(self, step: int) -> bool:
+        """Whether the parameters after ``step`` optimizer steps are a checkpoint."""
+        if not self.checkpoints:
+            return False
+        return step % self.checkpoints == 0 or step == self.iters
         time_grid(self.horizon, self.dt)
 
 
@@ -143,7 +156,10 @@ class PolicyObjective:
     def initial_states(self, iteration: int) -> Array:
         """The batch of initial states of an iteration, (B, 2n), drawn on the model."""
         return sample_initial_states(
-            self.ph, self.task, self.settings.batch, self.settings.seed + iteration
+            self.ph,
+            self.task,
+            self.settings.batch,
+            stream(self.settings.seed, "policy_batch", iteration),
         )
 
     @cached_property
@@ -170,10 +186,18 @@ class TrainingResult:
     wall_s: float
 
 
-def train_policy(objective: PolicyObjective, params: Any) -> TrainingResult:
+Checkpoint = Callable[[int, Any], None]
+
+
+def train_policy(
+    objective: PolicyObjective, params: Any, checkpoint: Checkpoint | None = None
+) -> TrainingResult:
     """Minimize the objective from the numpy parameters ``params``; returns numpy params.
 
-    The controller's constant keys (``Controller.constants``) are held fixed."""
+    The controller's constant keys (``Controller.constants``) are held fixed. When
+    ``settings.checkpoints`` is set, ``checkpoint(step, numpy_params)`` is called after
+    ``step`` = 0, checkpoints, 2 checkpoints, ..., iters optimizer steps (its time is not
+    in ``wall_s``)."""
     backend = objective.ph.backend
     settings = objective.settings
     trainable, constants = split_constants(objective.controller, params)
@@ -183,13 +207,23 @@ def train_policy(objective: PolicyObjective, params: Any) -> TrainingResult:
         return objective.loss({**tree, **fixed}, z0)
 
     optimizer = backend.optimizer(loss, backend.parameters(trainable), settings.optimizer)
+
+    def current() -> Any:
+        return {**backend.parameters_to_numpy(optimizer.params), **constants}
+
     losses: list[float] = []
+    paused = 0.0
     start = time.perf_counter()
-    for iteration in range(settings.iters):
+    for iteration in range(settings.iters + 1):
+        if checkpoint is not None and settings.is_checkpoint(iteration):
+            mark = time.perf_counter()
+            checkpoint(iteration, current())
+            paused += time.perf_counter() - mark
+        if iteration == settings.iters:
+            break
         loss = optimizer.step(objective.initial_states(iteration))
         if not np.isfinite(loss):
             raise PhbenchError(f"policy loss became {loss} at iteration {iteration}")
         losses.append(loss)
-    wall_s = time.perf_counter() - start
-    trained = backend.parameters_to_numpy(optimizer.params)
-    return TrainingResult({**trained, **constants}, losses, wall_s)
+    wall_s = time.perf_counter() - start - paused
+    return TrainingResult(current(), losses, wall_s)

@@ -1,21 +1,42 @@
-"""Seeded percentile bootstrap of episode statistics, over runs and then episodes.
+"""Seeded two-level bootstrap of episode statistics: over training seeds, then test episodes.
 
-A group holds R runs with n_1, ..., n_R episodes. One bootstrap sample is drawn as
+The episodes of a group of runs form a matrix X of shape (S, E): one row per run (training
+seed), one column per test episode (the same seeded test states in every run, so column e
+is the same initial state in every row); NaN marks an excluded value (a diverged
+episode's effort, or a run with fewer episodes than E). One bootstrap sample draws
 
-- R = 1: n_1 episodes with replacement;
-- R >= 2 (several seeds): R runs with replacement, then, for each drawn run r, n_r of its
-  episodes with replacement; the drawn episodes are pooled.
+    S row indices with replacement (seeds), then E column indices with replacement (test
+    states), and takes X[rows][:, columns].
 
-A statistic (a mean) is computed on every one of ``resamples`` samples, and the 95 %
-interval is the 2.5 % and 97.5 % percentiles of those values. Resampling runs first lets
-the interval include the seed-to-seed spread, not only the spread of the test states.
-Samples come from ``numpy.random.default_rng([seed, stream])``: the same seed, stream and
-data give the same interval.
+With S = 1 the first stage draws the one run, so the interval is over the test episodes
+only and carries no seed-to-seed spread (reports label such tables). The 95 % interval of a
+statistic is the 2.5 % and 97.5 % percentiles of its ``resamples`` bootstrap values.
+
+Paired comparison of two groups A and B on the same seeds (rows) and test states (columns):
+every bootstrap sample uses the SAME row and column indices for both, so their shared
+seed-to-seed and state-to-state variation cancels in
+
+- ``difference`` = mean(A) - mean(B) and ``ratio`` = mean(A) / mean(B);
+- ``p_better``, the probability of improvement P(A better than B): for a random test
+  state e and a random seed of each (i of A, j of B), P(A_ie < B_je) + P(A_ie = B_je) / 2
+  when lower is better (> when higher), averaged over states (the per-task Mann-Whitney
+  statistic of the reliable-evaluation literature, averaged over tasks). A NaN (diverged)
+  value is worse than any finite one.
+
+The verdict at 95 %: ``better`` when the difference's interval lies entirely on A's good
+side of 0, ``worse`` when entirely on the other, else ``no difference``.
+
+Why not ``scipy.stats.bootstrap``: it resamples one level (observations, jointly for paired
+samples); the two-level draw above (seeds, then the test states the paired groups share)
+needs two. For S = 1 the two agree: the test checks our episode-level interval of a mean
+against ``scipy.stats.bootstrap``'s percentile interval. Samples come from
+``numpy.random.default_rng([seed, stream])``: the same seed, stream and data give the same
+interval.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,51 +44,155 @@ RESAMPLES = 1000
 LEVEL = 0.95
 
 
-def resample_indices(
-    sizes: Sequence[int], resamples: int, rng: np.random.Generator
-) -> Iterator[np.ndarray]:
-    """Row indices (into the runs' episodes stacked in order) of each bootstrap sample."""
-    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-    count = len(sizes)
-    for _ in range(resamples):
-        chosen = rng.integers(count, size=count) if count > 1 else np.zeros(1, dtype=int)
-        yield np.concatenate([offsets[r] + rng.integers(sizes[r], size=sizes[r]) for r in chosen])
+@dataclass(frozen=True)
+class Draws:
+    """The indices of ``resamples`` bootstrap samples of an (S, E) matrix.
+
+    Attributes:
+        rows: (resamples, S) row (seed) indices.
+        columns: (resamples, E) column (test state) indices.
+    """
+
+    rows: np.ndarray
+    columns: np.ndarray
+
+    def take(self, matrix: np.ndarray) -> np.ndarray:
+        """The samples of ``matrix`` (S, E): shape (resamples, S, E)."""
+        return matrix[self.rows[:, :, None], self.columns[:, None, :]]
 
 
-def _mean(values: np.ndarray) -> float:
-    """The mean of the finite values (NaN marks an excluded episode); NaN when none."""
+def draws(shape: tuple[int, int], resamples: int, seed: int, stream: int) -> Draws:
+    """Seeds, then test states, drawn with replacement (see the module)."""
+    rng = np.random.default_rng([seed, stream])
+    count, states = shape
+    rows = rng.integers(count, size=(resamples, count))
+    columns = rng.integers(states, size=(resamples, states))
+    return Draws(rows, columns)
+
+
+def episode_matrix(parts: list[np.ndarray]) -> np.ndarray:
+    """The (S, E) matrix of the runs' episode values (``parts``, one array per run in
+    episode order), padded with NaN to the longest run."""
+    width = max((len(part) for part in parts), default=0)
+    matrix = np.full((len(parts), width), np.nan)
+    for row, part in enumerate(parts):
+        matrix[row, : len(part)] = part
+    return matrix
+
+
+def _nanmean(values: np.ndarray, axis: tuple[int, ...]) -> np.ndarray:
+    """Mean over ``axis`` of the finite entries; NaN where none is finite."""
+    finite = ~np.isnan(values)
+    count = finite.sum(axis=axis)
+    total = np.where(finite, values, 0.0).sum(axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+
+def percentile_interval(values: np.ndarray) -> tuple[float, float]:
+    """The 95 % percentile interval of bootstrap values (NaN ones left out)."""
+    finite = values[~np.isnan(values)]
+    if finite.size == 0:
+        return float("nan"), float("nan")
+    tail = 100 * (1 - LEVEL) / 2
+    low, high = np.percentile(finite, [tail, 100 - tail])
+    return float(low), float(high)
+
+
+def mean_interval(
+    matrix: np.ndarray, *, resamples: int = RESAMPLES, seed: int = 0, stream: int = 0
+) -> tuple[float, float]:
+    """The 95 % interval of the mean of the finite entries of ``matrix`` (S, E)."""
+    if matrix.size == 0:
+        return float("nan"), float("nan")
+    sample = draws(matrix.shape, resamples, seed, stream)
+    return percentile_interval(_nanmean(sample.take(matrix), axis=(1, 2)))
+
+
+def interquartile_mean(values: np.ndarray) -> float:
+    """The mean of the middle 50 % of the finite values (IQM: 25 % trimmed at each end)."""
+    from scipy.stats import trim_mean
+
     kept = values[~np.isnan(values)]
-    return float(kept.mean()) if kept.size else float("nan")
+    return float(trim_mean(kept, 0.25)) if kept.size else float("nan")
 
 
-def mean_intervals(
-    columns: dict[str, np.ndarray],
-    sizes: Sequence[int],
+@dataclass(frozen=True)
+class Paired:
+    """A paired comparison of groups A and B on one metric (see the module).
+
+    Attributes:
+        mean_a, mean_b: the means of the finite entries.
+        difference, difference_lo, difference_hi: mean(A) - mean(B) and its 95 % interval.
+        ratio, ratio_lo, ratio_hi: mean(A) / mean(B) and its 95 % interval.
+        p_better, p_better_lo, p_better_hi: P(A better than B) and its 95 % interval.
+        verdict: ``better``, ``worse`` or ``no difference`` (A against B, at 95 %).
+    """
+
+    mean_a: float
+    mean_b: float
+    difference: float
+    difference_lo: float
+    difference_hi: float
+    ratio: float
+    ratio_lo: float
+    ratio_hi: float
+    p_better: float
+    p_better_lo: float
+    p_better_hi: float
+    verdict: str
+
+
+def _wins(a: np.ndarray, b: np.ndarray, lower_is_better: bool) -> np.ndarray:
+    """W[e, i, j] = 1 when A's seed i beats B's seed j on state e, 1/2 on a tie, else 0
+    (NaN, a diverged value, loses to any finite value and ties with NaN)."""
+    worst = np.inf if lower_is_better else -np.inf
+    a = np.where(np.isnan(a), worst, a).T[:, :, None]
+    b = np.where(np.isnan(b), worst, b).T[:, None, :]
+    better = a < b if lower_is_better else a > b
+    return better + 0.5 * (a == b)
+
+
+def _ratio(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(b != 0, a / np.where(b != 0, b, 1.0), np.nan)
+
+
+def paired_comparison(
+    a: np.ndarray,
+    b: np.ndarray,
+    lower_is_better: bool,
     *,
     resamples: int = RESAMPLES,
     seed: int = 0,
     stream: int = 0,
-) -> dict[str, tuple[float, float]]:
-    """Column -> 95 % interval of its mean (NaN entries left out of every mean).
-
-    ``columns`` are aligned arrays over the stacked episodes of the runs (``sizes``
-    episodes each, in order), so every column is resampled with the same draws.
-    """
-    sizes = [size for size in sizes if size > 0]
-    if not sizes:
-        return {name: (float("nan"), float("nan")) for name in columns}
-    rng = np.random.default_rng([seed, stream])
-    draws: dict[str, list[float]] = {name: [] for name in columns}
-    for rows in resample_indices(sizes, resamples, rng):
-        for name, values in columns.items():
-            draws[name].append(_mean(values[rows]))
-    tail = 100 * (1 - LEVEL) / 2
-    intervals = {}
-    for name, values in draws.items():
-        finite = np.asarray(values)[~np.isnan(values)]
-        if finite.size == 0:
-            intervals[name] = (float("nan"), float("nan"))
-        else:
-            low, high = np.percentile(finite, [tail, 100 - tail])
-            intervals[name] = (float(low), float(high))
-    return intervals
+) -> Paired:
+    """Compare A (S, E) with B (S, E), row i of both the same seed (see the module)."""
+    if a.shape != b.shape or a.size == 0:
+        raise ValueError(f"paired matrices must share a non-empty shape, got {a.shape}, {b.shape}")
+    sample = draws(a.shape, resamples, seed, stream)
+    mean_a, mean_b = (_nanmean(m, axis=(0, 1)) for m in (a, b))
+    boot_a, boot_b = (_nanmean(sample.take(m), axis=(1, 2)) for m in (a, b))
+    wins = _wins(a, b, lower_is_better)
+    columns, rows = sample.columns, sample.rows
+    boot_wins = wins[columns[:, :, None, None], rows[:, None, :, None], rows[:, None, None, :]]
+    difference = boot_a - boot_b
+    low, high = percentile_interval(difference)
+    good_low, good_high = (low, high) if not lower_is_better else (-high, -low)
+    verdict = "better" if good_low > 0 else "worse" if good_high < 0 else "no difference"
+    ratio_lo, ratio_hi = percentile_interval(_ratio(boot_a, boot_b))
+    p_lo, p_hi = percentile_interval(boot_wins.mean(axis=(1, 2, 3)))
+    return Paired(
+        mean_a=float(mean_a),
+        mean_b=float(mean_b),
+        difference=float(mean_a - mean_b),
+        difference_lo=low,
+        difference_hi=high,
+        ratio=float(_ratio(np.asarray(mean_a), np.asarray(mean_b))),
+        ratio_lo=ratio_lo,
+        ratio_hi=ratio_hi,
+        p_better=float(wins.mean()),
+        p_better_lo=p_lo,
+        p_better_hi=p_hi,
+        verdict=verdict,
+    )

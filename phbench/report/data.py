@@ -113,7 +113,8 @@ def grouping(results: Results, names: list[str] | None) -> list[str]:
     return [CONTROLLER] if CONTROLLER in results.runs.columns else []
 
 
-def _text(value: object) -> str:
+def value_text(value: object) -> str:
+    """A spec value as text: numbers in their shortest form (``0.001``), others as str."""
     if isinstance(value, float | np.floating):
         return f"{float(value):g}"
     return str(value)
@@ -122,7 +123,7 @@ def _text(value: object) -> str:
 def group_label(columns: list[str], values: tuple[object, ...]) -> str:
     """``oes, rho=0.01``: text values bare, numbers as ``name=value``; ``all`` when empty."""
     parts = [
-        _text(value) if isinstance(value, str) else f"{short_name(column)}={_text(value)}"
+        value_text(value) if isinstance(value, str) else f"{short_name(column)}={value_text(value)}"
         for column, value in zip(columns, values, strict=True)
     ]
     return ", ".join(parts) or "all"

@@ -2,7 +2,8 @@
 
 Written to the output folder (default ``FOLDER/report``): ``table.md``, ``table.tex``
 (booktabs), ``table.csv`` (every number of ``phbench.report.tables.comparison_table``, full
-precision) for the formats asked, and always ``report.md``: the Markdown table, the
+precision) for the formats asked, with ``--compare`` also ``compare.md`` and ``compare.csv``
+(``phbench.report.compare``), and always ``report.md``: the Markdown tables, the
 definitions behind it, the runs' stability certificates (when stored) and every figure that
 ``phbench plot`` listed in the index of its folder (``figures.json``), embedded by a path
 relative to the report.
@@ -20,6 +21,7 @@ import pandas as pd
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES
 from phbench.report.certificates import certificate_section
+from phbench.report.compare import CompareSpec, comparison, markdown_comparison
 from phbench.report.data import Results, short_name
 from phbench.report.tables import comparison_table, latex_table, markdown_table
 
@@ -58,11 +60,12 @@ def _definitions(resamples: int, seed: int) -> str:
         "Every episode is a test state of the task run in closed loop on the TRUE plant. "
         "Effort: ∫₀ᵀ |u|² dt; terminal error: ‖z_T − z*‖ (periodic angles wrapped); both over "
         "the episodes that did not diverge (`div. ep.` counts those). Success: ‖q_T − q*‖ < "
-        "0.05 rad, over every episode (a diverged one is never a success). 95 % CI: "
-        f"percentile bootstrap of the mean, {resamples} resamples (runs with replacement, "
-        f"then the episodes of each drawn run; seed {seed}). Bold: the best of each column "
-        "(lowest effort and error, highest success). `failed` runs have no episodes; "
-        "`diverged` runs are kept.\n"
+        "0.05 rad, over every episode (a diverged one is never a success). IQM: the mean of "
+        "the middle 50 % of the episodes. 95 % CI: percentile bootstrap of the mean, "
+        f"{resamples} resamples (training seeds with replacement, then the test states with "
+        f"replacement; bootstrap seed {seed}). Bold: the highest success rate, and the lowest "
+        "effort and error among the groups with the highest success rate. `failed` runs "
+        "have no episodes; `diverged` runs are kept.\n"
     )
 
 
@@ -75,8 +78,9 @@ def report_markdown(
     *,
     resamples: int,
     seed: int,
+    compared: str = "",
 ) -> str:
-    """The text of ``report.md``."""
+    """The text of ``report.md`` (``compared``: the Markdown of a paired comparison)."""
     counts = results.runs["status"].value_counts()
     status = ", ".join(f"{name} {counts.get(name, 0)}" for name in ("ok", "failed", "diverged"))
     grouped = ", ".join(f"`{short_name(column)}`" for column in by) or "nothing (one group)"
@@ -88,6 +92,7 @@ def report_markdown(
         "",
         markdown_table(table, by),
         _definitions(resamples, seed),
+        *(["## Paired comparison", "", compared] if compared else []),
         *certificate_section(results, by),
         "## Figures",
         "",
@@ -111,12 +116,21 @@ def write_report(
     *,
     resamples: int = RESAMPLES,
     seed: int = 0,
-) -> tuple[pd.DataFrame, list[Path]]:
-    """(comparison table, written files): the table files of ``formats`` and ``report.md``."""
+    compare: CompareSpec | None = None,
+) -> tuple[pd.DataFrame, str, list[Path]]:
+    """(comparison table, Markdown of the paired comparison or "", written files): the table
+    files of ``formats``, the paired comparison's files when ``compare`` and ``report.md``."""
     table = comparison_table(results, by, resamples=resamples, seed=seed)
+    compared = ""
     out.mkdir(parents=True, exist_ok=True)
-    texts = {"md": lambda: markdown_table(table, by), "tex": lambda: latex_table(table, by)}
     written = []
+    if compare is not None:
+        pairs = comparison(results, by, compare, resamples=resamples, seed=seed)
+        compared = markdown_comparison(pairs, by, compare)
+        pairs.to_csv(out / "compare.csv", index=False)
+        (out / "compare.md").write_text(compared)
+        written += [out / "compare.md", out / "compare.csv"]
+    texts = {"md": lambda: markdown_table(table, by), "tex": lambda: latex_table(table, by)}
     for name in check_formats(formats):
         path = out / f"table.{name}"
         if name == "csv":
@@ -126,6 +140,8 @@ def write_report(
         written.append(path)
     report = out / "report.md"
     report.write_text(
-        report_markdown(results, by, table, figures, out, resamples=resamples, seed=seed)
+        report_markdown(
+            results, by, table, figures, out, resamples=resamples, seed=seed, compared=compared
+        )
     )
-    return table, [*written, report]
+    return table, compared, [*written, report]

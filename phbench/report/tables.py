@@ -3,19 +3,21 @@
 Per group (``phbench.report.data.groups``), over the test episodes of its runs on the true
 plant (the ``episodes`` table; units as in ``phbench.policy.evaluation``):
 
-- ``runs``, ``failed_runs``, ``diverged_runs``: finished runs by status (a failed run has
-  no episodes; a diverged run's episodes are kept);
+- ``seeds``: distinct training seeds; ``runs``, ``failed_runs``, ``diverged_runs``:
+  finished runs by status (a failed run has no episodes; a diverged run's episodes are kept);
 - ``episodes``, ``diverged_episodes``: test episodes, and those whose closed loop blew up;
 - ``effort_u2_*`` (int_0^T |u|^2 dt) and ``terminal_error_*`` (|z_T - z*|): ``mean``,
-  ``median`` and the 95 % interval of the mean ``lo``, ``hi``, over the episodes that did
-  not diverge;
+  the 95 % interval of the mean ``lo``, ``hi``, ``iqm`` (interquartile mean) and
+  ``median``, over the episodes that did not diverge;
 - ``success_rate`` with ``lo``, ``hi``: the fraction of all episodes with |q_T - q*| <
   0.05 rad (a diverged episode is never a success).
 
-Intervals: ``phbench.report.bootstrap`` (runs, then episodes; the group's index is the
-random stream). Best per column: the lowest mean and median effort and terminal error and
-the highest success rate, in bold (Markdown ``**``, LaTeX ``\\textbf``), when at least two
-groups have a value and not all values are equal.
+Intervals: ``phbench.report.bootstrap`` (seeds, then test episodes; the group's index is the
+random stream); a group of one seed has intervals over its test episodes only, and the
+table's caption says so. Best per column (Markdown ``**``, LaTeX ``\\textbf``), when at
+least two groups have a value and not all values are equal: the highest success rate; the
+lowest mean, IQM and median effort and terminal error among the groups whose success rate
+is the highest (a controller that spends less but succeeds less is not the best on effort).
 """
 
 from __future__ import annotations
@@ -28,8 +30,8 @@ import numpy as np
 import pandas as pd
 
 from phbench.errors import PhbenchError
-from phbench.report.bootstrap import RESAMPLES, mean_intervals
-from phbench.report.data import Results, groups, short_name
+from phbench.report.bootstrap import RESAMPLES, episode_matrix, interquartile_mean, mean_interval
+from phbench.report.data import SEED, Results, groups, short_name, value_text
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,7 @@ METRICS: tuple[Metric, ...] = (
     Metric("success", "success_rate", "success", "success", False, rate=True),
 )
 COUNTS: tuple[tuple[str, str, str], ...] = (
+    ("seeds", "seeds", "seeds"),
     ("runs", "runs", "runs"),
     ("failed_runs", "failed", "failed"),
     ("diverged_runs", "diverged", "diverged"),
@@ -72,11 +75,36 @@ def _values(metric: Metric, episodes: pd.DataFrame) -> np.ndarray:
     return np.where(episodes["diverged"].to_numpy(dtype=bool), np.nan, values)
 
 
-def _statistic(values: np.ndarray, median: bool) -> float:
+STATISTICS: tuple[str, ...] = ("mean", "iqm", "median")
+
+
+def _statistic(values: np.ndarray, name: str) -> float:
+    """``mean``, ``iqm`` or ``median`` of the finite values; NaN when none."""
     kept = values[~np.isnan(values)]
     if not kept.size:
         return float("nan")
-    return float(np.median(kept) if median else kept.mean())
+    if name == "iqm":
+        return interquartile_mean(kept)
+    return float(np.median(kept) if name == "median" else kept.mean())
+
+
+def episode_values(results: Results, run_ids: tuple[str, ...], metric: Metric) -> list[np.ndarray]:
+    """The metric's values per run (in episode order), one array per run of ``run_ids``."""
+    episodes = results.table("episodes")
+    assert episodes is not None
+    parts = []
+    for run_id in run_ids:
+        mine = episodes[episodes["run_id"] == run_id]
+        if "episode" in mine:
+            mine = mine.sort_values("episode")
+        parts.append(_values(metric, mine))
+    return parts
+
+
+def seeds_of(results: Results, run_ids: tuple[str, ...]) -> int:
+    """How many distinct training seeds the runs have."""
+    runs = results.runs.set_index("run_id").loc[list(run_ids)]
+    return int(runs[SEED].nunique()) if SEED in runs else len(run_ids)
 
 
 def comparison_table(
@@ -97,36 +125,64 @@ def comparison_table(
         mine = pd.concat(parts, ignore_index=True)
         row: dict[str, object] = dict(zip(by, group.values, strict=True))
         row |= {
+            "seeds": seeds_of(results, group.run_ids),
             "runs": len(group.run_ids),
             "failed_runs": int((status == "failed").sum()),
             "diverged_runs": int((status == "diverged").sum()),
             "episodes": len(mine),
             "diverged_episodes": int(mine["diverged"].sum()) if len(mine) else 0,
         }
-        values = {metric.name: _values(metric, mine) for metric in METRICS}
-        intervals = mean_intervals(
-            values, [len(part) for part in parts], resamples=resamples, seed=seed, stream=stream
-        )
+        has_episodes = [
+            run_id for run_id, part in zip(group.run_ids, parts, strict=True) if len(part)
+        ]
         for metric in METRICS:
+            matrix = episode_matrix(episode_values(results, tuple(has_episodes), metric))
             prefix = metric.name
-            row[prefix if metric.rate else f"{prefix}_mean"] = _statistic(values[prefix], False)
-            row[f"{prefix}_lo"], row[f"{prefix}_hi"] = intervals[prefix]
+            row[prefix if metric.rate else f"{prefix}_mean"] = _statistic(matrix.ravel(), "mean")
+            row[f"{prefix}_lo"], row[f"{prefix}_hi"] = mean_interval(
+                matrix, resamples=resamples, seed=seed, stream=stream
+            )
             if not metric.rate:
-                row[f"{prefix}_median"] = _statistic(values[prefix], True)
+                for name in STATISTICS[1:]:
+                    row[f"{prefix}_{name}"] = _statistic(matrix.ravel(), name)
         rows.append(row)
     return pd.DataFrame(rows)
 
 
-def best_rows(values: pd.Series, lower_is_better: bool, digits: int = 4) -> set[int]:
+def best_rows(
+    values: pd.Series,
+    lower_is_better: bool,
+    digits: int = 4,
+    eligible: set[int] | None = None,
+) -> set[int]:
     """Row positions holding the best finite value at ``digits`` significant digits (the
-    printed precision, so equal-looking values tie), when at least two rows have one and
-    they are not all equal."""
+    printed precision, so equal-looking values tie), among the ``eligible`` rows (default
+    all), when at least two rows have a value and they are not all equal."""
     shown = [float(f"{value:.{digits}g}") for value in values.astype(float)]
     finite = [value for value in shown if math.isfinite(value)]
     if len(finite) < 2 or len(set(finite)) == 1:
         return set()
-    best = min(finite) if lower_is_better else max(finite)
-    return {i for i, value in enumerate(shown) if value == best}
+    allowed = set(range(len(shown))) if eligible is None else eligible
+    candidates = [shown[i] for i in allowed if math.isfinite(shown[i])]
+    if not candidates:
+        return set()
+    best = min(candidates) if lower_is_better else max(candidates)
+    return {i for i in allowed if shown[i] == best}
+
+
+SUCCESS_DIGITS = 3
+
+
+def most_successful(table: pd.DataFrame) -> set[int] | None:
+    """Row positions whose success rate is the highest (at the printed precision); None
+    (every row) when the table has no success rate."""
+    if "success_rate" not in table:
+        return None
+    shown = [float(f"{value:.{SUCCESS_DIGITS}g}") for value in table["success_rate"].astype(float)]
+    finite = [value for value in shown if math.isfinite(value)]
+    if not finite:
+        return None
+    return {i for i, value in enumerate(shown) if value == max(finite)}
 
 
 def _number(value: float) -> str:
@@ -152,10 +208,34 @@ def latex_escape(text: str) -> str:
 Cell = Callable[[pd.Series], str]
 
 
-def _columns() -> list[tuple[str, Cell, bool | None]]:
-    """(table column, its cell text, lower is better or None: not compared) in order."""
-    columns: list[tuple[str, Cell, bool | None]] = [
-        (column, lambda row, c=column: str(int(row[c])), None) for column, _, _ in COUNTS
+@dataclass(frozen=True)
+class Column:
+    """A printed column: its ``key`` in the table, titles, cell text and how it compares
+    (``lower``: lower is better; None: not compared)."""
+
+    key: str
+    title: str
+    latex_title: str
+    text: Cell
+    lower: bool | None
+
+
+#: The columns a ``--compact`` table keeps (with the grouping columns).
+COMPACT: tuple[str, ...] = (
+    "seeds",
+    "effort_u2_mean",
+    "effort_u2_iqm",
+    "terminal_error_mean",
+    "success_rate",
+)
+
+
+def _columns(compact: bool = False) -> list[Column]:
+    """The printed columns in order; only ``COMPACT`` ones when ``compact``."""
+    ci, latex_ci = "[95 % CI]", r"[95\,\% CI]"
+    columns = [
+        Column(key, title, latex, lambda row, c=key: str(int(row[c])), None)
+        for key, title, latex in COUNTS
     ]
     for metric in METRICS:
         mean = metric.name if metric.rate else f"{metric.name}_mean"
@@ -163,54 +243,93 @@ def _columns() -> list[tuple[str, Cell, bool | None]]:
         def interval(row: pd.Series, m: Metric = metric, key: str = mean) -> str:
             return _interval(row[key], row[f"{m.name}_lo"], row[f"{m.name}_hi"], m.rate)
 
-        columns.append((mean, interval, metric.lower_is_better))
+        suffix = "" if metric.rate else " mean"
+        columns.append(
+            Column(
+                mean,
+                f"{metric.markdown}{suffix} {ci}",
+                f"{metric.latex}{suffix} {latex_ci}",
+                interval,
+                metric.lower_is_better,
+            )
+        )
         if not metric.rate:
-            median = f"{metric.name}_median"
-            columns.append((median, lambda row, c=median: _number(row[c]), True))
-    return columns
-
-
-def _header(by: list[str], latex: bool) -> list[str]:
-    ci = r"[95\,\% CI]" if latex else "[95 % CI]"
-    header = [latex_escape(short_name(c)) if latex else short_name(c) for c in by]
-    header += [latex_title if latex else title for _, title, latex_title in COUNTS]
-    for metric in METRICS:
-        title = metric.latex if latex else metric.markdown
-        header.append(f"{title} {ci}" if metric.rate else f"{title} mean {ci}")
-        if not metric.rate:
-            header.append(f"{title} median")
-    return header
+            for name in STATISTICS[1:]:
+                label = "IQM" if name == "iqm" else name
+                columns.append(
+                    Column(
+                        f"{metric.name}_{name}",
+                        f"{metric.markdown} {label}",
+                        f"{metric.latex} {label}",
+                        lambda row, c=f"{metric.name}_{name}": _number(row[c]),
+                        True,
+                    )
+                )
+    return [column for column in columns if not compact or column.key in COMPACT]
 
 
 def table_cells(
-    table: pd.DataFrame, by: list[str], bold: Callable[[str], str], latex: bool
+    table: pd.DataFrame,
+    by: list[str],
+    bold: Callable[[str], str],
+    latex: bool,
+    compact: bool = False,
 ) -> tuple[list[str], list[list[str]]]:
     """(header, rows) of text cells, LaTeX-escaped when ``latex``; best values ``bold``."""
-    columns = _columns()
+    columns = _columns(compact)
+    eligible = most_successful(table)
     best = {
-        column: best_rows(table[column], lower, 3 if column == "success_rate" else 4)
-        if lower is not None
-        else set()
-        for column, _, lower in columns
+        column.key: set()
+        if column.lower is None
+        else best_rows(table[column.key], column.lower, SUCCESS_DIGITS)
+        if column.key == "success_rate"
+        else best_rows(table[column.key], column.lower, 4, eligible)
+        for column in columns
     }
     rows = []
     for position, (_, row) in enumerate(table.iterrows()):
-        cells = [latex_escape(str(row[c])) if latex else str(row[c]) for c in by]
-        for column, text, _ in columns:
-            cell = text(row)
+        cells = [latex_escape(value_text(row[c])) if latex else value_text(row[c]) for c in by]
+        for column in columns:
+            cell = column.text(row)
             if latex:
                 cell = cell.replace(" %", r"\,\%").replace("–", "--")
-            cells.append(bold(cell) if position in best[column] else cell)
+            cells.append(bold(cell) if position in best[column.key] else cell)
         rows.append(cells)
-    return _header(by, latex), rows
+    header = [latex_escape(short_name(c)) if latex else short_name(c) for c in by]
+    header += [column.latex_title if latex else column.title for column in columns]
+    return header, rows
 
 
-def markdown_table(table: pd.DataFrame, by: list[str]) -> str:
-    """The table in Markdown, best values in bold."""
-    header, rows = table_cells(table, by, lambda cell: f"**{cell}**", latex=False)
+def caption(table: pd.DataFrame) -> str:
+    """What stands behind the table's cells: seeds and episodes per group, and how the
+    intervals were drawn (one seed: over the test episodes only)."""
+    if table.empty:
+        return "No groups."
+    seeds = sorted({int(value) for value in table["seeds"]})
+    scored = (table["runs"] - table["failed_runs"]).clip(lower=1)
+    states = sorted({int(value) for value in table["episodes"] // scored})
+    seed_text = " or ".join(str(value) for value in seeds)
+    state_text = " or ".join(str(value) for value in states)
+    if seeds == [1]:
+        return (
+            f"1 training seed per group, scored on {state_text} test states: a smoke test, "
+            "not a comparison; the 95 % intervals are over the test states only and carry no "
+            "seed-to-seed spread."
+        )
+    return (
+        f"{seed_text} training seeds per group, each scored on the same {state_text} test "
+        "states; 95 % intervals by bootstrap over the seeds, then the test states. Bold: the "
+        "best value among the groups with the highest success rate."
+    )
+
+
+def markdown_table(table: pd.DataFrame, by: list[str], compact: bool = False) -> str:
+    """The table in Markdown (``compact``: the ``COMPACT`` columns), best values in bold,
+    and its caption below."""
+    header, rows = table_cells(table, by, lambda cell: f"**{cell}**", False, compact)
     align = ["---" if i < len(by) else "---:" for i in range(len(header))]
     lines = ["| " + " | ".join(cells) + " |" for cells in [header, align, *rows]]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n\n" + caption(table) + "\n"
 
 
 def latex_table(table: pd.DataFrame, by: list[str]) -> str:

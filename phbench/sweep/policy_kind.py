@@ -8,6 +8,8 @@ evaluated on the TRUE plant of the run (``phbench.policy.evaluation``; the contr
 computes u from its design model).
 
 Tables: ``episodes`` (one row per test episode), ``curves`` (the policy loss per step),
+``convergence`` (with option ``checkpoints``: the policy on the true plant every
+``checkpoints`` steps),
 ``model_error`` (the design model against the truth) and ``iterations`` (the summary row);
 the summary (mean effort, terminal error, success rate, final loss) also goes to ``metrics``.
 The report figures' tables (``trajectories``, ``parameters`` and, for a design model that is
@@ -54,6 +56,12 @@ class PolicyOptions(ExperimentOptions):
     lambda_diss: float = Field(1.0, ge=0)
     rho: float = Field(1e-3, ge=0)
     gain_grid: bool = Field(True, description="gain controllers start from the gain grid")
+    checkpoints: int = Field(
+        0,
+        ge=0,
+        description="evaluate the policy on the true plant every this many steps "
+        "(convergence table; 0: never)",
+    )
     test: int = Field(200, ge=1, description="test initial states on the true plant")
     eval_horizon: float = Field(5.0, gt=0)
     eval_dt: float = Field(0.02, gt=0)
@@ -104,6 +112,7 @@ class PolicyOptions(ExperimentOptions):
                 lambda_diss=self.lambda_diss,
                 rho=self.rho,
             ),
+            checkpoints=self.checkpoints,
         )
 
     def record_settings(self) -> Any:
@@ -244,6 +253,8 @@ def result_tables(result: Any, figures: dict[str, Any]) -> ExperimentResult:
         "model_error": result.model_error,
         "iterations": result.iterations,
     } | figures
+    if len(result.convergence):
+        tables["convergence"] = result.convergence
     return ExperimentResult(tables, metrics, result.status, result.message)
 
 

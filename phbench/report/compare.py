@@ -1,0 +1,195 @@
+"""Paired comparison of two groups of runs: ``phbench report FOLDER --compare COLUMN=A,B``.
+
+Runs are split by the value of one spec column (``controller=oes,pd_plus``: A = the oes
+runs, B = the pd_plus runs) within each group of the other ``--by`` columns. Within a
+group, A's and B's runs are paired by training seed (seeds that only one side has are left
+out and counted), and their episodes by test state: every run is scored on the same
+seeded test states (``phbench.policy.evaluation.TEST_SEED``), which the comparison checks.
+Per metric (``phbench.report.tables.METRICS``), ``phbench.report.bootstrap.paired_comparison``
+gives the difference and ratio of the means with 95 % intervals, the probability of
+improvement P(A better than B) and the verdict.
+
+Columns of the comparison table (``compare.csv``): the other ``--by`` columns, ``metric``,
+``seeds`` (paired seeds), ``unpaired_seeds``, ``episodes`` (test states per seed),
+``mean_a``, ``mean_b``, ``difference`` (A - B) with ``_lo``/``_hi``, ``ratio`` (A / B)
+with ``_lo``/``_hi``, ``p_better`` with ``_lo``/``_hi``, ``verdict``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import pandas as pd
+
+from phbench.errors import PhbenchError
+from phbench.report.bootstrap import RESAMPLES, episode_matrix, paired_comparison
+from phbench.report.data import SEED, Results, groups, resolve_column, short_name, value_text
+from phbench.report.tables import METRICS, episode_values
+
+
+@dataclass(frozen=True)
+class CompareSpec:
+    """Compare the runs whose ``column`` reads ``a`` with those that read ``b``."""
+
+    column: str
+    a: str
+    b: str
+
+
+def parse_compare(results: Results, text: str) -> CompareSpec:
+    """``COLUMN=A,B`` (a short or full spec column, two of its values) as a spec."""
+    name, equals, values = text.partition("=")
+    parts = [part.strip() for part in values.split(",") if part.strip()]
+    if not equals or len(parts) != 2 or parts[0] == parts[1]:
+        raise PhbenchError(f"--compare {text!r}: expected COLUMN=A,B with two different values")
+    column = resolve_column(results.runs, name.strip())
+    present = {value_text(value) for value in results.runs[column].dropna()}
+    for part in parts:
+        if part not in present:
+            known = ", ".join(sorted(present))
+            raise PhbenchError(f"--compare {text!r}: no run has {name}={part} (known: {known})")
+    return CompareSpec(column, parts[0], parts[1])
+
+
+def _runs_by_seed(results: Results, run_ids: list[str]) -> dict[int, str]:
+    """seed -> run id; an error when one side of a comparison has two runs of one seed."""
+    runs = results.runs.set_index("run_id").loc[run_ids]
+    seeds = runs[SEED].astype(int) if SEED in runs else pd.Series(range(len(runs)), runs.index)
+    if seeds.duplicated().any():
+        raise PhbenchError(
+            "--compare: a side has several runs of one seed in a group; add the column that "
+            "tells them apart to --by"
+        )
+    return {int(seed): str(run_id) for run_id, seed in seeds.items()}
+
+
+def _check_same_states(results: Results, run_ids: list[str]) -> None:
+    """An error unless every run was scored on the same test initial states."""
+    episodes = results.table("episodes")
+    assert episodes is not None
+    columns = [c for c in episodes.columns if c.startswith(("q0_", "qdot0_"))]
+    first = None
+    for run_id in run_ids:
+        states = episodes[episodes["run_id"] == run_id].sort_values("episode")[columns]
+        values = states.to_numpy(dtype=float)
+        if first is None:
+            first = values
+        elif values.shape != first.shape or not np.allclose(values, first, atol=1e-9):
+            raise PhbenchError(
+                f"--compare: run {run_id} was scored on other test states than the rest; a "
+                "paired comparison needs the same test states (same test count and task)"
+            )
+
+
+def comparison(
+    results: Results,
+    by: list[str],
+    spec: CompareSpec,
+    *,
+    resamples: int = RESAMPLES,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """One row per group of the other ``by`` columns and metric (see the module)."""
+    if results.table("episodes") is None:
+        raise PhbenchError(f"{results.folder}: no episodes table to compare")
+    rest = [column for column in by if column != spec.column]
+    runs = results.runs.set_index("run_id")
+    rows = []
+    for stream, group in enumerate(groups(results, rest)):
+        ok = [r for r in group.run_ids if runs.loc[r, "status"] != "failed"]
+        side = {
+            key: [r for r in ok if value_text(runs.loc[r, spec.column]) == value]
+            for key, value in (("a", spec.a), ("b", spec.b))
+        }
+        if not side["a"] or not side["b"]:
+            continue
+        a_seeds, b_seeds = _runs_by_seed(results, side["a"]), _runs_by_seed(results, side["b"])
+        paired = sorted(set(a_seeds) & set(b_seeds))
+        if not paired:
+            continue
+        a_runs = tuple(a_seeds[s] for s in paired)
+        b_runs = tuple(b_seeds[s] for s in paired)
+        _check_same_states(results, [*a_runs, *b_runs])
+        unpaired = len(set(a_seeds) ^ set(b_seeds))
+        key = dict(zip(rest, group.values, strict=True))
+        for metric in METRICS:
+            a = episode_matrix(episode_values(results, a_runs, metric))
+            b = episode_matrix(episode_values(results, b_runs, metric))
+            result = paired_comparison(
+                a, b, metric.lower_is_better, resamples=resamples, seed=seed, stream=stream
+            )
+            rows.append(
+                key
+                | {
+                    "metric": metric.name,
+                    "seeds": len(paired),
+                    "unpaired_seeds": unpaired,
+                    "episodes": a.shape[1],
+                }
+                | asdict(result)
+            )
+    if not rows:
+        raise PhbenchError(
+            f"--compare: no group has runs of both {short_name(spec.column)}={spec.a} and "
+            f"{spec.b} on a common seed"
+        )
+    return pd.DataFrame(rows)
+
+
+def _number(value: float, rate: bool) -> str:
+    if np.isnan(value):
+        return "–"
+    return f"{100 * value:.1f} %" if rate else f"{value:.4g}"
+
+
+def _interval(value: float, low: float, high: float, rate: bool) -> str:
+    return f"{_number(value, rate)} [{_number(low, rate)}, {_number(high, rate)}]"
+
+
+def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -> str:
+    """The comparison table in Markdown and a caption: seeds, pairing, intervals."""
+    rest = [column for column in by if column != spec.column]
+    a, b = spec.a, spec.b
+    header = [short_name(c) for c in rest] + [
+        "metric",
+        "seeds",
+        a,
+        b,
+        f"{a} − {b} [95 % CI]",
+        f"{a} / {b} [95 % CI]",
+        f"P({a} better) [95 % CI]",
+        "verdict",
+    ]
+    names = {metric.name: metric for metric in METRICS}
+    lines = [header, ["---"] * len(rest) + ["---"] + ["---:"] * 6 + ["---"]]
+    for _, row in table.iterrows():
+        metric = names[row["metric"]]
+        rate = metric.rate
+        verdict = {"better": f"{a} better", "worse": f"{a} worse"}.get(
+            row["verdict"], "no difference at 95 %"
+        )
+        lines.append(
+            [value_text(row[c]) for c in rest]
+            + [
+                metric.markdown,
+                str(int(row["seeds"])),
+                _number(row["mean_a"], rate),
+                _number(row["mean_b"], rate),
+                _interval(row["difference"], row["difference_lo"], row["difference_hi"], rate),
+                _interval(row["ratio"], row["ratio_lo"], row["ratio_hi"], False),
+                _interval(row["p_better"], row["p_better_lo"], row["p_better_hi"], False),
+                verdict,
+            ]
+        )
+    text = "\n".join("| " + " | ".join(cells) + " |" for cells in lines)
+    episodes = " or ".join(str(int(e)) for e in sorted(set(table["episodes"])))
+    note = (
+        f"\n\nPaired by training seed and test state ({episodes} test states per seed); 95 % "
+        "intervals by bootstrap over the seeds, then the test states, the same draws for "
+        f"both sides. P({a} better): the chance that {a} beats {b} on a random test state "
+        "for a random seed of each (lower effort and error, higher success)."
+    )
+    if int(table["unpaired_seeds"].max()) > 0:
+        note += " Seeds that only one side has were left out."
+    return text + note + "\n"

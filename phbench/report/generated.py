@@ -1,0 +1,107 @@
+"""Generated blocks of Markdown: result tables written into the docs from a results folder.
+
+A block is a command in an HTML comment, the generated text, and an end marker:
+
+    <!-- phbench report evidence/torsional-oes-pd --by controller,eta --compact -->
+    | controller | eta | seeds | ... |
+    ...
+    <!-- /phbench -->
+
+``phbench docs`` rewrites the text of every block from the command (paths relative to the
+folder it runs in, the repository's root); ``phbench docs --check`` changes nothing and
+fails naming each block whose text differs, which the test suite runs, so no table in the
+docs can drift from the archive that made it. The commands (``report`` only) take:
+
+- ``FOLDER [--by COLUMNS] [--compact]``: the comparison table (``phbench.report.tables``);
+- ``FOLDER --compare COLUMN=A,B [--by COLUMNS]``: the paired comparison
+  (``phbench.report.compare``);
+- ``FOLDER --training [--by COLUMNS]``: training-length convergence
+  (``phbench.report.training``);
+- ``--resamples N --seed S``: the bootstrap (defaults 1000 and 0, as ``phbench report``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+
+from phbench.errors import PhbenchError
+from phbench.report.bootstrap import RESAMPLES
+
+BLOCK = re.compile(r"(<!-- phbench (?P<command>.+?) -->\n)(?P<text>.*?)(<!-- /phbench -->)", re.S)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise PhbenchError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="phbench report (docs block)", add_help=False)
+    parser.add_argument("folder", type=Path)
+    parser.add_argument("--by", type=lambda text: [p for p in text.split(",") if p])
+    parser.add_argument("--compare")
+    parser.add_argument("--compact", action="store_true")
+    parser.add_argument("--training", action="store_true")
+    parser.add_argument("--resamples", type=int, default=RESAMPLES)
+    parser.add_argument("--seed", type=int, default=0)
+    return parser
+
+
+def render(command: str, root: Path) -> str:
+    """The Markdown that ``command`` (``report FOLDER ...``) generates, folders under ``root``."""
+    from phbench.report.compare import comparison, markdown_comparison, parse_compare
+    from phbench.report.data import grouping, load_results
+    from phbench.report.tables import comparison_table, markdown_table
+    from phbench.report.training import markdown_training, training_table
+
+    words = shlex.split(command)
+    if not words or words[0] != "report":
+        raise PhbenchError(f"docs block {command!r}: only 'report ...' blocks are known")
+    args = _parser().parse_args(words[1:])
+    results = load_results(root / args.folder)
+    by = grouping(results, args.by)
+    options = {"resamples": args.resamples, "seed": args.seed}
+    if args.compare:
+        spec = parse_compare(results, args.compare)
+        by = by if spec.column in by else [*by, spec.column]
+        return markdown_comparison(comparison(results, by, spec, **options), by, spec)
+    if args.training:
+        return markdown_training(training_table(results, by), by)
+    return markdown_table(comparison_table(results, by, **options), by, compact=args.compact)
+
+
+@dataclass(frozen=True)
+class Stale:
+    """A block whose committed text differs from what its command generates."""
+
+    path: Path
+    line: int
+    command: str
+
+
+def regenerate(path: Path, root: Path, write: bool) -> list[Stale]:
+    """The stale blocks of one Markdown file; rewritten in place when ``write``."""
+    text = path.read_text()
+    stale: list[Stale] = []
+
+    def replace(match: re.Match[str]) -> str:
+        fresh = render(match["command"], root)
+        if fresh != match["text"]:
+            line = text.count("\n", 0, match.start()) + 1
+            stale.append(Stale(path, line, match["command"]))
+        return match.group(1) + fresh + match.group(4)
+
+    updated = BLOCK.sub(replace, text)
+    if write and updated != text:
+        path.write_text(updated)
+    return stale
+
+
+def markdown_files(root: Path) -> list[Path]:
+    """README.md and docs/*.md under ``root``: the files whose blocks are generated."""
+    files = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    return [path for path in files if path.is_file()]

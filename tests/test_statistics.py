@@ -1,0 +1,210 @@
+"""Seed-level statistics of reports: the two-level bootstrap, paired comparisons, training
+length, best marks that respect success, and docs blocks generated from a store."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.stats import bootstrap
+
+from phbench.cli.main import main
+from phbench.errors import PhbenchError
+from phbench.report.bootstrap import (
+    interquartile_mean,
+    mean_interval,
+    paired_comparison,
+)
+from phbench.report.compare import comparison, markdown_comparison, parse_compare
+from phbench.report.data import Results
+from phbench.report.generated import regenerate
+from phbench.report.tables import caption, comparison_table, markdown_table
+from phbench.report.training import stable_from, training_table
+from phbench.seeds import PURPOSES, stream
+from phbench.sweep.store import Store
+from phbench.sweep.worker import RunOutcome
+
+CONTROLLER = "experiment.options.controller"
+STATES = 40
+
+
+def synthetic(effort: dict[str, list[float]], success: dict[str, list[float]]) -> Results:
+    """A store of controllers x seeds: run (c, s) has effort ``effort[c][s]`` + the state's
+    offset on every test state, success with probability ``success[c][s]`` (seeded)."""
+    rng = np.random.default_rng(0)
+    offsets = rng.normal(0.0, 1.0, STATES)
+    runs, episodes, curves = [], [], []
+    for name, levels in effort.items():
+        for seed, level in enumerate(levels):
+            run_id = f"{name}-{seed}"
+            runs.append({"run_id": run_id, CONTROLLER: name, "seed": seed, "status": "ok"})
+            episodes.append(
+                pd.DataFrame(
+                    {
+                        "run_id": run_id,
+                        "episode": np.arange(STATES),
+                        "q0_1": np.linspace(-1, 1, STATES),
+                        "qdot0_1": 0.0,
+                        "effort_u2": level + offsets,
+                        "terminal_error": 0.01 * (1 + seed),
+                        "success": rng.random(STATES) < success[name][seed],
+                        "diverged": False,
+                    }
+                )
+            )
+            for step in range(0, 101, 10):
+                curves.append(
+                    {
+                        "run_id": run_id,
+                        "iteration": 0,
+                        "phase": "phi",
+                        "step": step,
+                        "effort_u2": level * (1 + 2.0 * np.exp(-step / 15)),
+                        "terminal_error": 0.01,
+                        "success_rate": 1.0,
+                    }
+                )
+    tables = {
+        "runs": pd.DataFrame(runs),
+        "episodes": pd.concat(episodes, ignore_index=True),
+        "convergence": pd.DataFrame(curves),
+    }
+    return Results(Path("synthetic"), tables, [CONTROLLER])
+
+
+def test_seed_streams_are_distinct_and_fixed() -> None:
+    draws = {
+        stream(seed, purpose, k) for seed in range(4) for purpose in PURPOSES for k in range(5)
+    }
+    assert len(draws) == 4 * len(PURPOSES) * 5  # no two seeds, purposes or steps share one
+    assert stream(0, "policy_batch", 1) != stream(1, "policy_batch", 0)  # not seed + k
+    assert stream(3, "model_init") == stream(3, "model_init") < 2**63
+    with pytest.raises(PhbenchError, match="unknown random stream"):
+        stream(0, "nonsense")
+
+
+def test_one_seed_interval_matches_scipy() -> None:
+    values = np.random.default_rng(1).exponential(2.0, 300)
+    ours = mean_interval(values[None, :], resamples=4000, seed=2)
+    theirs = bootstrap((values,), np.mean, n_resamples=4000, method="percentile", random_state=2)
+    interval = theirs.confidence_interval
+    width = interval.high - interval.low
+    assert abs(ours[0] - interval.low) < 0.05 * width
+    assert abs(ours[1] - interval.high) < 0.05 * width
+
+
+def test_interquartile_mean_trims_a_quarter_each_side() -> None:
+    assert interquartile_mean(np.array([0.0, 1, 2, 3, 4, 5, 6, 1000])) == pytest.approx(3.5)
+    assert interquartile_mean(np.array([1.0, np.nan, 3.0, 2.0])) == pytest.approx(2.0)
+
+
+def test_paired_comparison_cancels_shared_variation() -> None:
+    rng = np.random.default_rng(0)
+    shared = rng.normal(0, 10, (5, 50)) + rng.normal(0, 10, (5, 1))  # state and seed effects
+    a, b = 100 + shared, 101 + shared  # A is better by exactly 1 everywhere
+    result = paired_comparison(a, b, lower_is_better=True, resamples=500)
+    assert result.difference == pytest.approx(-1.0)
+    assert result.difference_lo == pytest.approx(-1.0) and result.difference_hi == pytest.approx(
+        -1.0
+    )
+    assert result.verdict == "better"
+    assert 0.5 < result.p_better < 1.0
+    same = paired_comparison(a, a, lower_is_better=True, resamples=200)
+    assert (same.verdict, same.p_better, same.ratio) == ("no difference", 0.5, 1.0)
+    worse = paired_comparison(b, a, lower_is_better=True, resamples=200)
+    assert worse.verdict == "worse"
+    higher = paired_comparison(b, a, lower_is_better=False, resamples=200)
+    assert higher.verdict == "better"
+
+
+def test_diverged_values_lose_every_comparison() -> None:
+    a = np.array([[np.nan, np.nan]])
+    b = np.array([[5.0, 7.0]])
+    assert paired_comparison(a, b, lower_is_better=True, resamples=50).p_better == 0.0
+
+
+def test_compare_pairs_by_seed_and_gives_a_verdict(capsys: pytest.CaptureFixture) -> None:
+    results = synthetic(
+        {"oes": [10, 12, 11, 13, 10], "pd_plus": [14, 15, 13, 16, 15]},
+        {"oes": [1.0] * 5, "pd_plus": [1.0] * 5},
+    )
+    spec = parse_compare(results, "controller=oes,pd_plus")
+    table = comparison(results, [CONTROLLER], spec, resamples=300).set_index("metric")
+    effort = table.loc["effort_u2"]
+    assert effort["seeds"] == 5 and effort["episodes"] == STATES
+    assert effort["difference"] == pytest.approx(11.2 - 14.6)
+    assert effort["ratio"] == pytest.approx(effort["mean_a"] / effort["mean_b"])
+    assert effort["difference_hi"] < 0 and effort["verdict"] == "better"
+    assert table.loc["success_rate", "verdict"] == "no difference"
+    text = markdown_comparison(table.reset_index(), [CONTROLLER], spec)
+    assert "oes better" in text and "P(oes better)" in text and "| 5 |" in text
+    for bad in ("controller=oes", "controller=oes,oes", "controller=oes,nope", "nope=a,b"):
+        with pytest.raises(PhbenchError):
+            parse_compare(results, bad)
+
+
+def test_compare_refuses_other_test_states() -> None:
+    results = synthetic({"oes": [1, 2], "pd_plus": [3, 4]}, {"oes": [1, 1], "pd_plus": [1, 1]})
+    episodes = results.tables["episodes"]
+    episodes.loc[episodes["run_id"] == "pd_plus-1", "q0_1"] += 0.1
+    spec = parse_compare(results, "controller=oes,pd_plus")
+    with pytest.raises(PhbenchError, match="other test states"):
+        comparison(results, [CONTROLLER], spec, resamples=50)
+
+
+def test_best_marks_respect_success() -> None:
+    results = synthetic(
+        {"cheap": [5, 5, 5], "good": [9, 9, 9]}, {"cheap": [0.5] * 3, "good": [1.0] * 3}
+    )
+    table = comparison_table(results, [CONTROLLER], resamples=100)
+    text = markdown_table(table, [CONTROLLER], compact=True)
+    cheap = next(line for line in text.splitlines() if line.startswith("| cheap"))
+    good = next(line for line in text.splitlines() if line.startswith("| good"))
+    assert "**" not in cheap  # lower effort, lower success: not the best on effort
+    assert good.count("**") == 2 * 3  # effort mean, IQM, success (the errors tie)
+    assert "3 training seeds per group" in caption(table)
+    one = comparison_table(synthetic({"x": [1]}, {"x": [1.0]}), [CONTROLLER], resamples=50)
+    assert "smoke test" in caption(one) and "no seed-to-seed spread" in caption(one)
+
+
+def test_training_table_applies_the_convergence_rule() -> None:
+    results = synthetic({"oes": [10, 11, 12]}, {"oes": [1.0] * 3})
+    row = training_table(results, [CONTROLLER]).iloc[0]
+    assert (row["seeds"], row["steps"]) == (3, 100)
+    # effort = level (1 + 2 exp(-step / 15)) is within 5 % of the final from step 60 on
+    assert row["stable_from"] == 60 and row["verdict"] == "converged"
+    late = pd.DataFrame(
+        {"step": [0, 50, 100], "effort_u2": [3.0, 2.0, 1.0], "success_rate": [1.0, 1.0, 1.0]}
+    )
+    assert stable_from(late) == 100
+
+
+def write_store(results: Results, folder: Path) -> Path:
+    """The synthetic tables as a real store, one run folder per run."""
+    store = Store(folder)
+    for run_id in results.runs["run_id"]:
+        tables = {name: frame[frame["run_id"] == run_id] for name, frame in results.tables.items()}
+        store.write(RunOutcome(run_id, "ok", "", 0.0, tables))
+    return folder
+
+
+def test_docs_blocks_regenerate_and_check(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    results = synthetic({"oes": [10, 12], "pd_plus": [14, 15]}, {"oes": [1, 1], "pd_plus": [1, 1]})
+    write_store(results, tmp_path / "archive" / "demo")
+    page = tmp_path / "page.md"
+    page.write_text(
+        "Intro.\n\n<!-- phbench report archive/demo --by controller --compact -->\n"
+        "stale text\n<!-- /phbench -->\n\n"
+        "<!-- phbench report archive/demo --compare controller=oes,pd_plus -->\n"
+        "<!-- /phbench -->\n"
+    )
+    assert main(["docs", str(page), "--root", str(tmp_path), "--check"]) == 1
+    assert "stale" in capsys.readouterr().out
+    assert page.read_text().count("stale text") == 1  # --check writes nothing
+    assert main(["docs", str(page), "--root", str(tmp_path)]) == 0
+    text = page.read_text()
+    assert "stale text" not in text and "| oes |" in text and "oes better" in text
+    assert regenerate(page, tmp_path, write=False) == []
+    assert main(["docs", str(page), "--root", str(tmp_path), "--check"]) == 0
