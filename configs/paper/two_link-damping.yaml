@@ -2,9 +2,9 @@
 # damping K*(t, z), K*(z) and a constant K*, trained on the exact plant and evaluated on the
 # true plant over 200 test states for 5 s: 3 runs.
 # Seed (mean terminal state error / mean int u^2 dt): K*(t, z) 1.9279e-4 / 1178.1;
-# K*(z) 5.6659e-4 / 1245.5; constant 1.1668e-3 / 1302.1. Here eta = 1e-2, batch 64.
-#   phbench sweep configs/paper/two_link-damping.yaml
-#   phbench report results/two_link-damping --by damping
+# K*(z) 5.6659e-4 / 1245.5; constant 1.1668e-3 / 1302.1. Here eta = 1e-3 (the seed's), batch 64, 3 seeds.
+#   phbench sweep configs/paper/two_link-damping.yaml --results evidence
+#   phbench report evidence/two_link-damping --by damping
 name: two_link-damping
 experiment:
   kind: policy
@@ -15,7 +15,8 @@ base:
   options:
     controller: oes
     paradigm: exact
-    eta: 0.01
+    eta: 1.0e-3
+    checkpoints: 100
     iters: 1000
     batch: 64
     horizon: 3.0
@@ -24,4 +25,4 @@ base:
 sweep:
   grid:
     base.options.damping: [tz, z, constant]
-  seeds: [0]
+  seeds: [0, 1, 2]

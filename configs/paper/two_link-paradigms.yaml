@@ -5,9 +5,9 @@
 # the three phi-steps of the co-learned runs together.
 # Seed (mean terminal state error / mean total effort): EB-PBC exact 1.6089e-2 / 1617.38;
 # EB-PBC learned 1.4147e-2 / 1711.39; OES exact 6.4036e-2 / 1008.33; co-learning
-# 1.1773e-1 / 1134.07. Here eta = 1e-2 (our two-link runs), batch 64.
-#   phbench sweep configs/paper/two_link-paradigms.yaml
-#   phbench report results/two_link-paradigms --by controller,paradigm
+# 1.1773e-1 / 1134.07. Here eta = 1e-3 (the seed's), batch 64, 3 seeds.
+#   phbench sweep configs/paper/two_link-paradigms.yaml --results evidence
+#   phbench report evidence/two_link-paradigms --by controller,paradigm
 name: two_link-paradigms
 experiment:
   kind: colearn
@@ -17,7 +17,8 @@ base:
   backend: {name: jax, dtype: float32}
   options:
     controller: oes
-    eta: 0.01
+    eta: 1.0e-3
+    checkpoints: 100
     batch: 64
     horizon: 3.0
     test: 200
@@ -30,4 +31,4 @@ sweep:
     base.options.controller: [eb_pbc, oes]
   zip:
     - {base.options.paradigm: [exact, learned], base.options.iters: [900, 300]}
-  seeds: [0]
+  seeds: [0, 1, 2]

@@ -5,10 +5,10 @@
 # dissipation regularizer switched off: 7 runs.
 # Seed (success = |q_e(T)| < 0.05 rad): rho 1e-3 16.2 %, 1e-2 17.8 %, 3e-2 50.7 %,
 # 0.1 48.5 %, 0.3 84.5 % (best; int u^2 dt 1301.2), 1 50.5 %.
-# Here eta = 1e-2 (the effort weight of our recorded two-link runs), batch 64, 600 steps.
-#   phbench sweep configs/paper/two_link-rho.yaml
-#   phbench report results/two_link-rho --by dissipation,rho
-#   phbench plot results/two_link-rho --kind sensitivity
+# Here eta = 1e-3 (the seed's), batch 64, 3 seeds.
+#   phbench sweep configs/paper/two_link-rho.yaml --results evidence
+#   phbench report evidence/two_link-rho --by dissipation,rho
+#   phbench plot evidence/two_link-rho --kind sensitivity
 name: two_link-rho
 experiment:
   kind: policy
@@ -19,7 +19,8 @@ base:
   options:
     controller: oes
     paradigm: perturbed
-    eta: 0.01
+    eta: 1.0e-3
+    checkpoints: 100
     lambda_diss: 2.0
     iters: 600
     batch: 64
@@ -30,4 +31,4 @@ sweep:
   zip:
     - base.options.rho: [1.0e-3, 1.0e-2, 3.0e-2, 0.1, 0.3, 1.0, 0.3]
       base.options.dissipation: [true, true, true, true, true, true, false]
-  seeds: [0]
+  seeds: [0, 1, 2]

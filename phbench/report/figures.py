@@ -48,6 +48,7 @@ KINDS: tuple[FigureKind, ...] = (
     FigureKind("model_error", "a design model that is not the plant", model_figures.model_error),
     FigureKind("model_fit", "a 1-link design model that is not the plant", model_figures.model_fit),
     FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),
+    FigureKind("training", "policy checkpoints (option checkpoints)", result_figures.training),
     FigureKind("sensitivity", "a swept numeric column", result_figures.sensitivity),
     FigureKind("front", "a swept numeric column", result_figures.front),
     FigureKind("certificate", "a 1-link run's certificate", certificate_figures.certificate_maps),

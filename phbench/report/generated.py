@@ -10,12 +10,14 @@ A block is a command in an HTML comment, the generated text, and an end marker:
 ``phbench docs`` rewrites the text of every block from the command (paths relative to the
 folder it runs in, the repository's root); ``phbench docs --check`` changes nothing and
 fails naming each block whose text differs, which the test suite runs, so no table in the
-docs can drift from the archive that made it. The commands (``report`` only) take:
+docs can drift from the archive that made it. The commands:
 
-- ``FOLDER [--by COLUMNS] [--compact]``: the comparison table (``phbench.report.tables``);
-- ``FOLDER --compare COLUMN=A,B [--by COLUMNS]``: the paired comparison
+- ``archive ROOT``: the state of the archive (``phbench.report.archive``);
+- ``claims FILE``: the paper's claims against the archive (``phbench.report.claims``);
+- ``report FOLDER [--by COLUMNS] [--compact]``: the comparison table (``phbench.report.tables``);
+- ``report FOLDER --compare COLUMN=A,B [--by COLUMNS]``: the paired comparison
   (``phbench.report.compare``);
-- ``FOLDER --training [--by COLUMNS]``: training-length convergence
+- ``report FOLDER --training [--by COLUMNS]``: training-length convergence
   (``phbench.report.training``);
 - ``--resamples N --seed S``: the bootstrap (defaults 1000 and 0, as ``phbench report``).
 """
@@ -59,8 +61,18 @@ def render(command: str, root: Path) -> str:
     from phbench.report.training import markdown_training, training_table
 
     words = shlex.split(command)
+    if words[:1] == ["archive"] and len(words) == 2:
+        from phbench.report.archive import archive_table, markdown_archive
+
+        return markdown_archive(archive_table(root / words[1]))
+    if words[:1] == ["claims"] and len(words) == 2:
+        from phbench.report.claims import markdown_claims
+
+        return markdown_claims(root / words[1], root)
     if not words or words[0] != "report":
-        raise PhbenchError(f"docs block {command!r}: only 'report ...' blocks are known")
+        raise PhbenchError(
+            f"docs block {command!r}: known blocks are 'archive ROOT', 'claims FILE', 'report ...'"
+        )
     args = _parser().parse_args(words[1:])
     results = load_results(root / args.folder)
     by = grouping(results, args.by)

@@ -12,6 +12,10 @@
   mean effort int |u|^2 dt (x) and mean terminal error |z_T - z*| (y) of the test episodes
   that did not diverge, both axes log, 95 % bootstrap intervals as bars in x and y, joined
   in the order of the values and labelled with them (``1e-3``).
+- ``training``: per group, the policy on the true plant against optimizer steps (the
+  ``convergence`` table of runs with option ``checkpoints``): mean effort over seeds with
+  its 95 % interval over seeds as a band, and the success rate
+  (``phbench.report.training.curve``).
 - ``convergence``: per group, mean over its runs at each outer iteration of co-learning:
   the policy on the true plant (success rate, mean effort, mean terminal error, after the
   warm-up and each phi- or joint phase; ``iterations``) and the model's mean Err on the
@@ -268,6 +272,45 @@ def convergence(context: Context) -> list[Drawn]:
             "Means over each group's runs at every outer iteration (0: the warm-up): the "
             "policy on the true plant, and the model's mean Err(t) on step-excited (solid) "
             "and closed-loop (dotted) record trajectories.",
+            fig,
+        )
+    ]
+
+
+def training(context: Context) -> list[Drawn]:
+    from phbench.report.training import curve
+
+    table = context.results.table("convergence")
+    if table is None:
+        return []
+    present = [g for g in context.groups if table["run_id"].isin(g.run_ids).any()]
+    if not present:
+        return []
+    fig, axes = figure(COLUMN, 2.6, columns=2, sharex=True)
+    for group in present:
+        look = context.look(group)
+        points = curve(context.results, group.run_ids)
+        steps = points["step"].to_numpy()
+        effort = axes[0, 0]
+        effort.plot(steps, points["effort_u2"], label=group.label, **look.line(True))
+        if points["effort_u2_lo"].notna().any():
+            effort.fill_between(
+                steps, points["effort_u2_lo"], points["effort_u2_hi"], color=look.colour, alpha=0.2
+            )
+        axes[0, 1].plot(steps, 100 * points["success_rate"], **look.line(True))
+    axes[0, 0].set_ylabel(r"mean effort $\int |u|^2 dt$")
+    _log_if_wide(axes[0, 0], np.concatenate([line.get_ydata() for line in axes[0, 0].lines]))
+    axes[0, 1].set_ylabel("success [%]")
+    for ax in axes[0]:
+        ax.set_xlabel("policy optimizer step")
+    axes[0, 0].legend(frameon=False)
+    return [
+        Drawn(
+            "training",
+            "Training length",
+            "The policy on the true plant's test states at every checkpoint of its (last) "
+            "policy optimization: mean over seeds of each run's mean effort (band: 95 % "
+            "interval over seeds) and success rate.",
             fig,
         )
     ]

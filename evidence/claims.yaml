@@ -1,0 +1,60 @@
+# The seed's claims, each checked against the archive by `phbench docs` (block
+# `claims evidence/claims.yaml` in docs/reproducing.md; format: phbench.report.claims).
+- claim: "Torsional swing-up, eta 1e-3: OES spends less effort (∫u² dt) than PD+"
+  seed: "4.03 vs 7.10 mean effort (ratio 0.57)"
+  kind: compare
+  folder: evidence/torsional-oes-pd
+  compare: controller=oes,pd_plus
+  where: {eta: 1.0e-3}
+  metric: effort_u2
+  expect: better
+- claim: "Torsional swing-up, eta 1e-2 (ours): OES spends less effort than PD+"
+  seed: "(the seed trains at eta 1e-3 only)"
+  kind: compare
+  folder: evidence/torsional-oes-pd
+  compare: controller=oes,pd_plus
+  where: {eta: 1.0e-2}
+  metric: effort_u2
+  expect: better
+- claim: "Torsional swing-up, eta 1e-3: OES has a slightly larger terminal error than PD+"
+  seed: "slightly larger"
+  kind: compare
+  folder: evidence/torsional-oes-pd
+  compare: controller=oes,pd_plus
+  where: {eta: 1.0e-3}
+  metric: terminal_error
+  expect: worse
+- claim: "Two-link swing-up: OES spends less effort than the gain-optimized EB-PBC"
+  seed: "-31 % (later revision), -24 % (LaTeX)"
+  kind: pending
+  reason: "two_link-oes-ebpbc, 3 seeds"
+- claim: "Two-link swing-up: OES has a larger terminal error than EB-PBC"
+  seed: "2.83e-2 vs 3.72e-3"
+  kind: pending
+  reason: "two_link-oes-ebpbc, 3 seeds"
+- claim: "Damping ablation: terminal error and effort K*(t, z) < K*(z) < constant"
+  seed: "1.93e-4 / 1178 < 5.67e-4 / 1246 < 1.17e-3 / 1302"
+  kind: pending
+  reason: "two_link-damping, 3 seeds"
+- claim: "Model mismatch: rho = 0.3 gives the highest success on the true plant"
+  seed: "84.5 % at rho 0.3 (16-51 % elsewhere)"
+  kind: pending
+  reason: "two_link-rho, 3 seeds"
+- claim: "Paradigms: OES (exact, co-learned) spends less effort than EB-PBC (exact, learned), at larger terminal errors"
+  seed: "1008 / 1134 vs 1617 / 1711"
+  kind: pending
+  reason: "two_link-paradigms, 3 seeds"
+- claim: "Learned pH models predict beyond the 0.15 s training horizon"
+  seed: "qualitative (figures)"
+  kind: pending
+  reason: "a multi-seed model-fitting sweep (no fit experiment kind yet)"
+- claim: "Planar regulation over parameters ~ U(0, 2): every trajectory regulated to the origin"
+  seed: "every trajectory (phase portraits)"
+  kind: success
+  folder: evidence/planar-regulation
+  at_least: 0.95
+- claim: "Planar swing-up: every trajectory swung up to (±pi, 0)"
+  seed: "every trajectory (phase portraits)"
+  kind: success
+  folder: evidence/planar-swingup
+  at_least: 0.95

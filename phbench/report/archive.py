@@ -1,0 +1,73 @@
+"""The state of a results archive: per sweep folder, how many of its runs have finished, on
+how many seeds, made by which code, and its size on disk.
+
+``archive_table(root)`` reads every sweep folder directly under ``root`` (a folder with a
+``sweep.json``): ``folder``, ``runs`` (finished) of ``planned`` (the run ids of the last
+sweep), ``seeds`` (distinct training seeds among the finished runs), ``status`` counts,
+``commits`` (the short git commits in the runs' provenance, ``+dirty`` when a run was made
+from uncommitted changes) and ``size_mb`` (every file of the folder, in MB = 10^6 bytes).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from phbench.sweep.store import MANIFEST, Store
+
+COMMIT = "provenance.git_commit"
+DIRTY = "provenance.git_dirty"
+
+
+def folder_size(folder: Path) -> int:
+    """Bytes of every file below ``folder``."""
+    return sum(path.stat().st_size for path in folder.rglob("*") if path.is_file())
+
+
+def _commits(runs: pd.DataFrame) -> str:
+    if COMMIT not in runs:
+        return "–"
+    dirty = runs[DIRTY].astype(bool) if DIRTY in runs else pd.Series(False, index=runs.index)
+    names = {
+        f"{commit[:7]}{'+dirty' if flag else ''}"
+        for commit, flag in zip(runs[COMMIT].fillna(""), dirty, strict=True)
+    }
+    return ", ".join(sorted(names))
+
+
+def archive_table(root: Path) -> pd.DataFrame:
+    """One row per sweep folder under ``root`` (see the module), sorted by name."""
+    rows = []
+    for folder in sorted(path.parent for path in root.glob(f"*/{MANIFEST}")):
+        store = Store(folder)
+        planned = len((store.manifest() or {}).get("run_ids", []))
+        runs = store.load().get("runs", pd.DataFrame())
+        status = runs["status"].value_counts().to_dict() if len(runs) else {}
+        rows.append(
+            {
+                "folder": folder.name,
+                "runs": len(runs),
+                "planned": planned,
+                "seeds": int(runs["seed"].nunique()) if len(runs) else 0,
+                "status": ", ".join(f"{k} {v}" for k, v in sorted(status.items())) or "–",
+                "commits": _commits(runs) if len(runs) else "–",
+                "size_mb": folder_size(folder) / 1e6,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def markdown_archive(table: pd.DataFrame) -> str:
+    """The archive table in Markdown, with the total size below."""
+    lines = [
+        "| folder | finished runs | seeds | status | made by commit | size |",
+        "|---|---:|---:|---|---|---:|",
+    ]
+    for _, row in table.iterrows():
+        lines.append(
+            f"| `{row['folder']}` | {row['runs']} of {row['planned']} | {row['seeds']} | "
+            f"{row['status']} | {row['commits']} | {row['size_mb']:.1f} MB |"
+        )
+    total = table["size_mb"].sum() if len(table) else 0.0
+    return "\n".join(lines) + f"\n\nTotal: {total:.1f} MB in {len(table)} folders.\n"

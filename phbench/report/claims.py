@@ -1,0 +1,112 @@
+"""The paper's claims against the archive: one row per claim, our paired result and a verdict.
+
+Claims are listed in a YAML file (read with ``yaml.safe_load``), a list of entries:
+
+- ``kind: compare``: a paired comparison (``phbench.report.compare``) in ``folder`` of
+  ``compare: COLUMN=A,B`` on ``metric`` (``effort_u2``, ``terminal_error`` or
+  ``success_rate``), in the group ``where: {COLUMN: VALUE, ...}`` (``by`` the where
+  columns). ``expect: better|worse`` is the seed's direction for A against B. Verdict:
+  ``reproduced`` when our 95 % verdict is the seed's direction, ``opposite`` when it is the
+  other, ``not reproduced`` when we find no difference at 95 %. Ours: the ratio A / B with
+  its 95 % interval and the seeds;
+- ``kind: success``: the success rate of the runs in ``folder`` (``where`` as above)
+  against ``at_least``: ``reproduced`` when the mean success rate reaches it, else
+  ``not reproduced``. Ours: the rate with its 95 % interval over seeds, then test states;
+- ``kind: pending``: not in the archive yet; ``reason`` says why.
+
+Every entry has ``claim`` (the text) and ``seed`` (the seed's number or statement).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from phbench.errors import PhbenchError
+from phbench.report.bootstrap import RESAMPLES
+from phbench.report.compare import comparison, parse_compare
+from phbench.report.data import grouping, load_results, resolve_column, value_text
+from phbench.report.tables import comparison_table
+
+KINDS = ("compare", "success", "pending")
+
+
+def read_claims(path: Path) -> list[dict[str, Any]]:
+    """The claim entries of a YAML file, checked for their keys."""
+    try:
+        entries = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as error:
+        raise PhbenchError(f"{path}: cannot read claims ({error})") from None
+    if not isinstance(entries, list):
+        raise PhbenchError(f"{path}: expected a list of claims")
+    for number, entry in enumerate(entries, 1):
+        if not isinstance(entry, dict) or entry.get("kind") not in KINDS:
+            raise PhbenchError(f"{path}: claim {number}: kind must be one of {', '.join(KINDS)}")
+        for key in ("claim", "seed"):
+            if key not in entry:
+                raise PhbenchError(f"{path}: claim {number}: missing key {key!r}")
+    return entries
+
+
+def _where(results: Any, entry: dict[str, Any]) -> dict[str, str]:
+    """Full column -> wanted text value of the entry's ``where``."""
+    where = entry.get("where") or {}
+    return {resolve_column(results.runs, name): value_text(value) for name, value in where.items()}
+
+
+def _select(table: Any, where: dict[str, str]) -> Any:
+    for column, value in where.items():
+        table = table[table[column].map(value_text) == value]
+    return table
+
+
+def _compare(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
+    results = load_results(root / entry["folder"])
+    spec = parse_compare(results, entry["compare"])
+    where = _where(results, entry)
+    by = [*where, spec.column]
+    table = _select(comparison(results, by, spec, resamples=resamples), where)
+    rows = table[table["metric"] == entry["metric"]]
+    if len(rows) != 1:
+        raise PhbenchError(f"claim {entry['claim']!r}: {len(rows)} comparison rows match")
+    row = rows.iloc[0]
+    ours = (
+        f"{spec.a} / {spec.b} = {row['ratio']:.3g} [{row['ratio_lo']:.3g}, "
+        f"{row['ratio_hi']:.3g}], {int(row['seeds'])} seeds"
+    )
+    expected = entry.get("expect", "better")
+    if row["verdict"] == "no difference":
+        return ours, "not reproduced"
+    return ours, "reproduced" if row["verdict"] == expected else "opposite"
+
+
+def _success(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
+    results = load_results(root / entry["folder"])
+    where = _where(results, entry)
+    table = _select(comparison_table(results, list(where), resamples=resamples), where)
+    if len(table) != 1:
+        by = grouping(results, None)
+        raise PhbenchError(f"claim {entry['claim']!r}: {len(table)} groups match (by {by})")
+    row = table.iloc[0]
+    ours = (
+        f"success {100 * row['success_rate']:.1f} % [{100 * row['success_rate_lo']:.1f}, "
+        f"{100 * row['success_rate_hi']:.1f}], {int(row['seeds'])} seeds"
+    )
+    reached = row["success_rate"] >= float(entry["at_least"])
+    return ours, "reproduced" if reached else "not reproduced"
+
+
+def markdown_claims(path: Path, root: Path, resamples: int = RESAMPLES) -> str:
+    """The claims table in Markdown (see the module)."""
+    lines = ["| claim | seed | ours [95 % CI] | verdict |", "|---|---|---|---|"]
+    for entry in read_claims(path):
+        if entry["kind"] == "pending":
+            ours, verdict = f"not in the archive yet: {entry.get('reason', '')}".strip(), "pending"
+        elif entry["kind"] == "compare":
+            ours, verdict = _compare(entry, root, resamples)
+        else:
+            ours, verdict = _success(entry, root, resamples)
+        lines.append(f"| {entry['claim']} | {entry['seed']} | {ours} | {verdict} |")
+    return "\n".join(lines) + "\n"
