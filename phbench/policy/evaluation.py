@@ -37,6 +37,48 @@ Array = Any
 TEST_SEED = 2_000_003
 SUCCESS_RAD = 0.05
 BLOW_UP = 1e3
+#: How many compiled episode rollouts ``compiled_rollout`` keeps (oldest dropped first).
+ROLLOUT_CACHE = 8
+_rollouts: dict[tuple[Any, ...], tuple[tuple[Any, ...], Any]] = {}
+
+
+def compiled_rollout(
+    controller: Controller,
+    plant: PortHamiltonian,
+    design: PortHamiltonian,
+    task: Task,
+    horizon: float,
+    dt: float,
+    method: Method,
+) -> Any:
+    """The backend-compiled map (x0 (B, 2n + 2), params) -> final (B, 2n + 2) of the closed
+    loop with the effort integrals int |u|^2 dt, int |u|_1 dt as the last two coordinates.
+
+    Kept for the same objects and settings, so that scoring new parameters of one
+    controller (checkpoints during training) reuses one compiled program instead of
+    tracing and compiling the 250-step rollout again each time.
+    """
+    objects = (controller, plant, design, task)
+    key = (*(id(item) for item in objects), horizon, dt, method)
+    if key in _rollouts:
+        return _rollouts[key][1]
+    backend, xp, n = plant.backend, plant.xp, plant.n
+    ts = time_grid(horizon, dt)
+
+    def closed_loop(t: Array, x: Array, args: Any) -> Array:
+        z = x[:, : 2 * n]
+        u = controller.control(t, z, args, design, task)
+        efforts = xp.stack([xp.sum(u**2, axis=-1), xp.sum(xp.abs(u), axis=-1)], axis=-1)
+        return xp.concat([plant.dynamics(z, u), efforts], axis=-1)
+
+    def rollout(x0: Array, args: Any) -> Array:
+        return backend.odeint(closed_loop, x0, ts, args=args, method=method)[-1]
+
+    compiled = backend.jit(rollout)
+    if len(_rollouts) >= ROLLOUT_CACHE:
+        _rollouts.pop(next(iter(_rollouts)))
+    _rollouts[key] = (objects, compiled)  # the objects pin their ids while cached
+    return compiled
 
 
 def evaluate_controller(
@@ -57,20 +99,10 @@ def evaluate_controller(
 
     design = model if model is not None else plant
     backend, xp, n = plant.backend, plant.xp, plant.n
-    ts = time_grid(horizon, dt)
-
-    def closed_loop(t: Array, x: Array, args: Any) -> Array:
-        z = x[:, : 2 * n]
-        u = controller.control(t, z, args, design, task)
-        efforts = xp.stack([xp.sum(u**2, axis=-1), xp.sum(xp.abs(u), axis=-1)], axis=-1)
-        return xp.concat([plant.dynamics(z, u), efforts], axis=-1)
-
-    def rollout(x0: Array, args: Any) -> Array:
-        return backend.odeint(closed_loop, x0, ts, args=args, method=method)[-1]
-
+    rollout = compiled_rollout(controller, plant, design, task, horizon, dt, method)
     z0 = sample_initial_states(plant, task, count, seed)
     x0 = xp.concat([z0, xp.zeros_like(z0[:, :2])], axis=-1)
-    final = backend.jit(rollout)(x0, tree_map(backend.asarray, params))
+    final = rollout(x0, tree_map(backend.asarray, params))
     z_final = final[:, : 2 * n]
     error = backend.to_numpy(state_error(plant, z_final, task))
     start = backend.to_numpy(z0)
