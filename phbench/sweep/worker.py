@@ -66,7 +66,11 @@ def _checked(result: Any) -> ExperimentResult:
 
 
 def execute(run: RunSpec) -> RunOutcome:
-    """Run one spec; never raises for an error of the experiment."""
+    """Run one spec; never raises for an error of the experiment.
+
+    The provenance is taken before the run (once per process), so it names the code that
+    the run started with, not whatever the source tree holds when it ends."""
+    process_provenance()
     started, clock = now(), time.perf_counter()
     try:
         result = _checked(get_kind(run.spec["experiment"]["kind"], run.module).run(run.spec))
