@@ -140,6 +140,12 @@ def test_compare_pairs_by_seed_and_gives_a_verdict(capsys: pytest.CaptureFixture
     assert table.loc["success_rate", "verdict"] == "no difference"
     text = markdown_comparison(table.reset_index(), [CONTROLLER], spec)
     assert "oes better" in text and "P(oes better)" in text and "| 5 |" in text
+    # a column zipped with the compared one (iters: 500 for oes, 60 for pd_plus) describes
+    # the sides, not a group
+    iters = "experiment.options.iters"
+    results.tables["runs"][iters] = results.runs[CONTROLLER].map({"oes": 500, "pd_plus": 60})
+    zipped = comparison(results, [iters, CONTROLLER], spec, resamples=50)
+    assert len(zipped) == 3 and iters not in zipped.columns
     for bad in ("controller=oes", "controller=oes,oes", "controller=oes,nope", "nope=a,b"):
         with pytest.raises(PhbenchError):
             parse_compare(results, bad)

@@ -1,7 +1,9 @@
 """Paired comparison of two groups of runs: ``phbench report FOLDER --compare COLUMN=A,B``.
 
 Runs are split by the value of one spec column (``controller=oes,pd_plus``: A = the oes
-runs, B = the pd_plus runs) within each group of the other ``--by`` columns. Within a
+runs, B = the pd_plus runs) within each group of the other ``--by`` columns, less those
+that go with the compared column (one value on each side, such as ``iters`` zipped with
+the controller: ``companions``). Within a
 group, A's and B's runs are paired by training seed (seeds that only one side has are left
 out and counted), and their episodes by test state: every run is scored on the same
 seeded test states (``phbench.policy.evaluation.TEST_SEED``), which the comparison checks.
@@ -82,6 +84,29 @@ def _check_same_states(results: Results, run_ids: list[str]) -> None:
             )
 
 
+def companions(results: Results, by: list[str], spec: CompareSpec) -> list[str]:
+    """The ``by`` columns that go with the compared column: one value among A's runs,
+    another among B's (``iters`` zipped with ``controller``). They describe the two sides,
+    not a group, so the comparison does not group by them."""
+    runs = results.runs
+    sides = [runs[runs[spec.column].map(value_text) == value] for value in (spec.a, spec.b)]
+    found = []
+    for column in by:
+        if column == spec.column:
+            continue
+        values = [set(side[column].map(value_text)) for side in sides]
+        if all(len(v) == 1 for v in values) and values[0] != values[1]:
+            found.append(column)
+    return found
+
+
+def grouped_by(results: Results, by: list[str], spec: CompareSpec) -> list[str]:
+    """The columns a comparison groups by: ``by`` without the compared column and its
+    companions."""
+    skip = {spec.column, *companions(results, by, spec)}
+    return [column for column in by if column not in skip]
+
+
 def comparison(
     results: Results,
     by: list[str],
@@ -93,7 +118,7 @@ def comparison(
     """One row per group of the other ``by`` columns and metric (see the module)."""
     if results.table("episodes") is None:
         raise PhbenchError(f"{results.folder}: no episodes table to compare")
-    rest = [column for column in by if column != spec.column]
+    rest = grouped_by(results, by, spec)
     runs = results.runs.set_index("run_id")
     rows = []
     for stream, group in enumerate(groups(results, rest)):
@@ -149,7 +174,7 @@ def _interval(value: float, low: float, high: float, rate: bool) -> str:
 
 def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -> str:
     """The comparison table in Markdown and a caption: seeds, pairing, intervals."""
-    rest = [column for column in by if column != spec.column]
+    rest = [column for column in by if column in table.columns]
     a, b = spec.a, spec.b
     header = [short_name(c) for c in rest] + [
         "metric",
