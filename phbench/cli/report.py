@@ -70,7 +70,6 @@ def run(args: argparse.Namespace) -> int:
     from phbench.report.compare import parse_compare
     from phbench.report.data import grouping, load_results
     from phbench.report.document import check_formats, write_report
-    from phbench.report.tables import markdown_table
 
     if args.resamples < 1:
         raise PhbenchError(f"--resamples must be >= 1, got {args.resamples}")
@@ -82,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         by = [*by, compare.column]
     out = args.out if args.out is not None else args.folder / "report"
     figures = args.figures if args.figures is not None else args.folder / "figures"
-    table, compared, written = write_report(
+    markdown, compared, written = write_report(
         results,
         by,
         formats,
@@ -92,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         compare=compare,
     )
-    print(markdown_table(table, by), end="")
+    print(markdown, end="")
     if compared:
         print("\n" + compared, end="")
     if args.training:

@@ -27,7 +27,7 @@ import pandas as pd
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES, episode_matrix, paired_comparison
 from phbench.report.data import SEED, Results, groups, resolve_column, short_name, value_text
-from phbench.report.tables import METRICS, episode_values
+from phbench.report.tables import METRICS, episode_values, evaluated
 
 
 @dataclass(frozen=True)
@@ -116,8 +116,11 @@ def comparison(
     seed: int = 0,
 ) -> pd.DataFrame:
     """One row per group of the other ``by`` columns and metric (see the module)."""
-    if results.table("episodes") is None:
-        raise PhbenchError(f"{results.folder}: no episodes table to compare")
+    if not evaluated(results):
+        raise PhbenchError(
+            f"{results.folder}: --compare needs runs that evaluate a controller on test "
+            "episodes (policy and colearn kinds)"
+        )
     rest = grouped_by(results, by, spec)
     runs = results.runs.set_index("run_id")
     rows = []

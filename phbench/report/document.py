@@ -23,7 +23,8 @@ from phbench.report.bootstrap import RESAMPLES
 from phbench.report.certificates import certificate_section
 from phbench.report.compare import CompareSpec, comparison, markdown_comparison
 from phbench.report.data import Results, short_name
-from phbench.report.tables import comparison_table, latex_table, markdown_table
+from phbench.report.metrics import latex_metrics, markdown_metrics, metric_names, metrics_table
+from phbench.report.tables import comparison_table, evaluated, latex_table, markdown_table
 
 FORMATS: tuple[str, ...] = ("md", "tex", "csv")
 FIGURE_INDEX = "figures.json"
@@ -73,6 +74,7 @@ def report_markdown(
     results: Results,
     by: list[str],
     table: pd.DataFrame,
+    markdown: str,
     figures: Path,
     out: Path,
     *,
@@ -88,10 +90,12 @@ def report_markdown(
         f"# Report: {results.folder.name}",
         "",
         f"{len(results.runs)} runs ({status}) grouped by {grouped}; "
-        f"{int(table['episodes'].sum())} test episodes.",
+        f"{int(table['episodes'].sum())} test episodes."
+        if "episodes" in table
+        else "",
         "",
-        markdown_table(table, by),
-        _definitions(resamples, seed),
+        markdown,
+        _definitions(resamples, seed) if "episodes" in table else "",
         *(["## Paired comparison", "", compared] if compared else []),
         *certificate_section(results, by),
         "## Figures",
@@ -117,10 +121,20 @@ def write_report(
     resamples: int = RESAMPLES,
     seed: int = 0,
     compare: CompareSpec | None = None,
-) -> tuple[pd.DataFrame, str, list[Path]]:
-    """(comparison table, Markdown of the paired comparison or "", written files): the table
-    files of ``formats``, the paired comparison's files when ``compare`` and ``report.md``."""
-    table = comparison_table(results, by, resamples=resamples, seed=seed)
+) -> tuple[str, str, list[Path]]:
+    """(Markdown table, Markdown of the paired comparison or "", written files): the table
+    files of ``formats``, the paired comparison's files when ``compare`` and ``report.md``.
+
+    Runs that evaluate no controller (``tables.evaluated``) get the table of their summary
+    metrics instead (``phbench.report.metrics``)."""
+    options = {"resamples": resamples, "seed": seed}
+    if evaluated(results):
+        table = comparison_table(results, by, **options)
+        markdown, latex = markdown_table(table, by), latex_table(table, by)
+    else:
+        names = metric_names(results)
+        table = metrics_table(results, by, **options)
+        markdown, latex = markdown_metrics(table, by, names), latex_metrics(table, by, names)
     compared = ""
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -130,18 +144,26 @@ def write_report(
         pairs.to_csv(out / "compare.csv", index=False)
         (out / "compare.md").write_text(compared)
         written += [out / "compare.md", out / "compare.csv"]
-    texts = {"md": lambda: markdown_table(table, by), "tex": lambda: latex_table(table, by)}
+    texts = {"md": markdown, "tex": latex}
     for name in check_formats(formats):
         path = out / f"table.{name}"
         if name == "csv":
             table.to_csv(path, index=False)
         else:
-            path.write_text(texts[name]())
+            path.write_text(texts[name])
         written.append(path)
     report = out / "report.md"
     report.write_text(
         report_markdown(
-            results, by, table, figures, out, resamples=resamples, seed=seed, compared=compared
+            results,
+            by,
+            table,
+            markdown,
+            figures,
+            out,
+            resamples=resamples,
+            seed=seed,
+            compared=compared,
         )
     )
-    return table, compared, [*written, report]
+    return markdown, compared, [*written, report]

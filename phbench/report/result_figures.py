@@ -34,7 +34,7 @@ import pandas as pd
 from phbench.report.context import Context, Drawn
 from phbench.report.data import SEED, Group, groups, short_name
 from phbench.report.style import COLUMN, Look, figure, looks
-from phbench.report.tables import comparison_table
+from phbench.report.tables import comparison_table, evaluated
 
 LOG_SPAN = 100.0
 LOG_X_SPAN = 10.0
@@ -50,9 +50,9 @@ def _log_if_wide(ax: Any, values: np.ndarray, axis: str = "y", span: float = LOG
 
 
 def distributions(context: Context) -> list[Drawn]:
-    episodes = context.results.table("episodes")
-    if episodes is None:
+    if not evaluated(context.results):
         return []
+    episodes = context.results.table("episodes")
     kept = episodes[~episodes["diverged"].astype(bool)]
     present = [g for g in context.groups if kept["run_id"].isin(g.run_ids).any()]
     if not present:
@@ -131,7 +131,7 @@ class Sweep:
 def _sweeps(context: Context) -> list[Sweep]:
     """A ``Sweep`` per swept scalar (none without test episodes)."""
     results = context.results
-    if results.table("episodes") is None:
+    if not evaluated(results):
         return []
     found: list[Sweep] = []
     for column in _swept_scalars(context):

@@ -107,16 +107,25 @@ def seeds_of(results: Results, run_ids: tuple[str, ...]) -> int:
     return int(runs[SEED].nunique()) if SEED in runs else len(run_ids)
 
 
+EVALUATION_COLUMNS: tuple[str, ...] = ("effort_u2", "terminal_error", "success", "diverged")
+
+
+def evaluated(results: Results) -> bool:
+    """Whether the runs scored a controller on test episodes (policy and colearn kinds)."""
+    episodes = results.table("episodes")
+    return episodes is not None and all(c in episodes.columns for c in EVALUATION_COLUMNS)
+
+
 def comparison_table(
     results: Results, by: list[str], *, resamples: int = RESAMPLES, seed: int = 0
 ) -> pd.DataFrame:
     """One row per group: the ``by`` columns and the columns of the module docstring."""
-    episodes = results.table("episodes")
-    if episodes is None:
+    if not evaluated(results):
         raise PhbenchError(
-            f"{results.folder}: no episodes table (reports compare the test episodes of "
-            "policy and colearn sweeps)"
+            f"{results.folder}: its runs evaluate no controller (no effort, error and success "
+            "per test episode, as policy and colearn runs have)"
         )
+    episodes = results.table("episodes")
     runs = results.runs.set_index("run_id")
     rows = []
     for stream, group in enumerate(groups(results, by)):
@@ -335,7 +344,12 @@ def markdown_table(table: pd.DataFrame, by: list[str], compact: bool = False) ->
 def latex_table(table: pd.DataFrame, by: list[str]) -> str:
     """The table as a booktabs ``tabular``, best values in ``\\textbf``."""
     header, rows = table_cells(table, by, lambda cell: f"\\textbf{{{cell}}}", latex=True)
-    spec = "l" * len(by) + "r" * (len(header) - len(by))
+    return latex_tabular(header, rows, len(by))
+
+
+def latex_tabular(header: list[str], rows: list[list[str]], left: int) -> str:
+    """A booktabs ``tabular`` of escaped cells, the first ``left`` columns left-aligned."""
+    spec = "l" * left + "r" * (len(header) - left)
     lines = [f"\\begin{{tabular}}{{{spec}}}", r"\toprule", " & ".join(header) + r" \\"]
     lines.append(r"\midrule")
     lines += [" & ".join(cells) + r" \\" for cells in rows]

@@ -228,9 +228,13 @@ def describe(error: ValidationError, model: type[BaseModel]) -> tuple[str, str]:
 def read_yaml(path: Path) -> dict[str, Any]:
     """The mapping in a YAML file, by ``yaml.safe_load``; one-line errors."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise PhbenchError(f"{path}: no such config file") from None
+    except UnicodeDecodeError as error:
+        raise PhbenchError(
+            f"{path}: not UTF-8 text (byte {error.start}: {error.reason}); save the config as UTF-8"
+        ) from None
     except OSError as error:
         raise PhbenchError(f"{path}: cannot read ({error.strerror})") from None
     try:

@@ -9,6 +9,12 @@ Layout::
 Every file is written to a temporary name in the same folder and moved into place with
 ``os.replace``, so a killed sweep leaves whole files or none. A run folder without its
 marker is unfinished: it is cleared and run again. Only Parquet and JSON are read back.
+
+The marker records each table file's size in bytes (``files``). A finished run whose
+table file is missing, has another size or cannot be read as Parquet is *damaged*: loading
+skips it with a one-line warning naming the run and the file, and ``finished`` leaves it
+out, so the next ``phbench sweep`` runs it again. (Markers written before sizes were
+recorded are checked for the files' presence and readability only.)
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import json
 import os
 import shutil
 import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -50,7 +57,7 @@ def write_json(path: Path, value: Any) -> None:
 
 def read_json(path: Path) -> Any:
     try:
-        return json.loads(path.read_text())
+        return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as error:
         raise PhbenchError(f"{path}: cannot read ({error})") from None
 
@@ -72,8 +79,24 @@ class Store:
         return {path.parent.name: read_json(path) for path in sorted(self.runs.glob(f"*/{MARKER}"))}
 
     def finished(self) -> dict[str, str]:
-        """run_id -> status of every finished run."""
-        return {run_id: marker["status"] for run_id, marker in self.markers().items()}
+        """run_id -> status of every finished run that is not damaged."""
+        return {
+            run_id: marker["status"]
+            for run_id, marker in self.markers().items()
+            if self.damage(run_id, marker) is None
+        }
+
+    def damage(self, run_id: str, marker: dict[str, Any]) -> str | None:
+        """Why a finished run is damaged (a missing file or one of another size), or None."""
+        folder = self.run_folder(run_id)
+        sizes = marker.get("files", {})
+        for name in marker.get("tables", []):
+            path = folder / f"{name}.parquet"
+            if not path.is_file():
+                return f"{path}: missing"
+            if name in sizes and path.stat().st_size != sizes[name]:
+                return f"{path}: {path.stat().st_size} bytes, {sizes[name]} written"
+        return None
 
     def forget(self, run_id: str) -> None:
         """Drop a run (finished or not), so that it runs again."""
@@ -101,6 +124,7 @@ class Store:
             "run_id": outcome.run_id,
             "status": outcome.status,
             "tables": sorted(outcome.tables),
+            "files": {name: (folder / f"{name}.parquet").stat().st_size for name in outcome.tables},
         }
         write_json(folder / MARKER, marker)
 
@@ -112,19 +136,40 @@ class Store:
             folder / f"{name}.parquet", lambda path: table.to_parquet(path, index=False)
         )
         marker["tables"] = sorted({*marker["tables"], name})
+        if "files" in marker:
+            marker["files"][name] = (folder / f"{name}.parquet").stat().st_size
         write_json(folder / MARKER, marker)
 
-    def tables(self) -> dict[str, list[Path]]:
-        """Table name -> its Parquet files, over the finished runs."""
-        files: dict[str, list[Path]] = {}
-        for run_id, marker in self.markers().items():
-            for name in marker["tables"]:
-                files.setdefault(name, []).append(self.run_folder(run_id) / f"{name}.parquet")
-        return files
-
     def load(self) -> dict[str, pd.DataFrame]:
-        """Every table, concatenated over the finished runs (in run_id order)."""
-        return {
-            name: pd.concat([pd.read_parquet(path) for path in paths], ignore_index=True)
-            for name, paths in self.tables().items()
-        }
+        """Every table, concatenated over the finished runs that are not damaged (in run_id
+        order); each damaged run is skipped with a warning naming it and the file."""
+        parts: dict[str, list[pd.DataFrame]] = {}
+        damaged = 0
+        for run_id, marker in self.markers().items():
+            frames, reason = self._read_run(run_id, marker)
+            if reason is not None:
+                damaged += 1
+                warnings.warn(
+                    f"damaged run {run_id} skipped ({reason}); `phbench sweep` runs it again",
+                    stacklevel=2,
+                )
+                continue
+            for name, frame in frames.items():
+                parts.setdefault(name, []).append(frame)
+        return {name: pd.concat(frames, ignore_index=True) for name, frames in parts.items()}
+
+    def _read_run(
+        self, run_id: str, marker: dict[str, Any]
+    ) -> tuple[dict[str, pd.DataFrame], str | None]:
+        """(tables, None) of a finished run, or ({}, why it is damaged)."""
+        reason = self.damage(run_id, marker)
+        if reason is not None:
+            return {}, reason
+        frames = {}
+        for name in marker["tables"]:
+            path = self.run_folder(run_id) / f"{name}.parquet"
+            try:
+                frames[name] = pd.read_parquet(path)
+            except (OSError, ValueError) as error:
+                return {}, f"{path}: not readable as Parquet ({type(error).__name__})"
+        return frames, None
