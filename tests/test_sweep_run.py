@@ -62,7 +62,7 @@ def test_failure_and_divergence_are_isolated(tmp_path: Path) -> None:
         "iso", {"zip": [{"base.options.outcome": outcomes, "base.options.scale": scales}]}
     )
     report = sweep(data, tmp_path)
-    assert report.counts == {"ok": 2, "failed": 1, "diverged": 1, "lost": 0}
+    assert report.counts == {"ok": 2, "failed": 1, "diverged": 1, "lost": 0, "elsewhere": 0}
     tables = results.load(report.folder)
     runs = tables["runs"].set_index("experiment.options.outcome")
     assert runs.loc["ok", "status"].tolist() == ["ok", "ok"]

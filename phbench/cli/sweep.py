@@ -81,4 +81,10 @@ def run(args: argparse.Namespace) -> int:
     troubled = report.counts["failed"] + report.counts["lost"]
     if report.counts["lost"]:
         print(f"{report.counts['lost']} runs lost; rerun the sweep to resume", file=sys.stderr)
+    if report.counts["elsewhere"]:
+        print(
+            f"{report.counts['elsewhere']} runs left to another sweep of this folder that "
+            "holds them",
+            file=sys.stderr,
+        )
     return 1 if troubled else 0

@@ -14,6 +14,7 @@ import os
 import sys
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
 from typing import Any, Protocol
 
 from phbench.errors import PhbenchError
@@ -40,7 +41,10 @@ class Executor(Protocol):
 
     def __exit__(self, *exc: object) -> None: ...
 
-    def run(self, runs: Iterable[RunSpec]) -> Iterator[Finished]: ...
+    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
+        """Execute ``runs`` (claimed in ``runs_folder`` when given) and yield each as it
+        finishes."""
+        ...
 
 
 def limit_threads() -> None:
@@ -62,9 +66,9 @@ class InProcess:
     def __exit__(self, *exc: object) -> None:
         return None
 
-    def run(self, runs: Iterable[RunSpec]) -> Iterator[Finished]:
+    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
         for run in runs:
-            yield run, execute(run)
+            yield run, execute(run, runs_folder)
 
 
 class ProcessPool:
@@ -84,9 +88,9 @@ class ProcessPool:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
-    def run(self, runs: Iterable[RunSpec]) -> Iterator[Finished]:
+    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
         assert self._pool is not None, "use ProcessPool as a context manager"
-        futures = {self._pool.submit(execute, run): run for run in runs}
+        futures = {self._pool.submit(execute, run, runs_folder): run for run in runs}
         for future in as_completed(futures):
             error = future.exception()
             yield futures[future], future.result() if error is None else error
@@ -135,11 +139,12 @@ class Dask:
         if self._cluster is not None:
             self._cluster.close()
 
-    def run(self, runs: Iterable[RunSpec]) -> Iterator[Finished]:
+    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
         from distributed import as_completed as dask_completed
 
         runs = list(runs)
-        futures = self._client.map(execute, runs, key=[f"phbench-run-{r.run_id}" for r in runs])
+        keys = [f"phbench-run-{r.run_id}" for r in runs]
+        futures = self._client.map(execute, runs, runs_folder=runs_folder, key=keys)
         by_key = {future.key: run for future, run in zip(futures, runs, strict=True)}
         for future in dask_completed(futures):
             try:

@@ -30,7 +30,7 @@ class Progress:
         self.stream = stream or sys.stderr
         self.live = self.stream.isatty()
         self.total, self.cached = total, cached
-        self.counts = {"ok": 0, "failed": 0, "diverged": 0, "lost": 0}
+        self.counts = {"ok": 0, "failed": 0, "diverged": 0, "lost": 0, "elsewhere": 0}
         self.started = time.monotonic()
 
     @property
@@ -45,7 +45,9 @@ class Progress:
         if self.done:
             eta = _duration((time.monotonic() - self.started) / self.done * remaining)
         counts = " ".join(
-            f"{status} {n}" for status, n in self.counts.items() if n or status != "lost"
+            f"{status} {n}"
+            for status, n in self.counts.items()
+            if n or status not in ("lost", "elsewhere")
         )
         return f"[{finished}/{self.total}] {counts} cached {self.cached} | ETA {eta}"
 

@@ -13,6 +13,7 @@ from phbench.sweep.expand import expand
 from phbench.sweep.progress import Progress
 from phbench.sweep.spec import RunSpec
 from phbench.sweep.store import Store
+from phbench.sweep.worker import ELSEWHERE
 
 Rerun = Literal["none", "failed", "all"]
 
@@ -66,10 +67,13 @@ def run_sweep(
     progress = Progress(len(runs), len(runs) - len(todo), stream)
     with executor:
         progress.start(executor.description)
-        for run, outcome in executor.run(todo):
+        for run, outcome in executor.run(todo, store.runs.resolve()):
             if isinstance(outcome, BaseException):
                 message = f"{type(outcome).__name__}: {outcome}".splitlines()[0]
                 progress.finished(run, "lost", 0.0, f"{message} (rerun the sweep to retry)")
+                continue
+            if outcome.status == ELSEWHERE:
+                progress.finished(run, ELSEWHERE, 0.0, outcome.message)
                 continue
             store.write(outcome)
             progress.finished(run, outcome.status, outcome.wall_time_s, outcome.message)

@@ -31,6 +31,7 @@ from typing import Any
 import pandas as pd
 
 from phbench.errors import PhbenchError
+from phbench.sweep.claims import CLAIM
 from phbench.sweep.worker import RunOutcome
 
 MARKER = "complete.json"
@@ -86,6 +87,17 @@ class Store:
             if self.damage(run_id, marker) is None
         }
 
+    def is_finished(self, run_id: str) -> bool:
+        """Whether one run is finished and not damaged (reads only its own marker)."""
+        path = self.run_folder(run_id) / MARKER
+        if not path.is_file():
+            return False
+        try:
+            marker = read_json(path)
+        except PhbenchError:
+            return False
+        return self.damage(run_id, marker) is None
+
     def damage(self, run_id: str, marker: dict[str, Any]) -> str | None:
         """Why a finished run is damaged (a missing file or one of another size), or None."""
         folder = self.run_folder(run_id)
@@ -113,9 +125,11 @@ class Store:
     def write(self, outcome: RunOutcome) -> None:
         """Store a finished run: its tables, then its marker."""
         folder = self.run_folder(outcome.run_id)
-        if folder.exists():
-            shutil.rmtree(folder)  # leftovers of an interrupted attempt
-        folder.mkdir(parents=True)
+        folder.mkdir(parents=True, exist_ok=True)
+        for leftover in folder.iterdir():  # of an interrupted attempt; the claim stays
+            if leftover.name == CLAIM:
+                continue
+            shutil.rmtree(leftover) if leftover.is_dir() else leftover.unlink()
         for name, table in outcome.tables.items():
             write_atomically(
                 folder / f"{name}.parquet", lambda path, t=table: t.to_parquet(path, index=False)
@@ -127,6 +141,7 @@ class Store:
             "files": {name: (folder / f"{name}.parquet").stat().st_size for name in outcome.tables},
         }
         write_json(folder / MARKER, marker)
+        (folder / CLAIM).unlink(missing_ok=True)  # the run is stored: its claim has ended
 
     def add_table(self, run_id: str, name: str, table: pd.DataFrame) -> None:
         """Add (or replace) one table of a finished run, then rewrite its marker."""

@@ -2,7 +2,10 @@
 
 Runs wherever the executor puts it (this process, a pool worker, a Dask worker) and
 returns the tables to the caller, which stores them. Whatever the experiment raises
-becomes a ``failed`` row with the message; the tables of a failed run are dropped.
+becomes a ``failed`` row with the message; the tables of a failed run are dropped. Given
+the store's runs folder, a run is first claimed (``phbench.sweep.claims``): a run that
+another live sweep holds, or that has finished meanwhile, comes back as ``elsewhere``
+without being computed.
 """
 
 from __future__ import annotations
@@ -11,10 +14,12 @@ import json
 import time
 import traceback
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from phbench.sweep.claims import heartbeat, release, try_claim
 from phbench.sweep.dotted import flatten
 from phbench.sweep.experiments import ExperimentResult, get_kind
 from phbench.sweep.provenance import now, process_provenance
@@ -22,6 +27,7 @@ from phbench.sweep.spec import RunSpec
 
 RUNS = "runs"
 STATUSES = ("ok", "failed", "diverged")
+ELSEWHERE = "elsewhere"  # claimed by another sweep, or finished by one meanwhile
 
 
 @dataclass
@@ -65,7 +71,24 @@ def _checked(result: Any) -> ExperimentResult:
     return result
 
 
-def execute(run: RunSpec) -> RunOutcome:
+def execute(run: RunSpec, runs_folder: Path | None = None) -> RunOutcome:
+    """Run one spec, claimed first when ``runs_folder`` (the store's) is given (see the
+    module); never raises for an error of the experiment."""
+    if runs_folder is None:
+        return compute(run)
+    from phbench.sweep.store import Store
+
+    claim = try_claim(runs_folder / run.run_id)
+    if claim is not None and Store(runs_folder.parent).is_finished(run.run_id):
+        release(claim)
+        claim = None
+    if claim is None:
+        return RunOutcome(run.run_id, ELSEWHERE, "another sweep runs it", 0.0, {})
+    with heartbeat(claim):
+        return compute(run)
+
+
+def compute(run: RunSpec) -> RunOutcome:
     """Run one spec; never raises for an error of the experiment.
 
     The provenance is taken before the run (once per process), so it names the code that

@@ -1,0 +1,132 @@
+"""Claims: which sweep process runs a run, so that several sweeps of one folder split the
+runs instead of computing each of them several times.
+
+A run is claimed just before it starts by creating ``runs/<run_id>/claim.json`` with
+``O_CREAT | O_EXCL``: of several processes, on one machine or on several machines sharing
+the results folder, exactly one succeeds. The file names its owner (host, pid, a random
+token) and is kept alive by a heartbeat: the owner touches its modification time every
+``HEARTBEAT_S`` seconds while the run is computed. A claim is *stale*, and taken over by
+the next sweep that wants the run, when its heartbeat is older than ``STALE_S`` seconds or
+when its owner is a process of this host that no longer exists (a killed sweep restarted
+at once gets its runs back). Taking over renames the stale file to a unique name first,
+which one taker wins. A claim ends when the run's tables are stored (the store replaces the
+folder) or when its owner gives it up (``release``; an interrupted run does).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+CLAIM = "claim.json"
+HEARTBEAT_S = 10.0
+STALE_S = 60.0
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A held claim: its file and the token that proves ownership."""
+
+    path: Path
+    token: str
+
+
+def _owner(path: Path) -> dict[str, object] | None:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def is_stale(path: Path, now: float | None = None) -> bool:
+    """Whether the claim at ``path`` may be taken over (see the module)."""
+    try:
+        age = (now if now is not None else time.time()) - path.stat().st_mtime
+    except FileNotFoundError:
+        return True
+    if age > STALE_S:
+        return True
+    owner = _owner(path)
+    if owner is None:  # being written, or unreadable: judged by its age alone
+        return False
+    same_host = owner.get("host") == socket.gethostname()
+    return same_host and not _alive(int(owner.get("pid", -1)))
+
+
+def try_claim(folder: Path) -> Claim | None:
+    """Claim the run whose folder is ``folder``; None when another live process holds it."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / CLAIM
+    token = secrets.token_hex(8)
+    owner = {"host": socket.gethostname(), "pid": os.getpid(), "token": token}
+    for _ in range(2):
+        try:
+            descriptor = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if not is_stale(path):
+                return None
+            try:  # one taker wins the rename; the others find the file gone or fresh
+                os.replace(path, folder / f".stale-{token}.json")
+                (folder / f".stale-{token}.json").unlink(missing_ok=True)
+            except FileNotFoundError:
+                pass
+            continue
+        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
+            json.dump(owner, handle)
+        return Claim(path, token)
+    return None
+
+
+def held(claim: Claim) -> bool:
+    """Whether ``claim`` is still this owner's."""
+    owner = _owner(claim.path)
+    return owner is not None and owner.get("token") == claim.token
+
+
+def release(claim: Claim) -> None:
+    """Give the claim up (only while it is still ours)."""
+    if held(claim):
+        claim.path.unlink(missing_ok=True)
+
+
+@contextmanager
+def heartbeat(claim: Claim) -> Iterator[None]:
+    """Touch the claim every ``HEARTBEAT_S`` s while the block runs; give it up if the block
+    raises (an interrupted run)."""
+    stop = threading.Event()
+
+    def beat() -> None:
+        while not stop.wait(HEARTBEAT_S):
+            try:
+                os.utime(claim.path)
+            except FileNotFoundError:
+                return
+
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield
+    except BaseException:
+        release(claim)
+        raise
+    finally:
+        stop.set()
+        thread.join()

@@ -1,0 +1,71 @@
+"""Several sweeps of one results folder split the runs: claims, heartbeats, takeovers."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+from phbench.sweep import claims
+from phbench.sweep.claims import CLAIM, is_stale, release, try_claim
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_one_claim_wins_and_a_live_claim_is_refused(tmp_path: Path) -> None:
+    first = try_claim(tmp_path / "run")
+    assert first is not None and claims.held(first)
+    assert try_claim(tmp_path / "run") is None  # this live process holds it
+    release(first)
+    assert not (tmp_path / "run" / CLAIM).exists()
+    assert try_claim(tmp_path / "run") is not None
+
+
+def test_stale_claims_are_taken_over(tmp_path: Path) -> None:
+    folder = tmp_path / "run"
+    folder.mkdir()
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
+    owner = {"host": socket.gethostname(), "pid": int(dead.stdout), "token": "x"}
+    (folder / CLAIM).write_text(json.dumps(owner))
+    assert is_stale(folder / CLAIM)  # its owner on this host is gone
+    taken = try_claim(folder)
+    assert taken is not None and claims.held(taken)
+    other = {"host": "another-host", "pid": 1, "token": "y"}
+    (folder / CLAIM).write_text(json.dumps(other))
+    assert not is_stale(folder / CLAIM)  # fresh heartbeat, owner elsewhere
+    old = time.time() - claims.STALE_S - 1
+    os.utime(folder / CLAIM, (old, old))
+    assert is_stale(folder / CLAIM)  # no heartbeat for longer than STALE_S
+
+
+def test_two_sweeps_at_once_compute_each_run_once(tmp_path: Path) -> None:
+    config = yaml.safe_load((ROOT / "configs" / "quick-simulate.yaml").read_text())
+    config["base"]["backend"] = {"name": "torch", "dtype": "float64"}
+    config["base"]["options"] |= {"batch": 64, "horizon": 1.0, "dt": 0.002}
+    path = tmp_path / "quick-simulate.yaml"
+    path.write_text(yaml.safe_dump(config))
+    command = [sys.executable, "-m", "phbench.cli.main", "sweep", str(path)]
+    command += ["--results", str(tmp_path), "--workers", "1"]
+    env = os.environ | {"OMP_NUM_THREADS": "1"}
+    sweeps = [
+        subprocess.Popen(
+            command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
+        for _ in range(2)
+    ]
+    logs = [process.communicate(timeout=600)[1] for process in sweeps]
+    assert [process.returncode for process in sweeps] == [0, 0], logs
+    computed = [set(re.findall(r"^run (\w+) ok ", log, re.M)) for log in logs]
+    assert not computed[0] & computed[1], "a run was computed by both sweeps"
+    runs = {p.name for p in (tmp_path / "quick-simulate" / "runs").iterdir()}
+    assert computed[0] | computed[1] == runs and len(runs) == 8
+    assert not list((tmp_path / "quick-simulate" / "runs").glob(f"*/{CLAIM}"))
