@@ -80,8 +80,8 @@ class Timestamped:
     def __exit__(self, *exc: object) -> None:
         self.executor.__exit__(*exc)
 
-    def run(self, runs: Iterable[RunSpec]) -> Iterator[Finished]:
-        for finished in self.executor.run(runs):
+    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
+        for finished in self.executor.run(runs, runs_folder):
             self.finished_at.append(time.perf_counter())
             yield finished
 
