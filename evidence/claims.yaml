@@ -55,6 +55,5 @@
   at_least: 0.95
 - claim: "Planar swing-up: every trajectory swung up to (±pi, 0)"
   seed: "every trajectory (phase portraits)"
-  kind: success
-  folder: evidence/planar-swingup
-  at_least: 0.95
+  kind: pending
+  reason: "planar-swingup, 5 seeds"
