@@ -68,6 +68,24 @@ def test_a_short_training_run_lowers_the_cost() -> None:
     assert len(result.losses) == 8
 
 
+def test_checkpoints_see_the_parameters_at_their_steps() -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus()
+    settings = PolicySettings(horizon=0.2, batch=2, iters=7, checkpoints=3)
+    objective = PolicyObjective(controller, ph, task, settings)
+    params = controller.init_params(np.random.default_rng(0), ph, task)
+    seen: list[tuple[int, float]] = []
+    result = train_policy(objective, params, lambda step, p: seen.append((step, p["log_kp"][0])))
+    assert [step for step, _ in seen] == [0, 3, 6, 7]  # every 3 steps, and the last
+    assert seen[0][1] == params["log_kp"][0] and seen[-1][1] == result.params["log_kp"][0]
+    assert len(result.losses) == 7
+    with pytest.raises(PhbenchError, match="whole number of steps"):
+        PolicySettings(horizon=1.0, dt=0.3)
+    with pytest.raises(PhbenchError, match="checkpoints"):
+        PolicySettings(checkpoints=-1)
+
+
 @pytest.mark.parametrize("name", ["oes", "neural"])
 def test_training_holds_the_normalisation_constants_fixed(name: str) -> None:
     ph = bound("torsional")

@@ -86,13 +86,13 @@ class PolicySettings:
             raise PhbenchError(f"batch must be >= 1 and iters >= 0, got {self.batch}, {self.iters}")
         if self.checkpoints < 0:
             raise PhbenchError(f"checkpoints must be >= 0, got {self.checkpoints}")
+        time_grid(self.horizon, self.dt)
 
     def is_checkpoint(self, step: int) -> bool:
         """Whether the parameters after ``step`` optimizer steps are a checkpoint."""
         if not self.checkpoints:
             return False
         return step % self.checkpoints == 0 or step == self.iters
-        time_grid(self.horizon, self.dt)
 
 
 class PolicyObjective:
@@ -211,19 +211,23 @@ def train_policy(
     def current() -> Any:
         return {**backend.parameters_to_numpy(optimizer.params), **constants}
 
-    losses: list[float] = []
     paused = 0.0
-    start = time.perf_counter()
-    for iteration in range(settings.iters + 1):
-        if checkpoint is not None and settings.is_checkpoint(iteration):
+
+    def score(step: int) -> None:
+        nonlocal paused
+        if checkpoint is not None and settings.is_checkpoint(step):
             mark = time.perf_counter()
-            checkpoint(iteration, current())
+            checkpoint(step, current())
             paused += time.perf_counter() - mark
-        if iteration == settings.iters:
-            break
+
+    losses: list[float] = []
+    start = time.perf_counter()
+    score(0)
+    for iteration in range(settings.iters):
         loss = optimizer.step(objective.initial_states(iteration))
         if not np.isfinite(loss):
             raise PhbenchError(f"policy loss became {loss} at iteration {iteration}")
         losses.append(loss)
+        score(iteration + 1)
     wall_s = time.perf_counter() - start - paused
     return TrainingResult(current(), losses, wall_s)

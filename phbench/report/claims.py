@@ -27,7 +27,7 @@ import yaml
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES
 from phbench.report.compare import comparison, parse_compare
-from phbench.report.data import grouping, load_results, resolve_column, value_text
+from phbench.report.data import load_results, resolve_column, value_text
 from phbench.report.tables import comparison_table
 
 KINDS = ("compare", "success", "pending")
@@ -87,8 +87,7 @@ def _success(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, st
     where = _where(results, entry)
     table = _select(comparison_table(results, list(where), resamples=resamples), where)
     if len(table) != 1:
-        by = grouping(results, None)
-        raise PhbenchError(f"claim {entry['claim']!r}: {len(table)} groups match (by {by})")
+        raise PhbenchError(f"claim {entry['claim']!r}: {len(table)} groups match its where")
     row = table.iloc[0]
     ours = (
         f"success {100 * row['success_rate']:.1f} % [{100 * row['success_rate_lo']:.1f}, "

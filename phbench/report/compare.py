@@ -25,9 +25,9 @@ import numpy as np
 import pandas as pd
 
 from phbench.errors import PhbenchError
-from phbench.report.bootstrap import RESAMPLES, episode_matrix, paired_comparison
+from phbench.report.bootstrap import RESAMPLES, paired_comparison
 from phbench.report.data import SEED, Results, groups, resolve_column, short_name, value_text
-from phbench.report.tables import METRICS, episode_values, evaluated
+from phbench.report.tables import METRICS, evaluated, metric_matrix, run_episodes
 
 
 @dataclass(frozen=True)
@@ -66,21 +66,20 @@ def _runs_by_seed(results: Results, run_ids: list[str]) -> dict[int, str]:
     return {int(seed): str(run_id) for run_id, seed in seeds.items()}
 
 
-def _check_same_states(results: Results, run_ids: list[str]) -> None:
-    """An error unless every run was scored on the same test initial states."""
-    episodes = results.table("episodes")
-    assert episodes is not None
-    columns = [c for c in episodes.columns if c.startswith(("q0_", "qdot0_"))]
+def _check_same_states(frames: list[pd.DataFrame]) -> None:
+    """An error unless every run (its episodes, ``frames``) was scored on the same test
+    initial states."""
     first = None
-    for run_id in run_ids:
-        states = episodes[episodes["run_id"] == run_id].sort_values("episode")[columns]
-        values = states.to_numpy(dtype=float)
+    for frame in frames:
+        columns = [c for c in frame.columns if c.startswith(("q0_", "qdot0_"))]
+        values = frame[columns].to_numpy(dtype=float)
         if first is None:
             first = values
         elif values.shape != first.shape or not np.allclose(values, first, atol=1e-9):
             raise PhbenchError(
-                f"--compare: run {run_id} was scored on other test states than the rest; a "
-                "paired comparison needs the same test states (same test count and task)"
+                f"--compare: run {frame['run_id'].iloc[0]} was scored on other test states "
+                "than the rest; a paired comparison needs the same test states (same test "
+                "count and task)"
             )
 
 
@@ -136,14 +135,13 @@ def comparison(
         paired = sorted(set(a_seeds) & set(b_seeds))
         if not paired:
             continue
-        a_runs = tuple(a_seeds[s] for s in paired)
-        b_runs = tuple(b_seeds[s] for s in paired)
-        _check_same_states(results, [*a_runs, *b_runs])
+        a_runs = run_episodes(results, tuple(a_seeds[s] for s in paired))
+        b_runs = run_episodes(results, tuple(b_seeds[s] for s in paired))
+        _check_same_states([*a_runs, *b_runs])
         unpaired = len(set(a_seeds) ^ set(b_seeds))
         key = dict(zip(rest, group.values, strict=True))
         for metric in METRICS:
-            a = episode_matrix(episode_values(results, a_runs, metric))
-            b = episode_matrix(episode_values(results, b_runs, metric))
+            a, b = metric_matrix(a_runs, metric), metric_matrix(b_runs, metric)
             result = paired_comparison(
                 a, b, metric.lower_is_better, resamples=resamples, seed=seed, stream=stream
             )

@@ -88,17 +88,20 @@ def _statistic(values: np.ndarray, name: str) -> float:
     return float(np.median(kept) if name == "median" else kept.mean())
 
 
-def episode_values(results: Results, run_ids: tuple[str, ...], metric: Metric) -> list[np.ndarray]:
-    """The metric's values per run (in episode order), one array per run of ``run_ids``."""
+def run_episodes(results: Results, run_ids: tuple[str, ...]) -> list[pd.DataFrame]:
+    """The episodes of each run of ``run_ids`` (in episode order), one frame per run."""
     episodes = results.table("episodes")
     assert episodes is not None
-    parts = []
-    for run_id in run_ids:
-        mine = episodes[episodes["run_id"] == run_id]
-        if "episode" in mine:
-            mine = mine.sort_values("episode")
-        parts.append(_values(metric, mine))
-    return parts
+    mine = episodes[episodes["run_id"].isin(run_ids)]
+    if "episode" in mine:
+        mine = mine.sort_values(["run_id", "episode"], kind="stable")
+    by_run = dict(tuple(mine.groupby("run_id", sort=False)))
+    return [by_run.get(run_id, mine.iloc[:0]) for run_id in run_ids]
+
+
+def metric_matrix(frames: list[pd.DataFrame], metric: Metric) -> np.ndarray:
+    """The (runs, episodes) matrix of the metric over the runs' episode frames."""
+    return episode_matrix([_values(metric, frame) for frame in frames])
 
 
 def seeds_of(results: Results, run_ids: tuple[str, ...]) -> int:
@@ -125,12 +128,11 @@ def comparison_table(
             f"{results.folder}: its runs evaluate no controller (no effort, error and success "
             "per test episode, as policy and colearn runs have)"
         )
-    episodes = results.table("episodes")
     runs = results.runs.set_index("run_id")
     rows = []
     for stream, group in enumerate(groups(results, by)):
         status = runs.loc[list(group.run_ids), "status"]
-        parts = [episodes[episodes["run_id"] == run_id] for run_id in group.run_ids]
+        parts = run_episodes(results, group.run_ids)
         mine = pd.concat(parts, ignore_index=True)
         row: dict[str, object] = dict(zip(by, group.values, strict=True))
         row |= {
@@ -141,11 +143,9 @@ def comparison_table(
             "episodes": len(mine),
             "diverged_episodes": int(mine["diverged"].sum()) if len(mine) else 0,
         }
-        has_episodes = [
-            run_id for run_id, part in zip(group.run_ids, parts, strict=True) if len(part)
-        ]
+        scored = [part for part in parts if len(part)]
         for metric in METRICS:
-            matrix = episode_matrix(episode_values(results, tuple(has_episodes), metric))
+            matrix = metric_matrix(scored, metric)
             prefix = metric.name
             row[prefix if metric.rate else f"{prefix}_mean"] = _statistic(matrix.ravel(), "mean")
             row[f"{prefix}_lo"], row[f"{prefix}_hi"] = mean_interval(
