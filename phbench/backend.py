@@ -19,6 +19,7 @@ tableau of torchdiffeq's ``rk4``), fourth order::
 
 from __future__ import annotations
 
+import contextlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, Literal
@@ -55,7 +56,9 @@ class Backend(ABC):
     Attributes:
         dtype: ``float32`` or ``float64``.
         device: the device string the arrays live on.
-        xp: the array-API namespace handed to systems and controllers.
+        xp: the array-API namespace handed to systems and controllers. It may also offer
+            ``softplus(x)``, a fused log(1 + e^x) equal to ``phbench.nn.softplus`` within
+            rounding, which the networks then call instead of composing it.
     """
 
     name: ClassVar[str]
@@ -131,6 +134,19 @@ class Backend(ABC):
     @abstractmethod
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         """A compiled version of fn where the backend compiles (jax.jit); else fn."""
+
+    def no_graph(self) -> contextlib.AbstractContextManager[Any]:
+        """A context that records no autodiff graph, for forward-only work: a rollout then
+        keeps no graph of the whole trajectory (``grad`` inside it still works). By default
+        nothing, for libraries that differentiate only what they are asked to."""
+        return contextlib.nullcontext()
+
+    @classmethod
+    def limit_threads(cls) -> None:
+        """Make the library use one intra-op thread in this process from now on; called in
+        every sweep worker before it runs anything, so that N workers use N cores. By
+        default nothing."""
+        return None
 
     # -- training -----------------------------------------------------------------------
     @abstractmethod

@@ -21,7 +21,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from array_api_compat import is_torch_namespace
 
 from phbench.errors import PhbenchError
 
@@ -59,35 +58,27 @@ def activation(xp: Any, name: str, x: Array) -> Array:
     raise PhbenchError(f"unknown activation {name!r} (known: {', '.join(ACTIVATIONS)})")
 
 
-#: Above this, torch's fused softplus returns x itself: e^-40 = 4e-18 is below a unit in the
-#: last place of 40 in float64 (7e-15), and e^40 = 2e17 does not overflow float32.
-TORCH_SOFTPLUS_THRESHOLD = 40.0
-
-
 def softplus(xp: Any, x: Array) -> Array:
     """softplus(x) = log(1 + e^x), whose derivative is sigmoid(x).
 
-    On torch: ``torch.nn.functional.softplus`` with threshold 40, one fused kernel forward and
-    one backward, log1p(e^x) up to x = 40 and x above (exact to float64's rounding).
-
-    Elsewhere (JAX): max(x, 0) + log(1 + e^-|x|). The form never overflows. Its error is
-    within a unit in the last place of the result plus, below x = 0, the absolute rounding
-    of 1 + e^-|x| (6e-8 in float32, 1.1e-16 in float64): where e^-|x| is smaller, the
-    result is max(x, 0), so softplus(x) is 0 below about x = -17 (float32) or -37 (float64)
-    instead of e^x. It avoids the log1p and NaN select of ``logaddexp``, which on XLA's CPU
-    backend take 1.3x-1.6x as long per element (in the peer problem's compiled step, 135
-    against 82-101 us per 1024 x 64 array, where softplus was a fifth of the kernel time:
-    ``benchmarks/README.md``). max(x, 0) and |x| are selects on x > 0, so autodiff gives
-    softplus' = sigmoid with full relative accuracy for every x: 1 - e^-x / (1 + e^-x) above
-    0, e^x / (1 + e^x) at and below 0 (1/2 at 0, where jnp.maximum's derivative at the tie
-    would leave a layer that starts at zero, ``zero_last``, without gradient). Written with
-    torch's ``where``, the same form took a third of the torch peer step (eager selects and
-    their backward), hence torch's own kernel there.
+    The namespace's own ``xp.softplus`` where it has one (a backend's fused kernel, see
+    ``Backend.xp``). Otherwise max(x, 0) + log(1 + e^-|x|), a form that never overflows.
+    Its error is within a unit in the last place of the result plus, below x = 0, the
+    absolute rounding of 1 + e^-|x| (6e-8 in float32, 1.1e-16 in float64): where e^-|x| is
+    smaller, the result is max(x, 0), so softplus(x) is 0 below about x = -17 (float32) or
+    -37 (float64) instead of e^x. It avoids the log1p and NaN select of ``logaddexp``, which
+    on XLA's CPU backend take 1.3x-1.6x as long per element (in the peer problem's compiled
+    step, 135 against 82-101 us per 1024 x 64 array, where softplus was a fifth of the kernel
+    time: ``benchmarks/README.md``). max(x, 0) and |x| are selects on x > 0, so autodiff
+    gives softplus' = sigmoid with full relative accuracy for every x: 1 - e^-x / (1 + e^-x)
+    above 0, e^x / (1 + e^x) at and below 0 (1/2 at 0, where jnp.maximum's derivative at the
+    tie would leave a layer that starts at zero, ``zero_last``, without gradient). In an
+    eager library the same form can cost a third of a training step (the selects and their
+    backward), hence a backend's own kernel where it has one.
     """
-    if is_torch_namespace(xp):
-        import torch
-
-        return torch.nn.functional.softplus(x, threshold=TORCH_SOFTPLUS_THRESHOLD)
+    fused = getattr(xp, "softplus", None)
+    if fused is not None:
+        return fused(x)
     positive = x > 0
     magnitude = xp.where(positive, x, -x)
     return xp.where(positive, x, xp.zeros_like(x)) + xp.log(1.0 + xp.exp(-magnitude))

@@ -34,6 +34,9 @@ _HOOK_OF_KIND: dict[Kind, str] = {
 }
 DISABLE_AUTOLOAD_ENV = "PHBENCH_DISABLE_PLUGIN_AUTOLOAD"
 ONLY_PLUGINS_ENV = "PHBENCH_PLUGINS"
+#: The backend plugin that certificates and figures recompute on (``Registry.reference_backend``),
+#: whatever backend a run used; the one place that names it.
+REFERENCE_BACKEND = "torch"
 
 
 class PluginLoadWarning(UserWarning):
@@ -157,6 +160,11 @@ class Registry:
     def backend(self, name: str, **options: Any) -> Any:
         """Instantiate the backend ``name`` (e.g. ``dtype="float64"``)."""
         return self.info("backend", name).factory(**options)
+
+    def reference_backend(self) -> Any:
+        """The reference backend ``REFERENCE_BACKEND`` in float64 on the CPU, where results that
+        must not depend on a run's backend are computed (certificates, figures)."""
+        return self.backend(REFERENCE_BACKEND, dtype="float64", device="cpu")
 
 
 def load_registry() -> Registry:

@@ -5,13 +5,12 @@ Shapes: z0 (B, 2n), u (B, m), time grid ts (T,), trajectories (T, B, 2n).
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from phbench.backend import Backend, Method
+from phbench.backend import Method
 from phbench.core import PortHamiltonian
 from phbench.system import Task
 
@@ -31,16 +30,6 @@ def sample_initial_states(ph: PortHamiltonian, task: Task, count: int, seed: int
     qdot = rng.uniform(*task.qdot_box, size=(count, ph.n))
     backend = ph.backend
     return ph.state(backend.asarray(q), backend.asarray(qdot))
-
-
-def no_graph(backend: Backend) -> contextlib.AbstractContextManager[Any]:
-    """``torch.no_grad()`` on torch (forward-only rollouts keep no autodiff graph of the
-    whole trajectory; grad H per step still works); nothing on the other backends."""
-    if backend.library == "torch":
-        import torch
-
-        return torch.no_grad()
-    return contextlib.nullcontext()
 
 
 def constant_input_rollout(

@@ -111,7 +111,7 @@ def test_undamped_period_is_two_pi_sqrt_m_over_k() -> None:
     """Without friction the oscillator returns to its start after T = 2 pi sqrt(m / k)."""
     registry = default_registry()
     system = registry.system("$name", mass=2.0, stiffness=0.5, friction=0.0)
-    ph = PortHamiltonian(system, registry.backend("torch"))
+    ph = PortHamiltonian(system, registry.reference_backend())
     period = 2 * math.pi * math.sqrt(2.0 / 0.5)
     ts = time_grid(period, period / 1000)
     z0 = ph.backend.asarray([[0.3, 0.0]])

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from phbench import Backend, PortHamiltonian, default_registry
-from phbench.simulate import constant_input_rollout, no_graph
+from phbench.simulate import constant_input_rollout
 
 pytest_plugins = ["phbench.testing.plugin"]
 MakePH = Callable[..., PortHamiltonian]
@@ -57,7 +57,7 @@ def simulate() -> Simulate:
     """
 
     def run(ph: PortHamiltonian, ts: np.ndarray, z0: Any, u: Any, **solver: Any) -> Any:
-        with no_graph(ph.backend):
+        with ph.backend.no_graph():
             return constant_input_rollout(ph, ts, **solver)(z0, u)
 
     return run

@@ -13,7 +13,6 @@ import numpy as np
 
 from phbench import PortHamiltonian
 from phbench.backend import time_grid
-from phbench.simulate import no_graph
 from phbench.testing.system_checks import energies, rollout, task_states
 
 MakePH = Callable[..., PortHamiltonian]
@@ -27,7 +26,7 @@ def test_energy_decreases_with_damping(make_ph: MakePH, backend_name: str) -> No
     ts = time_grid(10.0, 1e-2)
     traj = rollout(ph, ts, z0, np.zeros((len(z0), ph.m)))
     energy = energies(ph, traj)
-    with no_graph(ph.backend):
+    with ph.backend.no_graph():
         flat = ph.backend.asarray(traj.reshape(-1, 2 * ph.n))
         dissipation = ph.backend.to_numpy(ph.natural_dissipation(flat)).reshape(energy.shape)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from phbench import default_registry
 from phbench.errors import PhbenchError
 from phbench.nn import ACTIVATIONS, mlp_apply, mlp_apply_with_tangents, mlp_init, softplus
 
@@ -36,11 +37,13 @@ def test_tangents_need_one_activation_per_layer() -> None:
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
 def test_softplus_and_its_autodiff_derivative(library: str, dtype: str) -> None:
     """softplus = log(1 + e^x) to a unit in the last place, and its autodiff derivative is
-    sigmoid(x) to full relative accuracy over [-80, 80], 1/2 at the tie x = 0."""
+    sigmoid(x) to full relative accuracy over [-80, 80], 1/2 at the tie x = 0 (on torch the
+    backend namespace's fused kernel, on JAX the generic form)."""
     x = np.concatenate([np.linspace(-80.0, 80.0, 4001), [0.0]]).astype(dtype)
     if library == "torch":
-        import array_api_compat.torch as xp
         import torch
+
+        xp = default_registry().backend("torch", dtype=dtype).xp
 
         leaf = torch.as_tensor(x).requires_grad_(True)
         value = softplus(xp, leaf)

@@ -58,7 +58,7 @@ from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.nn import tree_map
 from phbench.policy.evaluation import TEST_SEED, closed_loop_states
-from phbench.simulate import no_graph, sample_initial_states
+from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
 CHUNK = 8192
@@ -237,7 +237,7 @@ def certify(
     closed = Closed(controller, tree_map(backend.asarray, params), design, task)
     target = task.target_state()
     rows: list[dict[str, Any]] = []
-    with no_graph(backend):
+    with backend.no_graph():
         found = {
             name: equilibrium(model, lambda z, m=model: closed.desired_energy(m, z), target)
             for name, model in (("design", design), ("true", plant))

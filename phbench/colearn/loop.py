@@ -38,7 +38,6 @@ from phbench.colearn.records import (
     RecordSettings,
     evaluate_policy,
     model_error_rows,
-    no_graph,
     policy_of,
 )
 from phbench.colearn.steps import (
@@ -249,7 +248,7 @@ def colearn(
     plant = PortHamiltonian(system, backend)
     record = _Recorder(controller, plant, task, settings.records, report)
     data_options = {"horizon": settings.step_horizon, "dt": settings.data_dt}
-    with no_graph(backend):
+    with backend.no_graph():
         step = step_excitation(
             plant,
             task,
@@ -279,7 +278,7 @@ def colearn(
         z0 = sample_initial_states(
             plant, task, settings.policy_trajectories, stream(settings.seed, "policy_data", k)
         )
-        with no_graph(backend):
+        with backend.no_graph():
             excited = collect(
                 plant,
                 policy_of(controller, phi, design, task),

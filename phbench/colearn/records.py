@@ -40,7 +40,7 @@ from phbench.models.evaluation import relative_errors
 from phbench.models.losses import derivative_loss
 from phbench.nn import tree_map
 from phbench.policy.evaluation import evaluate_controller, summarize
-from phbench.simulate import no_graph, sample_initial_states
+from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
 Array = Any
@@ -104,7 +104,7 @@ def replay(model: PortHamiltonian, data: Dataset, method: Method = "rk4") -> np.
     )
     z = backend.asarray(data.z[:, 0])
     states = [data.z[:, 0]]
-    with no_graph(backend):
+    with backend.no_graph():
         for k in range(len(data.t) - 1):
             z = step(z, backend.asarray(data.u[:, k]))
             states.append(backend.to_numpy(z))
@@ -117,7 +117,7 @@ def model_errors(model: PortHamiltonian, data: Dataset, method: Method = "rk4") 
         raise PhbenchError("co-learning records need momentum observations")
     backend, width = model.backend, data.z.shape[-1]
     loss = backend.jit(lambda z, zdot, u: derivative_loss(model, z, zdot, u, "momentum"))
-    with no_graph(backend):
+    with backend.no_graph():
         derivative = loss(
             backend.asarray(data.z.reshape(-1, width)),
             backend.asarray(data.zdot.reshape(-1, width)),
@@ -142,7 +142,7 @@ def record_data(
     """The two record distributions on the TRUE plant: ``step`` and ``policy``."""
     options = {"horizon": settings.horizon, "dt": settings.dt, "method": settings.method}
     z0 = sample_initial_states(plant, task, settings.states, settings.seed)
-    with no_graph(plant.backend):
+    with plant.backend.no_graph():
         return {
             "step": step_excitation(plant, task, settings.states, seed=settings.seed, **options),
             "policy": collect(plant, policy, z0, **options),
@@ -175,7 +175,7 @@ def evaluate_policy(
     settings: RecordSettings,
 ) -> tuple[pd.DataFrame, dict[str, float]]:
     """(episode table, summary) of the controller, designed on ``design``, on the plant."""
-    with no_graph(plant.backend):
+    with plant.backend.no_graph():
         episodes = evaluate_controller(
             controller,
             params,

@@ -42,7 +42,6 @@ from phbench.models.neural_ph import NeuralPH
 from phbench.nn import tree_map
 from phbench.optim import OptimizerSettings
 from phbench.seeds import stream
-from phbench.simulate import no_graph
 
 LOSSES: tuple[str, ...] = ("derivative", "rollout")
 STATUSES: tuple[str, ...] = ("completed", "early_stopped", "diverged")
@@ -181,7 +180,7 @@ def mean_loss(
     """The mean per-example loss over all examples, in fixed-size chunks (tail padded)."""
     size = data[0].shape[0]
     total = 0.0
-    with no_graph(backend):
+    with backend.no_graph():
         for start in range(0, size, chunk):
             index = np.arange(start, start + chunk) % size
             values = backend.to_numpy(loss(params, *(backend.asarray(a[index]) for a in data)))

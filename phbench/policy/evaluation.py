@@ -30,7 +30,7 @@ from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.nn import tree_map
 from phbench.policy.costs import state_error
-from phbench.simulate import no_graph, sample_initial_states
+from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
 Array = Any
@@ -164,6 +164,6 @@ def closed_loop_states(
     def rollout(start: Array, args: Any) -> Array:
         return backend.odeint(field, start, ts, args=args)
 
-    with no_graph(backend):
+    with backend.no_graph():
         states = backend.jit(rollout)(z0, tree_map(backend.asarray, params))
     return backend.to_numpy(states)

@@ -6,7 +6,7 @@ H_d decays, red where it grows: the regions behind Theorem 1's residual xi), wit
 certified sublevel set of H_d (solid, level c*) and the bound's sublevel set (dashed, level
 c_r, when it lies in the plotted range) drawn, and the saved test trajectories on top.
 The controller and its design model are rebuilt from the store
-(``phbench.sweep.certificates.stored_run``), on torch in float64.
+(``phbench.sweep.certificates.stored_run``), on the reference backend in float64.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ from phbench.registry import default_registry
 from phbench.report.context import Context, Drawn
 from phbench.report.data import rows_of
 from phbench.report.style import COLUMN, figure
-from phbench.simulate import no_graph
 from phbench.sweep.certificates import stored_run
 from phbench.sweep.store import Store
 
@@ -35,7 +34,7 @@ def _levels(rows: Any) -> tuple[float, float]:
 
 def _rate_map(run: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """q (G,), p (G,), dH_d/dt (G, G) on the true plant at t = 0 and H_d (G, G) over D."""
-    backend = default_registry().backend("torch", dtype="float64", device="cpu")
+    backend = default_registry().reference_backend()
     controller, params, plant, design = run.closed_loop(backend)
     tree = tree_map(backend.asarray, params)
     task = run.task
@@ -48,7 +47,7 @@ def _rate_map(run: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     def energy(x: Any) -> Any:
         return controller.desired_energy(x, tree, plant, task)
 
-    with no_graph(backend):
+    with backend.no_graph():
         u = controller.control(0.0, z, tree, design, task)
         rate = plant.xp.sum(backend.grad(energy, z) * plant.dynamics(z, u), axis=-1)
         values = backend.to_numpy(energy(z)).reshape(GRID, GRID)

@@ -3,8 +3,8 @@
 The plant is the run's TRUE system (``system.name`` and ``system.parameters.*`` of its
 ``runs`` row) and the task its ``task``; the controller comes from the registry with the
 run's ``hidden``, ``kappa`` and ``damping`` options and its stored final parameters (the
-``parameters`` table, ``phbench.sweep.figure_data``). Everything is evaluated on the torch
-backend in float64 without autodiff graphs.
+``parameters`` table, ``phbench.sweep.figure_data``). Everything is evaluated on the
+reference backend (``Registry.reference_backend``) in float64 without autodiff graphs.
 
 - ``shaped_potential``: the natural potential V(q) of the plant, the closed loop's potential
   V_d(q) = H_d(q, p = 0) (the controller's desired energy at rest) and the added potential
@@ -28,7 +28,6 @@ from phbench.errors import PhbenchError
 from phbench.nn import flatten_tree, tree_map
 from phbench.registry import default_registry
 from phbench.report.data import CONTROLLER, Results, rows_of
-from phbench.simulate import no_graph
 from phbench.sweep.figure_data import parameter_tree
 from phbench.system import Task
 
@@ -37,7 +36,7 @@ OPTIONS = "experiment.options."
 
 
 def plant_of(row: pd.Series) -> PortHamiltonian:
-    """The run's true plant on the torch backend (float64, CPU)."""
+    """The run's true plant on the reference backend (float64, CPU)."""
     registry = default_registry()
     parameters = {
         key.removeprefix(PARAMETERS): float(value)
@@ -45,7 +44,7 @@ def plant_of(row: pd.Series) -> PortHamiltonian:
         if str(key).startswith(PARAMETERS) and pd.notna(value)
     }
     system = registry.system(str(row["system.name"]), **parameters)
-    return PortHamiltonian(system, registry.backend("torch", dtype="float64", device="cpu"))
+    return PortHamiltonian(system, registry.reference_backend())
 
 
 def task_of(row: pd.Series, plant: PortHamiltonian) -> Task:
@@ -97,7 +96,7 @@ def shaped_potential(results: Results, run_id: str, q: np.ndarray) -> dict[str, 
     backend = plant.backend
     points = backend.asarray(q)
     rest = plant.xp.concat([points, plant.xp.zeros_like(points)], axis=-1)
-    with no_graph(backend):
+    with backend.no_graph():
         natural = backend.to_numpy(plant.system.potential(plant.xp, points))
         shaped = backend.to_numpy(controller.desired_energy(rest, params, plant, task))
     return {"V": natural, "V_star": shaped - natural, "V_d": shaped}
@@ -111,7 +110,7 @@ def damping_gains(
     controller, params, plant, _ = policy(results, run_id)
     backend = plant.backend
     gains = controller.damping_gains  # type: ignore[attr-defined]
-    with no_graph(backend):
+    with backend.no_graph():
         z = plant.state(backend.asarray(q), backend.asarray(qdot))
         return np.stack([backend.to_numpy(gains(float(t), z, params, plant)) for t in times])
 

@@ -11,24 +11,24 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
-import sys
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Protocol
 
 from phbench.errors import PhbenchError
+from phbench.registry import default_registry
 from phbench.sweep.spec import RunSpec
 from phbench.sweep.worker import RunOutcome, execute
 
 Finished = tuple[RunSpec, RunOutcome | BaseException]
 
-#: Set in every worker process so that N workers use N cores, not N x cores.
+#: Set in every worker process so that N workers use N cores, not N x cores (each backend
+#: limits its own library's threads too: ``Backend.limit_threads``).
 THREAD_LIMITS = {
     "OMP_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
     "OPENBLAS_NUM_THREADS": "1",
-    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
 }
 
 
@@ -48,11 +48,11 @@ class Executor(Protocol):
 
 
 def limit_threads() -> None:
-    """One intra-op thread for torch, BLAS and XLA in this (worker) process."""
-    os.environ.update(THREAD_LIMITS)  # read by torch, BLAS and XLA when they are imported
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.set_num_threads(1)
+    """One intra-op thread for BLAS and every backend's library in this (worker) process."""
+    os.environ.update(THREAD_LIMITS)  # read by the libraries when they are loaded
+    registry = default_registry()
+    for name in registry.names("backend"):
+        registry.info("backend", name).factory.limit_threads()
 
 
 class InProcess:

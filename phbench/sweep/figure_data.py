@@ -43,7 +43,7 @@ from phbench.models.evaluation import (
 )
 from phbench.nn import flatten_tree, unflatten_tree
 from phbench.policy.evaluation import TEST_SEED, closed_loop_states
-from phbench.simulate import no_graph, sample_initial_states
+from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
 TRAJECTORY_DT = 0.05
@@ -136,7 +136,7 @@ def rollout_error(
 ) -> pd.DataFrame:
     """The ``rollout_error`` table: the design model's Err(t) over the test initial states."""
     z0 = sample_initial_states(plant, task, settings.test, TEST_SEED)
-    with no_graph(plant.backend):
+    with plant.backend.no_graph():
         ts, truth, guess = rollouts(
             plant, design, plant.backend.to_numpy(z0), settings.horizon, settings.dt, "momentum"
         )
@@ -148,7 +148,7 @@ def rollout_error(
 def component_table(plant: PortHamiltonian, design: PortHamiltonian, task: Task) -> pd.DataFrame:
     """The ``model_components`` table of a 1-link plant (see the module)."""
     q = np.linspace(*task.q_box, GRID_POINTS)[:, None]
-    with no_graph(plant.backend):
+    with plant.backend.no_graph():
         truth, model = components(plant, q), components(design, q)
     frames = [
         pd.DataFrame(

@@ -16,7 +16,8 @@ The report figures' tables (``trajectories``, ``parameters`` and, for a design m
 not the plant, ``rollout_error`` and ``model_components``) come from
 ``phbench.sweep.figure_data``; a learned model's parameters join ``parameters`` (component
 ``model``). ``certificates`` (option ``certificate``, default on) is the stability
-certificate of the trained controller (``phbench.certify``), computed on torch in float64.
+certificate of the trained controller (``phbench.certify``), computed on the reference
+backend in float64 (``Registry.reference_backend``).
 """
 
 from __future__ import annotations
@@ -212,13 +213,13 @@ class PolicyOptions(ExperimentOptions):
         )
 
     def certificate_table(self, system: Any, task: Any, result: Any, seed: int) -> Any:
-        """The certificate of the trained controller, on torch in float64 (the design model
-        rebound there)."""
+        """The certificate of the trained controller, on the reference backend in float64 (the
+        design model rebound there)."""
         from phbench.certify import certify
         from phbench.core import PortHamiltonian
         from phbench.registry import default_registry
 
-        backend = default_registry().backend("torch", dtype="float64", device="cpu")
+        backend = default_registry().reference_backend()
         plant = PortHamiltonian(system, backend)
         design = self.design_model(system, result, backend, seed) or plant
         controller = self.make_controller()

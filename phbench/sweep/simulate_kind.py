@@ -69,12 +69,7 @@ def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
 def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     """Constant-input rollouts from the task's initial states; energy drift per episode."""
     from phbench.core import PortHamiltonian
-    from phbench.simulate import (
-        constant_input_rollout,
-        no_graph,
-        sample_initial_states,
-        trajectory_table,
-    )
+    from phbench.simulate import constant_input_rollout, sample_initial_states, trajectory_table
 
     options = SimulateOptions.model_validate(spec["experiment"]["options"])
     registry = default_registry()
@@ -86,7 +81,7 @@ def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     ts = time_grid(options.horizon, options.dt)
     z0 = sample_initial_states(ph, system.task(spec["task"]), options.batch, spec["seed"])
     u = backend.asarray(np.full((options.batch, system.m), options.u))
-    with no_graph(backend):
+    with backend.no_graph():
         traj = constant_input_rollout(ph, ts, method=options.method)(z0, u)
         table = trajectory_table(ph, ts, traj, u)
     episodes = episode_table(table, system.n)

@@ -26,7 +26,6 @@ from phbench.controller import Controller, ControllerSettings
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.nn import flatten_tree
-from phbench.simulate import no_graph
 from phbench.system import Task
 from phbench.testing.failures import ContractError, NotApplicableError, state
 from phbench.testing.sampling import ordered_tasks, perturbed, states
@@ -62,7 +61,7 @@ def check_shapes(factory: type[Controller], ph: PortHamiltonian) -> None:
     controller = factory(ControllerSettings())
     z = states(ph)
     batch = z.shape[0]
-    with no_graph(ph.backend):
+    with ph.backend.no_graph():
         for task in ordered_tasks(ph.system):
             tree = initial_parameters(controller, ph, task)
             for path, leaf in flatten_tree(tree).items():
@@ -91,7 +90,7 @@ def check_shapes(factory: type[Controller], ph: PortHamiltonian) -> None:
 def check_determinism(factory: type[Controller], ph: PortHamiltonian) -> None:
     """Two controllers seeded alike give equal parameters; two calls of u give equal u."""
     z = states(ph)
-    with no_graph(ph.backend):
+    with ph.backend.no_graph():
         for task in ordered_tasks(ph.system):
             first, second = (
                 flatten_tree(initial_parameters(factory(ControllerSettings()), ph, task, seed=3))
@@ -123,7 +122,7 @@ def check_closed_loop(factory: type[Controller], ph: PortHamiltonian, label: str
     backend = ph.backend
     z = states(ph)
     z_np = backend.to_numpy(z)
-    with no_graph(backend):
+    with backend.no_graph():
         for task in ordered_tasks(ph.system):
             params = backend.parameters(perturbed(initial_parameters(controller, ph, task), 1))
             for t in TIMES:

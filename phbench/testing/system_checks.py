@@ -29,7 +29,7 @@ import numpy as np
 
 from phbench.backend import Backend, time_grid
 from phbench.core import PortHamiltonian
-from phbench.simulate import constant_input_rollout, no_graph, sample_initial_states
+from phbench.simulate import constant_input_rollout, sample_initial_states
 from phbench.system import Parameter, System, Task
 from phbench.testing.failures import ContractError, state, vector
 from phbench.testing.sampling import Plant, Undamped, ordered_tasks
@@ -264,7 +264,7 @@ def check_power_balance(ph: PortHamiltonian, z: Array, u: np.ndarray, label: str
 def rollout(ph: PortHamiltonian, ts: np.ndarray, z0: np.ndarray, u: np.ndarray) -> np.ndarray:
     """The rk4 rollout from z0 (B, 2n) under constant u (B, m), forward only: (T, B, 2n)."""
     backend = ph.backend
-    with no_graph(backend):
+    with backend.no_graph():
         traj = constant_input_rollout(ph, ts)(backend.asarray(z0), backend.asarray(u))
     return backend.to_numpy(traj)
 
@@ -273,7 +273,7 @@ def energies(ph: PortHamiltonian, traj: np.ndarray) -> np.ndarray:
     """H along a trajectory (T, B, 2n): (T, B)."""
     steps, batch, width = traj.shape
     flat = ph.backend.asarray(traj.reshape(steps * batch, width))
-    with no_graph(ph.backend):
+    with ph.backend.no_graph():
         return ph.backend.to_numpy(ph.hamiltonian(flat)).reshape(steps, batch)
 
 

@@ -40,6 +40,9 @@ from phbench.errors import PhbenchError
 from phbench.nn import tree_map
 from phbench.optim import Optimizer, OptimizerSettings
 
+#: XLA's CPU options for one intra-op thread (``limit_threads``).
+THREAD_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
 
 @cache
 def _rk4_solver_class() -> type:
@@ -178,6 +181,11 @@ class JaxBackend(Backend):
 
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return self._jax.jit(fn)
+
+    @classmethod
+    def limit_threads(cls) -> None:
+        # read by XLA when jax starts; a jax already started keeps its threads
+        os.environ["XLA_FLAGS"] = THREAD_FLAGS
 
     def parameters(self, tree: Any) -> Any:
         return tree_map(self.asarray, tree)

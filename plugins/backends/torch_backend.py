@@ -3,10 +3,14 @@
 ``rk4`` is torchdiffeq's ``rk4`` (Kutta's 3/8 rule, the tableau in ``phbench.backend``)
 stepping exactly on the requested grid; ``dopri5`` is torchdiffeq's adaptive solver;
 ``adjoint=True`` uses ``torchdiffeq.odeint_adjoint``.
+
+``xp`` is array_api_compat.torch with torch's fused softplus added (``TorchNamespace``).
 """
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -18,6 +22,32 @@ from phbench.errors import PhbenchError
 from phbench.nn import tree_leaves, tree_map
 from phbench.optim import Optimizer, OptimizerSettings
 
+#: Above this, torch's fused softplus returns x itself: e^-40 = 4e-18 is below a unit in the
+#: last place of 40 in float64 (7e-15), and e^40 = 2e17 does not overflow float32.
+SOFTPLUS_THRESHOLD = 40.0
+
+
+class TorchNamespace:
+    """array_api_compat.torch plus ``softplus``: ``torch.nn.functional.softplus`` with
+    threshold 40, one fused kernel forward and one backward, log1p(e^x) up to x = 40 and x
+    above (exact to float64's rounding). Written with torch's ``where``, the generic form of
+    ``phbench.nn.softplus`` took a third of the torch peer step (eager selects and their
+    backward). Every other name is array_api_compat.torch's, looked up once."""
+
+    def __init__(self, compat: Any, torch: Any) -> None:
+        self._compat = compat
+        self._functional = torch.nn.functional
+
+    def softplus(self, x: Any) -> Any:
+        return self._functional.softplus(x, threshold=SOFTPLUS_THRESHOLD)
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        value = getattr(self._compat, name)
+        setattr(self, name, value)
+        return value
+
 
 class TorchBackend(Backend):
     """PyTorch + torchdiffeq. Devices: ``cpu`` (default) or ``cuda[:k]`` when present."""
@@ -27,7 +57,7 @@ class TorchBackend(Backend):
 
     def __init__(self, dtype: str = "float64", device: str = "cpu") -> None:
         super().__init__(dtype, device)
-        import array_api_compat.torch as xp
+        import array_api_compat.torch as compat
         import torch
 
         if device.startswith("cuda") and not torch.cuda.is_available():
@@ -35,7 +65,7 @@ class TorchBackend(Backend):
         self._torch = torch
         self._torch_dtype = getattr(torch, dtype)
         self._device = torch.device(device)
-        self.xp = xp
+        self.xp = TorchNamespace(compat, torch)
 
     def versions(self) -> dict[str, str]:
         import torchdiffeq
@@ -101,6 +131,17 @@ class TorchBackend(Backend):
 
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn
+
+    def no_graph(self) -> contextlib.AbstractContextManager[Any]:
+        return self._torch.no_grad()
+
+    @classmethod
+    def limit_threads(cls) -> None:
+        # torch reads OMP_NUM_THREADS (set by the sweep worker) when it is imported; an
+        # already imported torch is told directly, without importing it here
+        torch = sys.modules.get("torch")
+        if torch is not None:
+            torch.set_num_threads(1)
 
     def parameters(self, tree: Any) -> Any:
         return tree_map(lambda leaf: self.asarray(leaf).clone().requires_grad_(True), tree)
