@@ -31,9 +31,12 @@ demo: setup
 	$(VENV)/bin/phbench plot results/quick
 	$(VENV)/bin/phbench report results/quick
 
+# ruff, then the import contract of pyproject.toml's [tool.importlinter] (from the root:
+# examples.duffing is found as a folder here).
 lint: setup
 	$(VENV)/bin/ruff check phbench plugins tests benchmarks examples
 	$(VENV)/bin/ruff format --check phbench plugins tests benchmarks examples
+	$(VENV)/bin/lint-imports --no-cache
 
 # The performance suite (benchmarks/suite.py), with torchdyn installed as the peer; writes
 # benchmarks/results/<date>-<host>.{csv,md} and one file pair per benchmark.

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import provenance, write_results
-from phbench.backend import JAX_SHARDS_ENV
+from phbench.backend import SHARDS_ENV
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import make_executor
 from phbench.sweep.runner import run_sweep
@@ -96,7 +96,7 @@ def peak_rss_mb() -> float:
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     config = parse_config(colearn_config(args), "e2e.yaml")
-    os.environ[JAX_SHARDS_ENV] = str(args.shards)  # as ``phbench sweep --shards`` does
+    os.environ[SHARDS_ENV] = str(args.shards)  # as ``phbench sweep --shards`` does
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
         report = run_sweep(

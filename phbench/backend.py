@@ -35,8 +35,9 @@ Method = Literal["rk4", "dopri5"]
 METHODS: tuple[str, ...] = ("rk4", "dopri5")
 DTYPES: tuple[str, ...] = ("float32", "float64")
 
-#: Environment variable: CPU cores each JAX optimizer step is split over (``shards``).
-JAX_SHARDS_ENV = "PHBENCH_JAX_SHARDS"
+#: Environment variable: CPU cores each optimizer step is split over, read by a backend
+#: that can split one (the jax plugin's ``shards``); ``phbench sweep --shards N`` sets it.
+SHARDS_ENV = "PHBENCH_JAX_SHARDS"
 
 #: Kutta's 3/8 rule: (c, a_lower rows, b). Shared by both backends' rk4.
 RK4_TABLEAU = {

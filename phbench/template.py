@@ -102,9 +102,7 @@ import math
 
 import numpy as np
 
-from phbench import PortHamiltonian, default_registry
-from phbench.backend import time_grid
-from phbench.simulate import constant_input_rollout
+from phbench import PortHamiltonian, constant_input_rollout, default_registry, time_grid
 
 
 def test_undamped_period_is_two_pi_sqrt_m_over_k() -> None:

@@ -15,7 +15,7 @@ import os
 import sys
 from pathlib import Path
 
-from phbench.backend import JAX_SHARDS_ENV
+from phbench.backend import SHARDS_ENV
 from phbench.cli.validate import add_results_option
 from phbench.errors import PhbenchError
 from phbench.sweep.config import load_config
@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if args.shards is not None:
         if args.shards < 1:
             raise PhbenchError(f"--shards must be at least 1, got {args.shards}")
-        os.environ[JAX_SHARDS_ENV] = str(args.shards)  # read by the jax backend of each run
+        os.environ[SHARDS_ENV] = str(args.shards)  # read by each run's backend
     executor = make_executor(args.executor, args.workers, args.scheduler)
     rerun = "all" if args.force else "failed" if args.retry_failed else "none"
     report = run_sweep(config, str(args.config), executor, args.results, rerun)

@@ -34,11 +34,18 @@ from typing import Any
 import numpy as np
 from phbench_plugins.backends import native_kernels
 
-from phbench import Backend, hookimpl
-from phbench.backend import JAX_SHARDS_ENV, RK4_TABLEAU, Method, check_method
-from phbench.errors import PhbenchError
-from phbench.nn import tree_map
-from phbench.optim import Optimizer, OptimizerSettings
+from phbench import (
+    RK4_TABLEAU,
+    SHARDS_ENV,
+    Backend,
+    Method,
+    Optimizer,
+    OptimizerSettings,
+    PhbenchError,
+    check_method,
+    hookimpl,
+    tree_map,
+)
 
 #: XLA's CPU options for one intra-op thread (``limit_threads``).
 THREAD_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
@@ -206,9 +213,9 @@ class JaxBackend(Backend):
 
 def shards_from_environment() -> int:
     """The ``PHBENCH_JAX_SHARDS`` environment variable as a positive integer (unset: 1)."""
-    text = os.environ.get(JAX_SHARDS_ENV, "1").strip() or "1"
+    text = os.environ.get(SHARDS_ENV, "1").strip() or "1"
     if not text.isdigit() or int(text) < 1:
-        raise PhbenchError(f"{JAX_SHARDS_ENV} must be a positive integer, got {text!r}")
+        raise PhbenchError(f"{SHARDS_ENV} must be a positive integer, got {text!r}")
     return int(text)
 
 

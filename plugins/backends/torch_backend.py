@@ -16,11 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from phbench import Backend, hookimpl
-from phbench.backend import Method, check_method
-from phbench.errors import PhbenchError
-from phbench.nn import tree_leaves, tree_map
-from phbench.optim import Optimizer, OptimizerSettings
+from phbench import (
+    Backend,
+    Method,
+    Optimizer,
+    OptimizerSettings,
+    PhbenchError,
+    check_method,
+    hookimpl,
+    tree_leaves,
+    tree_map,
+)
 
 #: Above this, torch's fused softplus returns x itself: e^-40 = 4e-18 is below a unit in the
 #: last place of 40 in float64 (7e-15), and e^40 = 2e17 does not overflow float32.

@@ -14,17 +14,18 @@ from typing import Any
 
 import numpy as np
 
-from phbench import hookimpl
-from phbench.controller import (
+from phbench import (
     Controller,
+    PortHamiltonian,
+    Task,
+    hookimpl,
     input_scales,
+    mlp_apply,
+    mlp_init,
     periodic_flags,
     state_features,
     state_width,
 )
-from phbench.core import PortHamiltonian
-from phbench.nn import mlp_apply, mlp_init
-from phbench.system import Task
 
 Array = Any
 ACTIVATIONS = ("softplus", "softplus", "linear")

@@ -46,21 +46,24 @@ from typing import Any
 
 import numpy as np
 
-from phbench import hookimpl
-from phbench.controller import (
+from phbench import (
     Controller,
+    PortHamiltonian,
+    Task,
+    activation,
     configuration_features,
     configuration_width,
     diagonal_matrices,
+    hookimpl,
     input_scales,
     left_pseudo_inverse_apply,
+    mlp_apply,
+    mlp_apply_with_tangents,
+    mlp_init,
     periodic_flags,
     state_features,
     state_width,
 )
-from phbench.core import PortHamiltonian
-from phbench.nn import activation, mlp_apply, mlp_apply_with_tangents, mlp_init
-from phbench.system import Task
 
 Array = Any
 POTENTIAL_ACTIVATIONS = ("softplus", "softplus", "tanh", "linear")

@@ -18,16 +18,16 @@ from __future__ import annotations
 
 from typing import Any
 
-from phbench import hookimpl
-from phbench.controller import (
+from phbench import (
     Controller,
     GainController,
+    PortHamiltonian,
+    Task,
     diagonal_matrices,
+    hookimpl,
     potential_gradient,
     target_error,
 )
-from phbench.core import PortHamiltonian
-from phbench.system import Task
 
 Array = Any
 
