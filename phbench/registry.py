@@ -2,7 +2,10 @@
 
 Plugins are modules listed in the entry-point group ``phbench``. Loading one imports it and
 registers it with a pluggy ``PluginManager``; the registry then calls each plugin's hooks
-and records every factory it returns under its kind and name.
+and records every factory it returns under its kind and name. An entry point that provides
+no factory (it fails to import, its hook raises, it names a class or a function instead of
+a module, or its hooks lack ``@phbench.hookimpl``) is recorded in ``Registry.problems`` with
+the reason and named in a ``PluginLoadWarning``, once per process.
 
 Environment variables (for tests and for users with a broken plugin):
 
@@ -13,6 +16,7 @@ Environment variables (for tests and for users with a broken plugin):
 from __future__ import annotations
 
 import importlib.metadata as metadata
+import inspect
 import os
 import warnings
 from collections.abc import Iterable
@@ -40,7 +44,12 @@ REFERENCE_BACKEND = "torch"
 
 
 class PluginLoadWarning(UserWarning):
-    """A plugin failed to import or to answer its hooks; the others still load."""
+    """An entry point provides no plugin (see ``Registry.problems``); the others still load."""
+
+
+#: The warnings already given in this process: a registry is loaded per command, test and
+#: worker, and each problem is said once.
+_WARNED: set[str] = set()
 
 
 @dataclass(frozen=True)
@@ -76,13 +85,15 @@ class Registry:
         self._manager.add_hookspecs(_hookspecs)
         self._origin: dict[str, tuple[str, str]] = {}
         self._plugins: dict[Kind, dict[str, PluginInfo]] = {kind: {} for kind in KINDS}
-        self.failed: list[str] = []
+        #: entry-point name -> why it provides no plugin (a phrase naming it and its
+        #: distribution)
+        self.problems: dict[str, str] = {}
 
     # -- loading ------------------------------------------------------------------------
     def load_entry_points(self, only: Iterable[str] | None = None) -> None:
         """Import every entry point of the group ``phbench`` (or only the named ones).
 
-        A plugin that raises on import is named in a ``PluginLoadWarning`` and skipped.
+        One that provides no plugin is recorded in ``problems`` and skipped.
         """
         wanted = None if only is None else set(only)
         for entry_point in metadata.entry_points(group=_hookspecs.ENTRY_POINT_GROUP):
@@ -92,11 +103,11 @@ class Registry:
             dist_name = dist.metadata["Name"] if dist is not None else "unknown distribution"
             version = dist.version if dist is not None else "unknown"
             try:
-                module = entry_point.load()
+                loaded = entry_point.load()
             except Exception as exc:  # a broken plugin must not stop the others
-                self._warn(f"entry point {entry_point.name!r} of {dist_name}", exc)
+                self._failed(entry_point.name, dist_name, version, exc)
                 continue
-            self.register(module, entry_point.name, dist_name, version)
+            self.register(loaded, entry_point.name, dist_name, version)
 
     def register(
         self, plugin: object, source: str, distribution: str = "local", version: str = "-"
@@ -104,21 +115,34 @@ class Registry:
         """Register one plugin object and record the factories its hooks return."""
         if self._manager.is_registered(plugin):
             return
-        self._manager.register(plugin, name=source)
+        try:
+            self._manager.register(plugin, name=source)
+        except (pluggy.PluginValidationError, ValueError) as exc:  # a bad hook, a taken name
+            self._failed(source, distribution, version, exc)
+            return
         self._origin[source] = (distribution, version)
-        for kind in KINDS:
-            hook = getattr(self._manager.hook, _HOOK_OF_KIND[kind])
-            for impl in hook.get_hookimpls():
-                if impl.plugin_name == source:
-                    self._collect(kind, impl.function, source)
+        hooks = [
+            (kind, impl)
+            for kind in KINDS
+            for impl in getattr(self._manager.hook, _HOOK_OF_KIND[kind]).get_hookimpls()
+            if impl.plugin_name == source
+        ]
+        provided = sum(self._collect(kind, impl.function, source) for kind, impl in hooks)
+        if not provided and source not in self.problems:
+            self._problem(
+                source,
+                f"{_origin(source, distribution, version)} provides no system, controller or "
+                f"backend: {_why_empty(plugin, source, marked=bool(hooks))}",
+            )
 
-    def _collect(self, kind: Kind, hook_function: Any, source: str) -> None:
+    def _collect(self, kind: Kind, hook_function: Any, source: str) -> int:
+        """Record the factories of one hook; returns how many it gave."""
         distribution, version = self._origin[source]
         try:
             factories = list(hook_function() or [])
         except Exception as exc:
-            self._warn(f"entry point {source!r} of {distribution}", exc)
-            return
+            self._failed(source, distribution, version, exc)
+            return 0
         for factory in factories:
             name = getattr(factory, "name", None)
             if not isinstance(name, str) or not name:
@@ -133,11 +157,19 @@ class Registry:
                     f"and by {info.origin}"
                 )
             self._plugins[kind][name] = info
+        return len(factories)
 
-    def _warn(self, what: str, exc: BaseException) -> None:
-        message = f"phbench: plugin {what} failed to load ({type(exc).__name__}: {exc})"
-        self.failed.append(message)
-        warnings.warn(message, PluginLoadWarning, stacklevel=3)
+    def _failed(self, source: str, distribution: str, version: str, exc: BaseException) -> None:
+        origin = _origin(source, distribution, version)
+        self._problem(source, f"{origin} failed to load ({type(exc).__name__}: {exc})")
+
+    def _problem(self, source: str, problem: str) -> None:
+        """Record why the entry point ``source`` provides no plugin; warn once per process."""
+        self.problems[source] = problem
+        message = f"phbench: {problem}"
+        if message not in _WARNED:
+            _WARNED.add(message)
+            warnings.warn(message, PluginLoadWarning, stacklevel=4)
 
     # -- lookup -------------------------------------------------------------------------
     def names(self, kind: Kind) -> list[str]:
@@ -165,6 +197,29 @@ class Registry:
         """The reference backend ``REFERENCE_BACKEND`` in float64 on the CPU, where results that
         must not depend on a run's backend are computed (certificates, figures)."""
         return self.backend(REFERENCE_BACKEND, dtype="float64", device="cpu")
+
+
+def _origin(source: str, distribution: str, version: str) -> str:
+    return f"entry point {source!r} of {distribution} {version}"
+
+
+def _why_empty(plugin: object, source: str, *, marked: bool) -> str:
+    """The likely mistake behind an entry point whose object registered no factory."""
+    if marked:
+        return "its hooks return no classes"
+    hooks = tuple(_HOOK_OF_KIND.values())
+    if inspect.isclass(plugin) or inspect.isroutine(plugin):
+        what = "class" if inspect.isclass(plugin) else "function"
+        module = getattr(plugin, "__module__", "the module")
+        return (
+            f"it names the {what} {getattr(plugin, '__qualname__', plugin)!r}, not the "
+            f'module that holds the hooks (write {source} = "{module}")'
+        )
+    unmarked = [name for name in hooks if callable(getattr(plugin, name, None))]
+    if unmarked:
+        verb = "lacks" if len(unmarked) == 1 else "lack"
+        return f"{' and '.join(unmarked)} {verb} the @phbench.hookimpl marker"
+    return f"it defines none of the hooks {', '.join(hooks)}"
 
 
 def load_registry() -> Registry:

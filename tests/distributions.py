@@ -11,16 +11,24 @@ import textwrap
 from pathlib import Path
 
 
-def install_distribution(site: Path, name: str, version: str, modules: dict[str, str]) -> None:
+def install_distribution(
+    site: Path,
+    name: str,
+    version: str,
+    modules: dict[str, str],
+    entry_points: dict[str, str] | None = None,
+) -> None:
     """Install a throwaway distribution into ``site``: its modules and a dist-info folder
-    whose entry_points.txt registers each module in the ``phbench`` group."""
+    whose entry_points.txt lists ``entry_points`` (name -> object reference) in the
+    ``phbench`` group, by default each module under its own name."""
     for module, source in modules.items():
         (site / f"{module}.py").write_text(textwrap.dedent(source))
     info = site / f"{name.replace('-', '_')}-{version}.dist-info"
     info.mkdir()
     (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
-    entry_points = "\n".join(f"{module} = {module}" for module in modules)
-    (info / "entry_points.txt").write_text(f"[phbench]\n{entry_points}\n")
+    listed = entry_points or {module: module for module in modules}
+    lines = "\n".join(f"{entry} = {target}" for entry, target in listed.items())
+    (info / "entry_points.txt").write_text(f"[phbench]\n{lines}\n")
     records = [f"{module}.py,," for module in modules] + [f"{info.name}/METADATA,,"]
     (info / "RECORD").write_text("\n".join(records) + "\n")
 

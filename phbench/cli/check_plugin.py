@@ -3,7 +3,8 @@
 Every case that involves a named plugin runs (a system on every backend and with every
 controller, a controller on every system, a backend with everything), and one table row
 per case says pass, fail (with the property and where it failed) or skip (why). Exit
-status 0 when nothing failed, 1 otherwise; an unknown name is a user error (status 2).
+status 0 when nothing failed, 1 otherwise; an unknown name is a user error (status 2), which
+says why when an entry point of that name provides no plugin.
 """
 
 from __future__ import annotations
@@ -36,9 +37,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _known(registry: Registry, name: str) -> None:
-    if not any(name in registry.names(kind) for kind in KINDS):
-        known = ", ".join(sorted({n for kind in KINDS for n in registry.names(kind)}))
-        raise PluginError(f"no plugin named {name!r} (known: {known})")
+    """Raise unless ``name`` is a plugin; an entry point of that name that provides none
+    is named with the reason."""
+    if any(name in registry.names(kind) for kind in KINDS):
+        return
+    if name in registry.problems:
+        raise PluginError(f"no plugin named {name!r}: the {registry.problems[name]}")
+    known = ", ".join(sorted({n for kind in KINDS for n in registry.names(kind)}))
+    raise PluginError(f"no plugin named {name!r} (known: {known})")
 
 
 def run(args: argparse.Namespace) -> int:
