@@ -98,7 +98,7 @@ def run_case(system_name: str, backend_name: str, args: argparse.Namespace) -> d
     ts, z, z_hat = rollouts(plant, learned, z0, args.eval_T, 0.01, data.observation)
     err, plain = relative_errors(z, z_hat, system.periodic)
     table = rollout_error_table(ts, err, plain)
-    grid = q_grid(system, task.q_box, 41 if system.n == 1 else 21)
+    grid = q_grid(task, 41 if system.n == 1 else 21)
     components, scale = component_error_table(plant, learned, grid)
     summary = component_summary(components).set_index("component")
 

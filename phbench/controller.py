@@ -84,17 +84,39 @@ class Controller(ABC):
     settings are fixed at construction, ``Controller(settings)``, because ``init_params``
     and ``control`` must agree on them (e.g. on kappa and the damping variant).
 
-    Class attributes:
+    Class attributes (the controller's traits: every step of a run asks these, never the
+    plugin's name):
         name: the plugin name.
         passive: whether the closed loop is passive by construction with respect to
             ``desired_energy`` (on a fully actuated model).
+        injects_damping: whether ``injected_damping`` gives the damping K of the closed
+            loop (its passivity structure; the stability certificate needs it).
+        gain_parameters: whether the parameters are the log-gains {log_kp (n,), log_kd (m,)}
+            (trained from the best point of a gain grid, ``phbench.policy.baselines``, at a
+            larger default learning rate).
+        needs_full_actuation: whether the law or its guarantee needs m = n (it inverts g,
+            or an arbitrary added potential must satisfy the matching condition).
         constants: top-level keys of the parameter tree that hold fixed constants (set by
             ``init_params``, never trained).
     """
 
     name: ClassVar[str]
     passive: ClassVar[bool]
+    injects_damping: ClassVar[bool] = False
+    gain_parameters: ClassVar[bool] = False
+    needs_full_actuation: ClassVar[bool] = False
     constants: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def refusal(cls, n: int, m: int) -> str | None:
+        """Why this controller does not apply to a plant with n degrees of freedom and m
+        inputs, or None when it does."""
+        if cls.needs_full_actuation and m != n:
+            return (
+                f"controller {cls.name!r} needs a fully actuated plant (m = n), "
+                f"got n = {n}, m = {m}"
+            )
+        return None
 
     def __init__(self, settings: ControllerSettings | None = None) -> None:
         self.settings = settings if settings is not None else ControllerSettings()
@@ -310,9 +332,12 @@ class GainController(Controller):
     balance. Subclasses implement ``control`` only."""
 
     passive = True
+    injects_damping = True
+    gain_parameters = True
+    needs_full_actuation = True
 
     def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
-        require_fully_actuated(self.name, ph)
+        require_applicable(self, ph)
         return gain_params(self.settings, ph.n, ph.m)
 
     def desired_energy(self, z: Array, params: Any, ph: PortHamiltonian, task: Task) -> Array:
@@ -327,7 +352,8 @@ class GainController(Controller):
         )
 
 
-def require_fully_actuated(name: str, ph: PortHamiltonian) -> None:
-    """Raise unless m = n (the controller inverts g or needs the matching PDE to hold)."""
-    if ph.m != ph.n:
-        raise PhbenchError(f"controller {name!r} needs a fully actuated model (m = n)")
+def require_applicable(controller: Controller, ph: PortHamiltonian) -> None:
+    """Raise the controller's ``refusal`` of the model ``ph``, if any."""
+    reason = controller.refusal(ph.n, ph.m)
+    if reason is not None:
+        raise PhbenchError(reason)

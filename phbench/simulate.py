@@ -18,16 +18,18 @@ Array = Any
 
 
 def sample_initial_states(ph: PortHamiltonian, task: Task, count: int, seed: int) -> Array:
-    """z0 = (q0, M(q0) qdot0) with q0 ~ U(task.q_box), qdot0 ~ U(task.qdot_box) per coordinate.
+    """z0 = (q0, M(q0) qdot0) with q0_i ~ U(q_box_i), qdot0_i ~ U(qdot_box_i) per coordinate
+    (``Task.q_limits``; a coordinate with low == high is that value).
 
-    Drawn with numpy's PCG64 from ``seed``, so every backend and dtype gets the same states.
+    Drawn with numpy's PCG64 from ``seed``, so every backend and dtype gets the same states
+    (and a box declared as one pair gives the same states as that pair per coordinate).
 
     Returns:
         backend array (count, 2n).
     """
     rng = np.random.default_rng(seed)
-    q = rng.uniform(*task.q_box, size=(count, ph.n))
-    qdot = rng.uniform(*task.qdot_box, size=(count, ph.n))
+    q = rng.uniform(*task.q_limits(), size=(count, ph.n))
+    qdot = rng.uniform(*task.qdot_limits(), size=(count, ph.n))
     backend = ph.backend
     return ph.state(backend.asarray(q), backend.asarray(qdot))
 
@@ -52,8 +54,8 @@ def constant_input_rollout(
 def trajectory_table(ph: PortHamiltonian, ts: np.ndarray, traj: Array, u: Array) -> Any:
     """A tidy pandas table: one row per (trajectory, time).
 
-    Columns: ``trajectory``, ``t`` [s], ``q1..qn`` [rad], ``p1..pn``, ``qdot1..qdotn``
-    [rad/s], ``u1..um`` and ``H`` [J].
+    Columns: ``trajectory``, ``t`` [s], ``q1..qn`` [rad or m], ``p1..pn``, ``qdot1..qdotn``
+    [rad/s or m/s] (``System.coordinate_units``), ``u1..um`` and ``H`` [J].
     """
     import pandas as pd
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -27,6 +27,14 @@ from phbench.errors import PhbenchError
 
 Array = Any  # a backend array (torch.Tensor or jax.Array)
 Namespace = Any  # an array-API namespace
+
+
+Admissible = Literal["real", "positive", "nonnegative"]
+ADMISSIBLE: dict[str, str] = {
+    "real": "finite",
+    "positive": "positive (> 0)",
+    "nonnegative": "non-negative (>= 0)",
+}
 
 
 @dataclass(frozen=True)
@@ -38,6 +46,9 @@ class Parameter:
         unit: SI unit, for documentation and reports.
         doc: one-line meaning.
         low, high: bounds of the uniform distribution the run may sample from (both or none).
+        admissible: the values that make physical sense: ``positive`` (a mass, length,
+            inertia, gravity), ``nonnegative`` (a friction, a stiffness) or ``real`` (any
+            finite value, e.g. a rest angle). A run with a value outside is refused.
     """
 
     default: float
@@ -45,26 +56,104 @@ class Parameter:
     doc: str = ""
     low: float | None = None
     high: float | None = None
+    admissible: Admissible = "real"
 
     @property
     def has_distribution(self) -> bool:
         return self.low is not None and self.high is not None
 
+    def admits(self, value: float) -> bool:
+        """Whether ``value`` is finite and inside the admissible set."""
+        if not math.isfinite(value):
+            return False
+        if self.admissible == "positive":
+            return value > 0
+        return self.admissible == "real" or value >= 0
+
+
+Box = tuple[float, float] | tuple[tuple[float, float], ...]
+TaskCost = Literal["likelihood", "quadratic"]
+TASK_COSTS: tuple[str, ...] = ("likelihood", "quadratic")
+
 
 @dataclass(frozen=True)
 class Task:
-    """A control task: a target state and the distribution of initial states.
+    """A control task: a target state, the distribution of initial states and the objective.
 
-    The target is z* = (q*, p* = 0). Initial states are drawn as q0 ~ U(q_low, q_high) and
-    qdot0 ~ U(qdot_low, qdot_high) per coordinate (rad, rad/s), then converted to momenta
-    p0 = M(q0) qdot0 by the core.
+    The target is z* = (q*, p* = 0). Initial states are drawn as q0_i ~ U(q_box_i) and
+    qdot0_i ~ U(qdot_box_i) per coordinate (the coordinate's unit: rad or m, per s for
+    qdot), then converted to momenta p0 = M(q0) qdot0 by the core. A box is one
+    (low, high) pair for every coordinate or one pair per coordinate; low == high fixes
+    the coordinate (e.g. qdot_box = (0, 0): start at rest).
+
+    ``cost`` is what policy training minimises (``phbench.policy.costs``):
+    ``likelihood``, the negative log-likelihood of z_T under N(z*, sigma^2 I) plus the L1
+    effort (the paper's regulation cost), or ``quadratic``, e^T Q e plus the quadratic
+    effort (its swing-up cost). An episode succeeds when its final position error
+    |q_T - q*| (periodic angles wrapped) is below ``success_radius`` (the coordinates'
+    unit) and it did not diverge.
     """
 
     name: str
     target_q: tuple[float, ...]
-    q_box: tuple[float, float] = (-2 * math.pi, 2 * math.pi)
-    qdot_box: tuple[float, float] = (-math.pi, math.pi)
+    q_box: Box = (-2 * math.pi, 2 * math.pi)
+    qdot_box: Box = (-math.pi, math.pi)
     doc: str = ""
+    cost: TaskCost = "quadratic"
+    success_radius: float = 0.05
+
+    def __post_init__(self) -> None:
+        for box in ("q_box", "qdot_box"):
+            self._limits(box)
+        if self.cost not in TASK_COSTS:
+            raise PhbenchError(
+                f"task {self.name!r}: cost must be one of {', '.join(TASK_COSTS)}, "
+                f"got {self.cost!r}"
+            )
+        if not (math.isfinite(self.success_radius) and self.success_radius > 0):
+            raise PhbenchError(
+                f"task {self.name!r}: success_radius must be positive, got {self.success_radius!r}"
+            )
+
+    @property
+    def n(self) -> int:
+        """Degrees of freedom: the length of q*."""
+        return len(self.target_q)
+
+    def _limits(self, box: str) -> tuple[np.ndarray, np.ndarray]:
+        declared = getattr(self, box)
+        where = f"task {self.name!r}: {box} = {declared!r}"
+        try:
+            pairs = np.asarray(declared, dtype=float)
+        except (TypeError, ValueError):
+            raise PhbenchError(f"{where} is not numbers") from None
+        if pairs.shape == (2,):
+            pairs = np.tile(pairs, (self.n, 1))
+        if pairs.shape != (self.n, 2):
+            raise PhbenchError(
+                f"{where}: give one (low, high) pair or {self.n} pairs, one per coordinate"
+            )
+        low, high = pairs[:, 0], pairs[:, 1]
+        if not (np.all(np.isfinite(pairs)) and np.all(low <= high)):
+            raise PhbenchError(f"{where} is not finite with low <= high")
+        return low, high
+
+    def q_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of the initial q per coordinate, each of shape (n,)."""
+        return self._limits("q_box")
+
+    def qdot_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(low, high) of the initial qdot per coordinate, each of shape (n,)."""
+        return self._limits("qdot_box")
+
+    def q_extent(self) -> tuple[np.ndarray, np.ndarray]:
+        """``q_limits`` with every fixed coordinate widened to its value +- ``FIXED_SPAN``:
+        the extent of grids and figure axes over q, (n,) each."""
+        return widened(*self.q_limits())
+
+    def qdot_extent(self) -> tuple[np.ndarray, np.ndarray]:
+        """``qdot_limits`` widened likewise: the extent of grids over qdot, (n,) each."""
+        return widened(*self.qdot_limits())
 
     def target_state(self) -> np.ndarray:
         """z* = (q*, 0), shape (2n,)."""
@@ -72,12 +161,24 @@ class Task:
         return np.concatenate([q, np.zeros_like(q)])
 
 
+#: Half-width (the coordinate's unit) of a fixed coordinate's extent in grids and figures.
+FIXED_SPAN = 1.0
+
+
+def widened(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) with every empty interval (low == high) widened to +- ``FIXED_SPAN``."""
+    fixed = low == high
+    return np.where(fixed, low - FIXED_SPAN, low), np.where(fixed, high + FIXED_SPAN, high)
+
+
 def standard_tasks(swingup_q: tuple[float, ...]) -> dict[str, Task]:
     """The paper's two tasks for an n-link pendulum: regulation to z = 0, swing-up to q*."""
     n = len(swingup_q)
     return {
-        "regulation": Task("regulation", (0.0,) * n, doc="regulate to z* = 0 (hanging down)"),
-        "swingup": Task("swingup", swingup_q, doc="swing up to q* with p* = 0"),
+        "regulation": Task(
+            "regulation", (0.0,) * n, doc="regulate to z* = 0 (hanging down)", cost="likelihood"
+        ),
+        "swingup": Task("swingup", swingup_q, doc="swing up to q* with p* = 0", cost="quadratic"),
     }
 
 
@@ -99,6 +200,8 @@ class System(ABC):
             (cos q_i, sin q_i).
         parameters: name -> Parameter.
         tasks: name -> Task.
+        units: per coordinate, the unit of q_i (``rad`` or ``m``; default: ``rad`` for the
+            angles, ``m`` for the others), used by figures and tables (``coordinate_units``).
     """
 
     name: ClassVar[str]
@@ -108,6 +211,14 @@ class System(ABC):
     periodic: ClassVar[tuple[bool, ...]]
     parameters: ClassVar[dict[str, Parameter]]
     tasks: ClassVar[dict[str, Task]]
+    units: ClassVar[tuple[str, ...] | None] = None
+
+    @classmethod
+    def coordinate_units(cls) -> tuple[str, ...]:
+        """The unit of each q_i: ``units`` if declared, else rad for angles and m otherwise."""
+        if cls.units is not None:
+            return tuple(cls.units)
+        return tuple("rad" if angle else "m" for angle in cls.angles)
 
     def __init__(self, **values: float) -> None:
         unknown = sorted(set(values) - set(self.parameters))
@@ -122,8 +233,12 @@ class System(ABC):
                 raise PhbenchError(
                     f"system {self.name!r} parameter {key!r} must be a number, got {value!r}"
                 )
-            if not math.isfinite(value):
-                raise PhbenchError(f"system {self.name!r} parameter {key!r} must be finite")
+            spec = self.parameters[key]
+            if not spec.admits(value):
+                raise PhbenchError(
+                    f"system {self.name!r} parameter {key!r} must be "
+                    f"{ADMISSIBLE[spec.admissible]}, got {value!r}"
+                )
             resolved[key] = float(value)
         self.values: dict[str, float] = resolved
         for key, value in resolved.items():

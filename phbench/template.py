@@ -62,14 +62,23 @@ class $cls(System):
     m = 1  # inputs: u in R^m
     angles = (False,)  # per coordinate: is q_i an angle (rad)?
     periodic = (False,)  # per coordinate: are the dynamics 2 pi-periodic in q_i?
-    parameters = {  # name -> Parameter(default, unit, meaning, low=..., high=...)
-        "mass": Parameter(1.0, "kg", "moving mass m", low=0.8, high=1.2),
-        "stiffness": Parameter(1.0, "N/m", "spring constant k", low=0.8, high=1.2),
-        "friction": Parameter(0.1, "N s/m", "viscous damping c", low=0.05, high=0.15),
+    # name -> Parameter(default, unit, meaning, low=..., high=..., admissible=...): a run
+    # with a value outside ``admissible`` (positive, nonnegative or real) is refused.
+    parameters = {
+        "mass": Parameter(1.0, "kg", "moving mass m", 0.8, 1.2, admissible="positive"),
+        "stiffness": Parameter(1.0, "N/m", "spring constant k", 0.8, 1.2, admissible="nonnegative"),
+        "friction": Parameter(0.1, "N s/m", "damping c", 0.05, 0.15, admissible="nonnegative"),
     }
-    tasks = {  # name -> Task(name, target q*, q0 box, qdot0 box)
-        "regulation": Task("regulation", (0.0,), (-1.0, 1.0), (-1.0, 1.0), "regulate to rest"),
-        "setpoint": Task("setpoint", (0.5,), (-1.0, 1.0), (-1.0, 1.0), "hold q* = 0.5 m"),
+    # name -> Task(name, target q*, q0 box, qdot0 box, doc, cost): a box is one (low, high)
+    # pair or one pair per coordinate, low == high fixes it; cost "likelihood" (L1 effort)
+    # or "quadratic" (quadratic effort), see phbench.policy.costs.
+    tasks = {
+        "regulation": Task(
+            "regulation", (0.0,), (-1.0, 1.0), (-1.0, 1.0), "regulate to rest", cost="likelihood"
+        ),
+        "setpoint": Task(
+            "setpoint", (0.5,), (-1.0, 1.0), (0.0, 0.0), "hold q* = 0.5 m from rest"
+        ),
     }
 
     def mass_inv(self, xp: Any, q: Any) -> Any:

@@ -119,7 +119,7 @@ def test_the_neural_policy_has_no_certificate(backend) -> None:  # type: ignore[
     params = neural.init_params(np.random.default_rng(0), plant, task)
     table = certify(neural, params, plant, plant, task, SMALL)
     assert table["check"].tolist() == ["passivity"]
-    assert table["note"].item() == "no passivity structure"
+    assert table["note"].item() == "not applicable: controller 'neural' has no passivity structure"
 
 
 def test_sublevel_components_are_split_at_the_barrier() -> None:

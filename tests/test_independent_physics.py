@@ -155,8 +155,8 @@ def test_rollout_matches_hand_derived_equations_of_motion(
     backend = ph.backend
     task = ph.system.task("swingup")
     rng = np.random.default_rng(3)
-    q0 = rng.uniform(*task.q_box, size=(BATCH, ph.n))
-    qdot0 = rng.uniform(*task.qdot_box, size=(BATCH, ph.n))
+    q0 = rng.uniform(*task.q_limits(), size=(BATCH, ph.n))
+    qdot0 = rng.uniform(*task.qdot_limits(), size=(BATCH, ph.n))
     u_np = rng.uniform(-2.0, 2.0, size=(BATCH, ph.m))
     z0 = ph.state(backend.asarray(q0), backend.asarray(qdot0))
     ts = time_grid(horizon, dt)

@@ -26,14 +26,25 @@ class Duffing(System):
     angles = (False,)
     periodic = (False,)
     parameters = {
-        "mass": Parameter(1.0, "kg", "moving mass m", low=0.8, high=1.2),
+        "mass": Parameter(1.0, "kg", "moving mass m", low=0.8, high=1.2, admissible="positive"),
         "linear": Parameter(1.0, "N/m", "linear stiffness a", low=0.5, high=1.5),
-        "cubic": Parameter(0.5, "N/m^3", "cubic (hardening) stiffness b", low=0.0, high=1.0),
-        "friction": Parameter(0.05, "N s/m", "viscous damping c", low=0.02, high=0.08),
+        "cubic": Parameter(
+            0.5,
+            "N/m^3",
+            "cubic (hardening) stiffness b",
+            low=0.0,
+            high=1.0,
+            admissible="nonnegative",
+        ),
+        "friction": Parameter(
+            0.05, "N s/m", "viscous damping c", low=0.02, high=0.08, admissible="nonnegative"
+        ),
     }
     tasks = {
-        "regulation": Task("regulation", (0.0,), BOX, BOX, "regulate to rest at x* = 0"),
-        "setpoint": Task("setpoint", (1.0,), BOX, BOX, "hold x* = 1 m at rest"),
+        "regulation": Task(
+            "regulation", (0.0,), BOX, BOX, "regulate to rest at x* = 0", cost="likelihood"
+        ),
+        "setpoint": Task("setpoint", (1.0,), BOX, BOX, "hold x* = 1 m at rest", cost="quadratic"),
     }
 
     def mass_inv(self, xp: Any, q: Any) -> Any:

@@ -28,8 +28,9 @@ trained with):
   that start in the certified sublevel set and end outside it (``at``: the first one's
   initial state).
 
-A controller without passivity structure (``passive = False``) gets one row, ``passivity``,
-value NaN, note ``no passivity structure``: no H_d is invented for it.
+A controller without passivity structure (``passive`` or ``injects_damping`` false) gets
+one row, ``passivity``, value NaN, note ``not applicable: controller NAME has no passivity
+structure``: no H_d or K is invented for it.
 """
 
 from __future__ import annotations
@@ -231,8 +232,9 @@ def certify(
     """The certificate table (see the module) of ``controller`` with numpy ``params``,
     trained on ``design``, on the true ``plant`` (both on one backend; float64 advised)."""
     settings = settings or CertifySettings()
-    if not controller.passive:
-        return pd.DataFrame([_row("passivity", "true", np.nan, note="no passivity structure")])
+    if not (controller.passive and controller.injects_damping):
+        note = f"not applicable: controller {controller.name!r} has no passivity structure"
+        return pd.DataFrame([_row("passivity", "true", np.nan, note=note)])
     backend = plant.backend
     closed = Closed(controller, tree_map(backend.asarray, params), design, task)
     target = task.target_state()

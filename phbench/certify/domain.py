@@ -1,8 +1,9 @@
 """The domain D of a certificate and its reproducible samples.
 
 D is the box of the task's initial states in (q, qdot): q_i in ``q_box``, qdot_i in
-``qdot_box`` (rad, rad/s), mapped to z = (q, M(q) qdot) by the model (for a constant M it is a
-box in z). Two sample sets cover it:
+``qdot_box`` per coordinate (rad, rad/s; a coordinate the task fixes is widened to its
+value +- 1, ``phbench.system.FIXED_SPAN``, so that D keeps its dimension), mapped to
+z = (q, M(q) qdot) by the model (for a constant M it is a box in z). Two sample sets cover it:
 
 - ``samples``: where maxima and minima are taken. For n = 1 a uniform grid of
   ``grid_points`` x ``grid_points`` (q, qdot) points; for n >= 2 a scrambled Halton sequence
@@ -73,12 +74,20 @@ class Domain:
 
 
 def domain_of(task: Task, n: int, settings: DomainSettings) -> Domain:
-    """The box of ``settings`` (default: the task's initial-state box) for n coordinates."""
-    q_box = settings.q_box or task.q_box
-    qdot_box = settings.qdot_box or task.qdot_box
-    low = np.array([q_box[0]] * n + [qdot_box[0]] * n, dtype=float)
-    high = np.array([q_box[1]] * n + [qdot_box[1]] * n, dtype=float)
-    return Domain(low, high)
+    """The box of ``settings`` for n coordinates; by default the task's initial-state box
+    per coordinate, a fixed coordinate widened (``Task.q_extent``, ``Task.qdot_extent``)."""
+    q_low, q_high = _limits(settings.q_box, task.q_extent(), n)
+    v_low, v_high = _limits(settings.qdot_box, task.qdot_extent(), n)
+    return Domain(np.concatenate([q_low, v_low]), np.concatenate([q_high, v_high]))
+
+
+def _limits(
+    box: tuple[float, float] | None, default: tuple[np.ndarray, np.ndarray], n: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high), (n,) each: ``box`` on every coordinate, or ``default``."""
+    if box is None:
+        return default
+    return np.full(n, float(box[0])), np.full(n, float(box[1]))
 
 
 def axes(domain: Domain, points: int) -> list[np.ndarray]:

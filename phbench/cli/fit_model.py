@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     z0 = backend.to_numpy(sample_initial_states(plant, task, args.eval_states, TEST_SEED))
     ts, z, z_hat = rollouts(plant, learned, z0, args.eval_T, 0.01, data.observation)
     errors = rollout_error_table(ts, *relative_errors(z, z_hat, system.periodic))
-    grid = q_grid(system, task.q_box, 41 if system.n == 1 else 21)
+    grid = q_grid(task, 41 if system.n == 1 else 21)
     components, scale = component_error_table(plant, learned, grid)
 
     out.mkdir(parents=True, exist_ok=True)

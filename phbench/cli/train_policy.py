@@ -1,8 +1,9 @@
 """``phbench train-policy``: train a controller on the exact plant, evaluate it, save it.
 
 The policy cost of the task (``phbench.policy.costs``) is minimized by backpropagation
-through rk4 rollouts of the plant (``phbench.policy.training``); the gain baselines
-(``pd_plus``, ``eb_pbc``) first search a coarse gain grid (``phbench.policy.baselines``).
+through rk4 rollouts of the plant (``phbench.policy.training``); controllers with
+``gain_parameters`` (the baselines ``pd_plus``, ``eb_pbc``) first search a coarse gain grid
+(``phbench.policy.baselines``).
 Writes ``params.npz`` (one array per parameter, keys like ``potential/0/w``; no pickles) and
 ``episodes.parquet`` (one row per test episode on the true plant, T_eval = 5 s by default) into
 ``--out``, and prints a one-screen summary.
@@ -22,7 +23,6 @@ from phbench.nn import flatten_tree
 from phbench.registry import default_registry
 
 DEFAULT_FOLDER = Path("results") / "train-policy"
-GAIN_CONTROLLERS = ("pd_plus", "eb_pbc")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -78,7 +78,6 @@ def run(args: argparse.Namespace) -> int:
         test=args.test,
         eval_horizon=args.eval_T,
     )
-    is_gain = args.controller in GAIN_CONTROLLERS
     controller = options.make_controller()
     settings = replace(options.policy_settings(args.seed), adjoint=args.adjoint)
     lr = settings.optimizer.lr
@@ -101,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         f"{args.iters} steps x {args.batch} states, T = {args.horizon:g} s, lr {lr:g}: "
         f"loss {first} -> {last} in {result.wall_s:.1f} s"
     )
-    if is_gain:
+    if controller.gain_parameters:
         for key in ("log_kp", "log_kd"):
             print(f"{key[4:]} = " + " ".join(f"{v:.4g}" for v in np.exp(result.params[key])))
     print(f"evaluation on the true plant, {args.test} test states, T = {args.eval_T:g} s:")

@@ -92,11 +92,6 @@ def mixture(step: Dataset, policy: Dataset | None, mix: float, seed: int) -> Dat
     return concatenate([step.subset(chosen), policy]) if wanted else policy
 
 
-def is_gain_controller(params: Any) -> bool:
-    """Whether the parameters are the two log-gain vectors of ``pd_plus`` / ``eb_pbc``."""
-    return isinstance(params, dict) and set(params) == {"log_kp", "log_kd"}
-
-
 def initial_policy(
     controller: Controller,
     design: PortHamiltonian,
@@ -105,11 +100,12 @@ def initial_policy(
     seed: int,
     gain_grid: bool,
 ) -> Any:
-    """phi_0: ``init_params`` from ``seed``; gain controllers then take the best point of
-    the coarse gain grid on ``design`` (``phbench.policy.baselines``) when ``gain_grid``."""
+    """phi_0: ``init_params`` from ``seed``; controllers with ``gain_parameters`` then take
+    the best point of the coarse gain grid on ``design`` (``phbench.policy.baselines``) when
+    ``gain_grid``."""
     rng = np.random.default_rng(stream(seed, "controller_init"))
     params = controller.init_params(rng, design, task)
-    if gain_grid and is_gain_controller(params):
+    if gain_grid and controller.gain_parameters:
         params, _ = grid_search(PolicyObjective(controller, design, task, settings), params)
     return params
 

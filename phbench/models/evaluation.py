@@ -40,7 +40,7 @@ from phbench.backend import time_grid
 from phbench.core import PortHamiltonian
 from phbench.models.losses import model_state, observed_state
 from phbench.simulate import constant_input_rollout
-from phbench.system import System
+from phbench.system import Task
 
 COMPONENT_NAMES: tuple[str, ...] = ("mass_inv", "grad_potential", "input_matrix", "damping")
 
@@ -101,10 +101,12 @@ def rollout_error_table(ts: np.ndarray, err: np.ndarray, plain: np.ndarray) -> p
     return pd.DataFrame(columns)
 
 
-def q_grid(system: System, box: tuple[float, float], points: int) -> np.ndarray:
-    """The tensor grid of ``points`` values per coordinate over ``box``: (points^n, n)."""
-    axis = np.linspace(box[0], box[1], points)
-    return np.asarray(list(itertools.product(axis, repeat=system.n)), dtype=float)
+def q_grid(task: Task, points: int) -> np.ndarray:
+    """The tensor grid of ``points`` values per coordinate over the task's q extent
+    (``Task.q_extent``): (points^n, n)."""
+    low, high = task.q_extent()
+    axes = [np.linspace(lo, hi, points) for lo, hi in zip(low, high, strict=True)]
+    return np.asarray(list(itertools.product(*axes)), dtype=float)
 
 
 def components(ph: PortHamiltonian, q: np.ndarray) -> dict[str, np.ndarray]:

@@ -2,15 +2,17 @@
 swing_up_cost and diss_regu).
 
 For a batch of N rollouts z_t (2n state coordinates) under u_t (m inputs), with the state
-error e = z_T - z* (q-part wrapped to (-pi, pi] in the periodic coordinates only):
+error e = z_T - z* (q-part wrapped to (-pi, pi] in the periodic coordinates only), the
+task declares one of two costs (``Task.cost``):
 
-- ``regulation`` (eq. policy-cost-full): the negative log-likelihood of z_T under the
-  target distribution N(z*, sigma^2 I), plus the L1 effort,
+- ``likelihood`` (the paper's regulation cost, eq. policy-cost-full): the negative
+  log-likelihood of z_T under the target distribution N(z*, sigma^2 I), plus the L1 effort,
 
       l = mean_i [ |e_i|^2 / (2 sigma^2) + n log(2 pi sigma^2) ] + eta mean_i int |u|_1 dt
 
   (2n coordinates, so the Gaussian normaliser is (2n / 2) log(2 pi sigma^2));
-- ``swingup`` (eq. swing_up_cost): a quadratic terminal cost plus the quadratic effort,
+- ``quadratic`` (the paper's swing-up cost, eq. swing_up_cost): a quadratic terminal cost
+  plus the quadratic effort,
 
       l = mean_i e_i^T Q e_i + eta mean_i int |u|^2 dt,   Q = diag(100 I_n, 10 I_n)
 
@@ -39,7 +41,6 @@ from phbench.errors import PhbenchError
 from phbench.system import Task
 
 Array = Any
-TASK_COSTS: tuple[str, ...] = ("regulation", "swingup")
 
 
 @dataclass(frozen=True)
@@ -68,15 +69,6 @@ class CostSettings:
             raise PhbenchError(f"sigma^2 must be positive, got {self.sigma2!r}")
 
 
-def task_cost_kind(task: Task) -> str:
-    """The cost a task is trained with: its name, one of ``TASK_COSTS``."""
-    if task.name not in TASK_COSTS:
-        raise PhbenchError(
-            f"no policy cost for task {task.name!r} (known: {', '.join(TASK_COSTS)})"
-        )
-    return task.name
-
-
 def state_error(ph: PortHamiltonian, z: Array, task: Task) -> Array:
     """z - z*, shape (B, 2n), the q-part wrapped in the periodic coordinates only."""
     target = ph.backend.asarray(task.target_state())
@@ -84,8 +76,8 @@ def state_error(ph: PortHamiltonian, z: Array, task: Task) -> Array:
 
 
 def running_cost(xp: Any, task: Task, u: Array) -> Array:
-    """The effort integrand, shape (B,): |u|_1 for regulation, |u|^2 for swing-up."""
-    if task_cost_kind(task) == "regulation":
+    """The effort integrand, shape (B,): |u|_1 (``likelihood`` cost) or |u|^2 (``quadratic``)."""
+    if task.cost == "likelihood":
         return xp.sum(xp.abs(u), axis=-1)
     return xp.sum(u**2, axis=-1)
 
@@ -94,7 +86,7 @@ def terminal_cost(ph: PortHamiltonian, z_final: Array, task: Task, settings: Cos
     """The terminal cost per trajectory, shape (B,)."""
     xp = ph.xp
     error = state_error(ph, z_final, task)
-    if task_cost_kind(task) == "regulation":
+    if task.cost == "likelihood":
         normaliser = ph.n * math.log(2 * math.pi * settings.sigma2)
         return xp.sum(error**2, axis=-1) / (2 * settings.sigma2) + normaliser
     weights = np.concatenate([np.full(ph.n, settings.q_weight), np.full(ph.n, settings.p_weight)])

@@ -13,7 +13,8 @@ Columns of the episode table (units for torque inputs):
   (N m s), ``mean_abs_u`` = effort_l1 / (T m) (N m): three definitions of effort, as the
   paper's "control effort" is not defined exactly;
 - ``terminal_error`` = |z_T - z*| (q-part wrapped in periodic coordinates; p in kg m^2/s);
-- ``position_error`` = |q_T - q*| (rad), ``success`` = position_error < 0.05 rad;
+- ``position_error`` = |q_T - q*| (rad, or m for lengths), ``success`` = position_error <
+  ``task.success_radius`` (0.05 by default);
 - ``diverged``: the closed loop blew up (a non-finite final state or effort, or
   |z_T| > 1e3): such episodes are counted (``diverged_rate``), never silently averaged in
   unnoticed.
@@ -35,7 +36,6 @@ from phbench.system import Task
 
 Array = Any
 TEST_SEED = 2_000_003
-SUCCESS_RAD = 0.05
 BLOW_UP = 1e3
 #: How many compiled episode rollouts ``compiled_rollout`` keeps (oldest dropped first).
 ROLLOUT_CACHE = 8
@@ -124,7 +124,7 @@ def evaluate_controller(
         "mean_abs_u": integrals[:, 1] / (horizon * plant.m),
         "terminal_error": np.linalg.norm(error, axis=-1),
         "position_error": position_error,
-        "success": (position_error < SUCCESS_RAD) & ~diverged,
+        "success": (position_error < task.success_radius) & ~diverged,
         "diverged": diverged,
     }
     return pd.DataFrame(columns)

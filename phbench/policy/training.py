@@ -36,7 +36,7 @@ from phbench.backend import Method, time_grid
 from phbench.controller import Controller, split_constants
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
-from phbench.nn import tree_map
+from phbench.nn import flatten_tree, tree_map
 from phbench.optim import OptimizerSettings
 from phbench.policy.costs import (
     CostSettings,
@@ -197,10 +197,15 @@ def train_policy(
     The controller's constant keys (``Controller.constants``) are held fixed. When
     ``settings.checkpoints`` is set, ``checkpoint(step, numpy_params)`` is called after
     ``step`` = 0, checkpoints, 2 checkpoints, ..., iters optimizer steps (its time is not
-    in ``wall_s``)."""
+    in ``wall_s``). A controller with nothing to train (every key a constant, e.g. fixed
+    gains) is returned as it is, with no loss recorded."""
     backend = objective.ph.backend
     settings = objective.settings
     trainable, constants = split_constants(objective.controller, params)
+    if not flatten_tree(trainable):
+        if checkpoint is not None and settings.checkpoints:
+            checkpoint(0, params)
+        return TrainingResult(params, [], 0.0)
     fixed = tree_map(backend.asarray, constants)
 
     def loss(tree: Any, z0: Array) -> Array:

@@ -20,7 +20,7 @@ from phbench.nn import tree_map
 from phbench.registry import default_registry
 from phbench.report.context import Context, Drawn
 from phbench.report.data import rows_of
-from phbench.report.style import COLUMN, figure
+from phbench.report.style import COLUMN, coordinate_label, figure
 from phbench.sweep.certificates import stored_run
 from phbench.sweep.store import Store
 
@@ -38,8 +38,9 @@ def _rate_map(run: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     controller, params, plant, design = run.closed_loop(backend)
     tree = tree_map(backend.asarray, params)
     task = run.task
-    q = np.linspace(*task.q_box, GRID)
-    qdot = np.linspace(*task.qdot_box, GRID)
+    (q_low, q_high), (v_low, v_high) = task.q_extent(), task.qdot_extent()
+    q = np.linspace(q_low[0], q_high[0], GRID)
+    qdot = np.linspace(v_low[0], v_high[0], GRID)
     mesh_q, mesh_qdot = np.meshgrid(q, qdot, indexing="xy")
     points = [backend.asarray(mesh.reshape(-1, 1)) for mesh in (mesh_q, mesh_qdot)]
     z = plant.state(*points)
@@ -84,7 +85,7 @@ def certificate_maps(context: Context) -> list[Drawn]:
         ax.plot(run.task.target_q, [0.0], marker="*", color="black", linestyle="none")
         ax.set_xlim(q[0], q[-1])
         ax.set_ylim(p.min(), p.max())
-        ax.set_xlabel("$q$ [rad]")
+        ax.set_xlabel(coordinate_label(run.system, 0))
         ax.set_ylabel("$p$")
         drawn.append(
             Drawn(

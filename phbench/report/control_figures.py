@@ -21,7 +21,7 @@ import numpy as np
 from phbench.report import landscape
 from phbench.report.context import Context, Drawn, Truth, option
 from phbench.report.data import rows_of
-from phbench.report.style import COLUMN, TEXT, figure
+from phbench.report.style import COLUMN, TEXT, coordinate_label, figure
 
 DESIGN_TITLES = {"learned": "learned model", "perturbed": "perturbed model"}
 POTENTIAL_POINTS = 201
@@ -57,7 +57,7 @@ def phase_portraits(context: Context) -> list[Drawn]:
                     ax.plot(q, p, color=look.colour, linewidth=0.6, alpha=0.7)
                     ax.plot(q.iloc[:1], p.iloc[:1], "o", color=look.colour, markersize=1.5)
                 _target(ax, target[i])
-                ax.set_xlabel(f"$q_{i + 1}$ [rad]")
+                ax.set_xlabel(coordinate_label(plant.system, i))
                 ax.set_ylabel(f"$p_{i + 1}$")
                 ax.set_title(title if n == 1 else f"{title}, joint {i + 1}")
         count = rows["episode"].nunique()
@@ -89,8 +89,10 @@ def _potential_1link(context: Context, pairs: list[tuple[Any, str]], system: str
     fig, axes = figure(COLUMN, 2.5)
     ax, truth = axes[0, 0], Truth()
     first = results.row(pairs[0][1])
-    task = landscape.task_of(first, landscape.plant_of(first))
-    q = np.linspace(*task.q_box, POTENTIAL_POINTS)
+    plant = landscape.plant_of(first)
+    task = landscape.task_of(first, plant)
+    low, high = task.q_extent()
+    q = np.linspace(low[0], high[0], POTENTIAL_POINTS)
     for group, run in pairs:
         values = landscape.shaped_potential(results, run, q[:, None])
         look = context.look(group)
@@ -100,7 +102,7 @@ def _potential_1link(context: Context, pairs: list[tuple[Any, str]], system: str
     _target(ax, task.target_q[0], 0.0)
     ax.plot([], [], color="grey", linestyle=":", linewidth=0.8, label="V* (added)")
     ax.plot([], [], color="grey", label="V + V*")
-    ax.set_xlabel("$q$ [rad]")
+    ax.set_xlabel(coordinate_label(plant.system, 0))
     ax.set_ylabel("potential [J]")
     ax.legend(frameon=False)
     return Drawn(
@@ -114,9 +116,10 @@ def _potential_1link(context: Context, pairs: list[tuple[Any, str]], system: str
 
 def _potential_2link(context: Context, group: Any, run: str) -> Drawn:
     row = context.results.row(run)
-    task = landscape.task_of(row, landscape.plant_of(row))
-    axis = np.linspace(*task.q_box, CONTOUR_POINTS)
-    q1, q2 = np.meshgrid(axis, axis)
+    plant = landscape.plant_of(row)
+    task = landscape.task_of(row, plant)
+    low, high = task.q_extent()
+    q1, q2 = np.meshgrid(*(np.linspace(low[i], high[i], CONTOUR_POINTS) for i in (0, 1)))
     q = np.stack([q1.ravel(), q2.ravel()], axis=-1)
     values = landscape.shaped_potential(context.results, run, q)
     fig, axes = figure(TEXT, 2.3, columns=3)
@@ -126,8 +129,8 @@ def _potential_2link(context: Context, group: Any, run: str) -> Drawn:
         fig.colorbar(image, ax=ax, label="[J]")
         _target(ax, task.target_q[0], task.target_q[1], colour="white")
         ax.set_title(title)
-        ax.set_xlabel("$q_1$ [rad]")
-        ax.set_ylabel("$q_2$ [rad]")
+        ax.set_xlabel(coordinate_label(plant.system, 0))
+        ax.set_ylabel(coordinate_label(plant.system, 1))
     return Drawn(
         f"potential-{group.label}",
         f"Shaped potential: {group.label}",
@@ -162,8 +165,9 @@ def damping_snapshots(context: Context) -> list[Drawn]:
             continue
         task = landscape.task_of(row, plant)
         horizon = float(option(results, run, "eval_horizon", 5.0))
-        q_axis = np.linspace(*task.q_box, DAMPING_POINTS[0])
-        v_axis = np.linspace(*task.qdot_box, DAMPING_POINTS[1])
+        (q_low, q_high), (v_low, v_high) = task.q_extent(), task.qdot_extent()
+        q_axis = np.linspace(q_low[0], q_high[0], DAMPING_POINTS[0])
+        v_axis = np.linspace(v_low[0], v_high[0], DAMPING_POINTS[1])
         grid_q, grid_v = np.meshgrid(q_axis, v_axis)
         q = np.tile(np.asarray(task.target_q, dtype=float), (grid_q.size, 1))
         qdot = np.zeros_like(q)
@@ -175,7 +179,7 @@ def damping_snapshots(context: Context) -> list[Drawn]:
         for ax, t, values in zip(axes[0], times, gains, strict=True):
             image = ax.imshow(
                 values.reshape(grid_q.shape),
-                extent=(*task.q_box, *task.qdot_box),
+                extent=(q_axis[0], q_axis[-1], v_axis[0], v_axis[-1]),
                 origin="lower",
                 aspect="auto",
                 vmin=low,
@@ -184,8 +188,8 @@ def damping_snapshots(context: Context) -> list[Drawn]:
             )
             _target(ax, task.target_q[0], 0.0, colour="white")
             ax.set_title(f"t = {t:.2g} s")
-            ax.set_xlabel("$q_1$ [rad]" if plant.n > 1 else "$q$ [rad]")
-        axes[0, 0].set_ylabel(r"$\dot q_1$ [rad/s]" if plant.n > 1 else r"$\dot q$ [rad/s]")
+            ax.set_xlabel(coordinate_label(plant.system, 0))
+        axes[0, 0].set_ylabel(coordinate_label(plant.system, 0, rate=True))
         fig.colorbar(image, ax=list(axes[0]), label="$K^*$")
         drawn.append(
             Drawn(

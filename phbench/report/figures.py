@@ -76,6 +76,12 @@ def _entries(out: Path) -> list[dict[str, Any]]:
         return []
 
 
+def axis_labels(fig: Any) -> list[list[str]]:
+    """(x label, y label) of every labelled axes of a figure, in drawing order."""
+    pairs = [[ax.get_xlabel(), ax.get_ylabel()] for ax in fig.axes]
+    return [pair for pair in pairs if any(pair)]
+
+
 def plot(
     results: Results, by: list[str], kinds: list[FigureKind], out: Path
 ) -> tuple[list[dict[str, Any]], list[str]]:
@@ -105,6 +111,7 @@ def plot(
                         "caption": figure.caption,
                         "width_in": float(width),
                         "height_in": float(height),
+                        "axis_labels": axis_labels(figure.figure),
                     }
                 )
     names = {kind.name for kind in kinds}

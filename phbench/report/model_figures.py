@@ -11,9 +11,10 @@
 
 from __future__ import annotations
 
+from phbench.report import landscape
 from phbench.report.context import Context, Drawn, Truth, option
 from phbench.report.data import rows_of
-from phbench.report.style import COLUMN, TEXT, figure
+from phbench.report.style import COLUMN, TEXT, coordinate_label, figure
 
 COMPONENT_TITLES = {"mass_inv": "$M^{-1}(q)$", "potential": "$V(q)$ [J]", "input_matrix": "$g(q)$"}
 
@@ -76,7 +77,7 @@ def model_fit(context: Context) -> list[Drawn]:
             truth.plot(ax, q, part["true"].to_numpy(), "true")
             ax.plot(q, part["model"].to_numpy(), label=group.label, **look.line())
             ax.set_title(title)
-            ax.set_xlabel("$q$ [rad]")
+            ax.set_xlabel(coordinate_label(landscape.plant_of(results.row(run)).system, 0))
     axes[0, 0].legend(frameon=False)
     return [
         Drawn(

@@ -104,6 +104,15 @@ def figure(width: float, height: float, rows: int = 1, columns: int = 1, **optio
     )
 
 
+def coordinate_label(system: Any, index: int, rate: bool = False) -> str:
+    """Axis label of q_i (or qdot_i with ``rate``) in the unit the system declares
+    (``System.coordinate_units``: rad or m, per s for rates); no subscript when n = 1."""
+    unit = system.coordinate_units()[index] + ("/s" if rate else "")
+    symbol = r"\dot q" if rate else "q"
+    subscript = f"_{index + 1}" if system.n > 1 else ""
+    return f"${symbol}{subscript}$ [{unit}]"
+
+
 def safe_stem(text: str) -> str:
     """A file name stem from any text: runs of other characters become ``_``."""
     stem = re.sub(r"[^A-Za-z0-9_.=-]+", "_", text).strip("._-")

@@ -30,7 +30,7 @@ from phbench.sweep.config import (
     describe,
 )
 from phbench.sweep.dotted import set_dotted
-from phbench.sweep.experiments import ExperimentKind, get_kind
+from phbench.sweep.experiments import ExperimentKind, OptionError, get_kind
 from phbench.sweep.spec import RunSpec, code_versions, run_hash
 
 #: Parameter draws use SeedSequence([seed, PARAMETER_STREAM]), apart from initial states.
@@ -135,11 +135,13 @@ class _Resolver:
         if base.system.parameters == "sample":
             rng = np.random.default_rng([seed, PARAMETER_STREAM])
             return {key: float(v) for key, v in factory.sample_parameters(rng).items()}
-        try:
-            system = factory(**base.system.parameters)
-        except PhbenchError as error:
-            raise self.fail("base.system.parameters", str(error), point) from None
-        return dict(system.values)
+        values = base.system.parameters
+        for key, value in values.items():  # one at a time, so the error names the key
+            try:
+                factory(**{key: value})
+            except PhbenchError as error:
+                raise self.fail(f"base.system.parameters.{key}", str(error), point) from None
+        return dict(factory(**values).values)
 
     def _options(self, base: BaseRunConfig, point: Point) -> dict[str, Any]:
         try:
@@ -147,6 +149,13 @@ class _Resolver:
         except ValidationError as error:
             key, text = describe(error, self.kind.options)
             raise self.fail(".".join(filter(None, ("base.options", key))), text, point) from None
+        factory = self.registry.info("system", base.system.name).factory
+        try:
+            options.check(factory, factory.tasks[base.task])
+        except OptionError as error:
+            raise self.fail(f"base.options.{error.key}", str(error), point) from None
+        except PhbenchError as error:
+            raise self.fail("base.options", str(error), point) from None
         return options.model_dump(mode="json")
 
     def resolve(self, point: Point, seed: int) -> RunSpec:

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict
 
-from phbench.errors import PluginError
+from phbench.errors import PhbenchError, PluginError
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -37,10 +37,25 @@ BUILTIN_MODULES: tuple[str, ...] = (
 )
 
 
+class OptionError(PhbenchError):
+    """A bad option found by ``ExperimentOptions.check``; ``key`` is its dotted name."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key = key
+
+
 class ExperimentOptions(BaseModel):
     """Base class of the options model of a kind: strict types, unknown keys rejected."""
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    def check(self, system: Any, task: Any) -> None:
+        """Checks of the options against the run's system class and task that a field
+        validator cannot make (plugin names inside options, applicability); raise a
+        ``PhbenchError`` naming the problem. ``phbench validate`` and ``sweep`` call it for
+        every run before anything runs. Raise ``OptionError`` to name the option.
+        Default: nothing to check."""
 
 
 @dataclass

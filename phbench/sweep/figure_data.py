@@ -147,7 +147,8 @@ def rollout_error(
 
 def component_table(plant: PortHamiltonian, design: PortHamiltonian, task: Task) -> pd.DataFrame:
     """The ``model_components`` table of a 1-link plant (see the module)."""
-    q = np.linspace(*task.q_box, GRID_POINTS)[:, None]
+    low, high = task.q_extent()
+    q = np.linspace(low[0], high[0], GRID_POINTS)[:, None]
     with plant.backend.no_graph():
         truth, model = components(plant, q), components(design, q)
     frames = [

@@ -28,9 +28,15 @@ from pydantic import Field, model_validator
 
 from phbench.backend import time_grid
 from phbench.errors import PhbenchError
-from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+from phbench.sweep.experiments import (
+    ExperimentOptions,
+    ExperimentResult,
+    OptionError,
+    experiment,
+)
 
 NETWORK_LR = 3e-3  # default learning rate of network controllers (docs/controllers.md)
+GAIN_LR = 0.1  # default learning rate of log-gain controllers (``gain_parameters``)
 
 
 class PolicyOptions(ExperimentOptions):
@@ -91,8 +97,8 @@ class PolicyOptions(ExperimentOptions):
         from phbench.policy.costs import CostSettings
         from phbench.policy.training import PolicySettings
 
-        gains = self.controller in ("pd_plus", "eb_pbc")
-        lr = self.lr if self.lr is not None else (0.1 if gains else NETWORK_LR)
+        gains = self.controller_factory().gain_parameters
+        lr = self.lr if self.lr is not None else (GAIN_LR if gains else NETWORK_LR)
         return PolicySettings(
             horizon=self.horizon,
             dt=self.dt,
@@ -127,11 +133,26 @@ class PolicyOptions(ExperimentOptions):
             eval_dt=self.eval_dt,
         )
 
-    def make_controller(self) -> Any:
-        from phbench.controller import ControllerSettings
+    def controller_factory(self) -> Any:
+        """The controller plugin's class (its traits, ``phbench.Controller``)."""
         from phbench.registry import default_registry
 
-        factory = default_registry().info("controller", self.controller).factory
+        return default_registry().info("controller", self.controller).factory
+
+    def check(self, system: Any, task: Any) -> None:
+        """An ``OptionError`` when the controller is unknown or does not apply to
+        ``system`` (its class: n, m), so that ``validate`` refuses what a run would."""
+        try:
+            reason = self.controller_factory().refusal(system.n, system.m)
+        except PhbenchError as error:
+            raise OptionError("controller", str(error)) from None
+        if reason is not None:
+            raise OptionError("controller", reason)
+
+    def make_controller(self) -> Any:
+        from phbench.controller import ControllerSettings
+
+        factory = self.controller_factory()
         return factory(
             ControllerSettings(
                 hidden=self.hidden,

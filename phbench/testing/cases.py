@@ -159,6 +159,10 @@ def execute(case: Case, registry: Registry) -> None:
 
 def _execute_controller(case: Case, registry: Registry, system_factory: type) -> None:
     controller = registry.info("controller", case.controller).factory  # type: ignore[arg-type]
+    refusal = getattr(controller, "refusal", None)
+    reason = refusal(system_factory.n, system_factory.m) if callable(refusal) else None
+    if reason is not None:
+        raise NotApplicableError(reason)
     chosen = backend(registry, case.backend)  # type: ignore[arg-type]
     if case.check == "closed_loop":
         plant = _closed_loop_plant(system_factory)

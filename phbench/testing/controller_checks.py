@@ -4,15 +4,17 @@ For states z (B, 2n) and a scalar time t (s), a controller gives parameters (a n
 dict/list of numpy arrays from a seeded generator), u(t, z) (B, m) and, when passive,
 H_d(z) (B,) in J. The checks:
 
-- ``check_shapes``: the declaration (``name``, ``passive``), finite float parameters, u of
-  shape (B, m) and H_d of shape (B,), all finite;
+- ``check_shapes``: the declaration (``name`` and the boolean traits ``passive``,
+  ``injects_damping``, ``gain_parameters``, ``needs_full_actuation``), finite float
+  parameters, u of shape (B, m), H_d of shape (B,) when passive and K(t, z) of shape
+  (B, m, m) with a positive semidefinite symmetric part when it injects damping, all finite;
 - ``check_determinism``: the same seed gives the same parameters, the same inputs the same u;
 - ``check_closed_loop``: with randomised parameters on the plant with drawn parameters, the
   closed-loop field f(z, u(t, z)) is finite, and for a passive controller
   dH_d/dt = grad H_d . f <= 0 (Lemma 1) and ``desired_energy_rate`` equals grad H_d . f.
 
-A controller that cannot act on the plant (its ``init_params`` raises ``PhbenchError``,
-e.g. it needs m = n) makes the case ``NotApplicableError``.
+A controller that does not apply to the plant (its ``refusal``, e.g. it needs m = n, or
+its ``init_params`` raises ``PhbenchError``) makes the case ``NotApplicableError``.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from phbench.testing.failures import ContractError, NotApplicableError, state
 from phbench.testing.sampling import ordered_tasks, perturbed, states
 
 TIMES = (0.0, 1.5)  # s, the times at which u(t, z) is evaluated
+TRAITS = ("passive", "injects_damping", "gain_parameters", "needs_full_actuation")
 PASSIVITY_TOLERANCE = 1e-9  # dH_d/dt <= tol (1 + sum_i |dH_d/dz_i f_i|)
 RATE_TOLERANCE = 1e-8  # |desired_energy_rate - grad H_d . f| <= tol (1 + sum_i |...|)
 
@@ -56,8 +59,11 @@ def check_shapes(factory: type[Controller], ph: PortHamiltonian) -> None:
     """Declaration, parameter leaves, u (B, m) and H_d (B,) at the sampled states."""
     if not (isinstance(factory, type) and issubclass(factory, Controller)):
         raise ContractError(f"{factory!r} is not a subclass of phbench.Controller")
-    if not isinstance(getattr(factory, "passive", None), bool):
-        raise ContractError("the class attribute passive must be True or False")
+    for trait in TRAITS:
+        if not isinstance(getattr(factory, trait, None), bool):
+            raise ContractError(f"the class attribute {trait} must be True or False")
+    if factory.injects_damping and not factory.passive:
+        raise ContractError("injects_damping needs passive = True (K acts on the passive output)")
     controller = factory(ControllerSettings())
     z = states(ph)
     batch = z.shape[0]
@@ -72,10 +78,18 @@ def check_shapes(factory: type[Controller], ph: PortHamiltonian) -> None:
                     )
             params = ph.backend.parameters(tree)
             outputs = [("u(t, z)", _inputs(controller, TIMES[-1], z, params, ph, task))]
+            shapes = [(batch, ph.m)]
             if factory.passive:
                 energy = controller.desired_energy(z, params, ph, task)
                 outputs.append(("H_d(z)", ph.backend.to_numpy(energy)))
-            for (name, value), shape in zip(outputs, ((batch, ph.m), (batch,)), strict=False):
+                shapes.append((batch,))
+            if factory.injects_damping:
+                gains = controller.injected_damping(
+                    ph.backend.asarray(TIMES[-1]), z, params, ph, task
+                )
+                outputs.append(("K(t, z)", ph.backend.to_numpy(gains)))
+                shapes.append((batch, ph.m, ph.m))
+            for (name, value), shape in zip(outputs, shapes, strict=True):
                 if value.shape != shape:
                     raise ContractError(
                         f"task {task.name!r}: {name} has shape {value.shape} for z of shape "
@@ -85,6 +99,21 @@ def check_shapes(factory: type[Controller], ph: PortHamiltonian) -> None:
                 if bad.any():
                     worst = state(ph.backend.to_numpy(z)[np.argmax(bad)], ph.n)
                     raise ContractError(f"task {task.name!r}: {name} is not finite at {worst}")
+            if factory.injects_damping:
+                check_damping_semidefinite(outputs[-1][1], ph, z, task)
+
+
+def check_damping_semidefinite(gains: np.ndarray, ph: PortHamiltonian, z: Any, task: Task) -> None:
+    """The injected damping's symmetric part (K + K^T) / 2 is positive semidefinite (up to
+    ``PASSIVITY_TOLERANCE`` relative to its largest entry): K removes energy."""
+    symmetric = 0.5 * (gains + np.swapaxes(gains, -1, -2))
+    smallest = np.linalg.eigvalsh(symmetric)[:, 0]
+    tolerance = PASSIVITY_TOLERANCE * (1 + np.abs(symmetric).max())
+    if smallest.min() < -tolerance:
+        worst = state(ph.backend.to_numpy(z)[np.argmin(smallest)], ph.n)
+        raise ContractError(
+            f"task {task.name!r}: K(t, z) has eigenvalue {smallest.min():.3g} < 0 at {worst}"
+        )
 
 
 def check_determinism(factory: type[Controller], ph: PortHamiltonian) -> None:

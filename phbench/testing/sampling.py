@@ -50,12 +50,12 @@ def ordered_tasks(system: System) -> list[Task]:
 
 
 def configurations(system: System, count: int = STATES, seed: int = 0) -> np.ndarray:
-    """Every task's q* and ``count`` q ~ U(task.q_box) per task: (K, n)."""
+    """Every task's q* and ``count`` q ~ U(q_box) per task (``Task.q_limits``): (K, n)."""
     rng = np.random.default_rng(seed)
     rows = []
     for task in ordered_tasks(system):
         rows.append(np.asarray(task.target_q, dtype=float)[None])
-        rows.append(rng.uniform(*task.q_box, size=(count, system.n)))
+        rows.append(rng.uniform(*task.q_limits(), size=(count, system.n)))
     return np.concatenate(rows)
 
 

@@ -21,7 +21,6 @@ Each check raises ``ContractError`` naming the property, the plant and the state
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -29,8 +28,9 @@ import numpy as np
 
 from phbench.backend import Backend, time_grid
 from phbench.core import PortHamiltonian
+from phbench.errors import PhbenchError
 from phbench.simulate import constant_input_rollout, sample_initial_states
-from phbench.system import Parameter, System, Task
+from phbench.system import ADMISSIBLE, Parameter, System, Task
 from phbench.testing.failures import ContractError, state, vector
 from phbench.testing.sampling import Plant, Undamped, ordered_tasks
 
@@ -94,10 +94,12 @@ def check_tasks(factory: type[System]) -> None:
             )
         if not np.all(np.isfinite(target)):
             raise ContractError(f"task {key!r}: target q* = {vector(target)} is not finite")
-        for box in ("q_box", "qdot_box"):
-            low, high = getattr(task, box)
-            if not (math.isfinite(low) and math.isfinite(high) and low < high):
-                raise ContractError(f"task {key!r}: {box} = ({low}, {high}) is not low < high")
+        if task.n != factory.n:
+            raise ContractError(f"task {key!r} has {task.n} coordinates, expected n = {factory.n}")
+        try:
+            task.q_limits(), task.qdot_limits()
+        except PhbenchError as error:
+            raise ContractError(str(error)) from None
 
 
 def check_parameters(factory: type[System], plants: Sequence[Plant]) -> None:
@@ -110,8 +112,15 @@ def check_parameters(factory: type[System], plants: Sequence[Plant]) -> None:
                 f"{where}: not an identifier, or it shadows System.{key} (the value becomes "
                 "an attribute of the instance)"
             )
-        if not math.isfinite(spec.default):
-            raise ContractError(f"{where}: default {spec.default!r} is not finite")
+        if spec.admissible not in ADMISSIBLE:
+            raise ContractError(
+                f"{where}: admissible must be one of {', '.join(ADMISSIBLE)}, "
+                f"got {spec.admissible!r}"
+            )
+        if not spec.admits(spec.default):
+            raise ContractError(
+                f"{where}: default {spec.default!r} is not {ADMISSIBLE[spec.admissible]}"
+            )
         if (spec.low is None) != (spec.high is None):
             raise ContractError(f"{where}: give both low and high, or neither")
         if spec.has_distribution and not (spec.low < spec.high):  # type: ignore[operator]
@@ -119,6 +128,11 @@ def check_parameters(factory: type[System], plants: Sequence[Plant]) -> None:
         if spec.has_distribution and not spec.low <= spec.default <= spec.high:  # type: ignore[operator]
             raise ContractError(
                 f"{where}: default {spec.default} lies outside U({spec.low}, {spec.high})"
+            )
+        if spec.has_distribution and not _admits_closure(spec):
+            raise ContractError(
+                f"{where}: U({spec.low}, {spec.high}) reaches values that are not "
+                f"{ADMISSIBLE[spec.admissible]}"
             )
     first = factory.sample_parameters(np.random.default_rng(0))
     if first != factory.sample_parameters(np.random.default_rng(0)):
@@ -130,6 +144,12 @@ def check_parameters(factory: type[System], plants: Sequence[Plant]) -> None:
             value = plant.system.values[key]
             if spec.has_distribution and not spec.low <= value <= spec.high:  # type: ignore[operator]
                 raise ContractError(f"{plant.label}: {key} = {value} is outside its bounds")
+
+
+def _admits_closure(spec: Parameter) -> bool:
+    """Whether U(low, high) lies in the closure of the admissible set (U(0, 2) is fine for
+    a positive parameter: 0 is drawn with probability 0)."""
+    return spec.admissible == "real" or spec.low >= 0  # type: ignore[operator]
 
 
 # -- structure at sampled configurations -------------------------------------------------

@@ -61,6 +61,7 @@ from phbench import (
     mlp_apply_with_tangents,
     mlp_init,
     periodic_flags,
+    require_applicable,
     state_features,
     state_width,
 )
@@ -73,9 +74,12 @@ DAMPING_ACTIVATIONS = ("softplus", "softplus", "softplus")
 class OptimalEnergyShaping(Controller):
     name = "oes"
     passive = True
+    injects_damping = True
+    needs_full_actuation = True  # an arbitrary V*(q) meets the matching condition iff m = n
     constants = ("scales",)
 
     def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
+        require_applicable(self, ph)
         periodic = periodic_flags(ph)
         width = self.settings.hidden
         potential = mlp_init(

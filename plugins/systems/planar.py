@@ -22,10 +22,12 @@ class PlanarPendulum(System):
     angles = (True,)
     periodic = (True,)
     parameters = {
-        "mass": Parameter(1.0, "kg", "point mass at the tip", low=0.0, high=2.0),
-        "length": Parameter(1.0, "m", "link length", low=0.0, high=2.0),
-        "gain": Parameter(1.0, "-", "input gain b", low=0.0, high=2.0),
-        "gravity": Parameter(9.81, "m/s^2", "gravitational acceleration"),
+        "mass": Parameter(
+            1.0, "kg", "point mass at the tip", low=0.0, high=2.0, admissible="positive"
+        ),
+        "length": Parameter(1.0, "m", "link length", low=0.0, high=2.0, admissible="positive"),
+        "gain": Parameter(1.0, "-", "input gain b", low=0.0, high=2.0, admissible="positive"),
+        "gravity": Parameter(9.81, "m/s^2", "gravitational acceleration", admissible="nonnegative"),
     }
     tasks = standard_tasks((math.pi,))
 

@@ -24,12 +24,20 @@ class TorsionalPendulum(System):
     angles = (True,)
     periodic = (False,)
     parameters = {
-        "inertia": Parameter(1.0, "kg m^2", "moment of inertia J", low=0.8, high=1.2),
-        "mass": Parameter(1.0, "kg", "mass m", low=0.8, high=1.2),
-        "radius": Parameter(1.0, "m", "distance of the mass from the axis r", 0.8, 1.2),
-        "stiffness": Parameter(0.5, "N m/rad", "spring stiffness k", low=0.4, high=0.6),
-        "friction": Parameter(0.01, "N m s/rad", "viscous damping d", low=0.008, high=0.012),
-        "gravity": Parameter(9.81, "m/s^2", "gravitational acceleration"),
+        "inertia": Parameter(
+            1.0, "kg m^2", "moment of inertia J", low=0.8, high=1.2, admissible="positive"
+        ),
+        "mass": Parameter(1.0, "kg", "mass m", low=0.8, high=1.2, admissible="positive"),
+        "radius": Parameter(
+            1.0, "m", "distance of the mass from the axis r", 0.8, 1.2, admissible="nonnegative"
+        ),
+        "stiffness": Parameter(
+            0.5, "N m/rad", "spring stiffness k", low=0.4, high=0.6, admissible="nonnegative"
+        ),
+        "friction": Parameter(
+            0.01, "N m s/rad", "viscous damping d", low=0.008, high=0.012, admissible="nonnegative"
+        ),
+        "gravity": Parameter(9.81, "m/s^2", "gravitational acceleration", admissible="nonnegative"),
     }
     tasks = standard_tasks((math.pi,))
 

@@ -31,21 +31,39 @@ class TwoLinkPendulum(System):
     angles = (True, True)
     periodic = (False, False)
     parameters = {
-        "mass1": Parameter(1.0, "kg", "mass of link 1", low=0.8, high=1.2),
-        "mass2": Parameter(1.0, "kg", "mass of link 2", low=0.8, high=1.2),
-        "length1": Parameter(1.0, "m", "length of link 1"),
-        "length2": Parameter(1.0, "m", "length of link 2 (enters through com2 and inertia2)"),
-        "com1": Parameter(0.5, "m", "centre of mass of link 1 from joint 1"),
-        "com2": Parameter(0.5, "m", "centre of mass of link 2 from joint 2"),
-        "inertia1": Parameter(1 / 12, "kg m^2", "inertia of link 1 about its centre of mass"),
-        "inertia2": Parameter(1 / 12, "kg m^2", "inertia of link 2 about its centre of mass"),
-        "stiffness1": Parameter(0.5, "N m/rad", "spring at joint 1", low=0.4, high=0.6),
-        "stiffness2": Parameter(0.5, "N m/rad", "spring at joint 2", low=0.4, high=0.6),
+        "mass1": Parameter(1.0, "kg", "mass of link 1", low=0.8, high=1.2, admissible="positive"),
+        "mass2": Parameter(1.0, "kg", "mass of link 2", low=0.8, high=1.2, admissible="positive"),
+        "length1": Parameter(1.0, "m", "length of link 1", admissible="positive"),
+        "length2": Parameter(
+            1.0, "m", "length of link 2 (enters through com2 and inertia2)", admissible="positive"
+        ),
+        "com1": Parameter(
+            0.5, "m", "centre of mass of link 1 from joint 1", admissible="nonnegative"
+        ),
+        "com2": Parameter(
+            0.5, "m", "centre of mass of link 2 from joint 2", admissible="nonnegative"
+        ),
+        "inertia1": Parameter(
+            1 / 12, "kg m^2", "inertia of link 1 about its centre of mass", admissible="positive"
+        ),
+        "inertia2": Parameter(
+            1 / 12, "kg m^2", "inertia of link 2 about its centre of mass", admissible="positive"
+        ),
+        "stiffness1": Parameter(
+            0.5, "N m/rad", "spring at joint 1", low=0.4, high=0.6, admissible="nonnegative"
+        ),
+        "stiffness2": Parameter(
+            0.5, "N m/rad", "spring at joint 2", low=0.4, high=0.6, admissible="nonnegative"
+        ),
         "rest1": Parameter(0.0, "rad", "rest angle of spring 1"),
         "rest2": Parameter(0.0, "rad", "rest angle of spring 2"),
-        "friction1": Parameter(0.01, "N m s/rad", "viscous damping at joint 1", 0.008, 0.012),
-        "friction2": Parameter(0.01, "N m s/rad", "viscous damping at joint 2", 0.008, 0.012),
-        "gravity": Parameter(9.81, "m/s^2", "gravitational acceleration"),
+        "friction1": Parameter(
+            0.01, "N m s/rad", "viscous damping at joint 1", 0.008, 0.012, admissible="nonnegative"
+        ),
+        "friction2": Parameter(
+            0.01, "N m s/rad", "viscous damping at joint 2", 0.008, 0.012, admissible="nonnegative"
+        ),
+        "gravity": Parameter(9.81, "m/s^2", "gravitational acceleration", admissible="nonnegative"),
     }
     tasks = standard_tasks((math.pi, 0.0))
 
