@@ -45,10 +45,12 @@ def summary(folder: Path | str, max_rows: int = SUMMARY_ROWS) -> str:
     """A table of the runs (swept values, status, metrics, wall time) and the totals."""
     store = _store(Path(folder))
     manifest = store.manifest() or {}
-    runs = store.load().get("runs")
+    loaded = store.read()
+    runs = loaded.tables.get("runs")
     expected = len(manifest.get("run_ids", []))
+    damaged = f", {len(loaded.damaged)} damaged (skipped)" if loaded.damaged else ""
     if runs is None or runs.empty:
-        return f"{store.root}: no finished runs" + (f" of {expected}" if expected else "")
+        return f"{store.root}: no finished runs" + (f" of {expected}" if expected else "") + damaged
     swept = [column for column in manifest.get("swept", []) if column in runs.columns]
     metrics = [column for column in runs.columns if column.startswith("metric.")]
     shown = runs[["run_id", *swept, "status", *metrics, "wall_time_s"]].rename(
@@ -64,6 +66,7 @@ def summary(folder: Path | str, max_rows: int = SUMMARY_ROWS) -> str:
     totals = ", ".join(
         f"{status} {counts.get(status, 0)}" for status in ("ok", "failed", "diverged")
     )
-    pending = len(set(manifest.get("run_ids", [])) - set(runs["run_id"]))
-    tail = f", {pending} not finished (rerun the sweep to resume)" if pending else ""
-    return f"{text}\n{len(runs)} runs in {store.root}: {totals}{tail}"
+    pending = len(set(manifest.get("run_ids", [])) - set(runs["run_id"]) - set(loaded.damaged))
+    tail = f", {pending} not finished" if pending else ""
+    again = "; rerun the sweep to resume" if pending or damaged else ""
+    return f"{text}\n{len(runs)} runs in {store.root}: {totals}{damaged}{tail}{again}"

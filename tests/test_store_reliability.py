@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import json
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -10,7 +12,7 @@ import pytest
 import yaml
 
 from phbench.cli.main import main
-from phbench.sweep.store import Store
+from phbench.sweep.store import MARKER, Store
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,21 +61,49 @@ def test_report_and_plot_work_on_a_simulate_store(
     assert "evaluate a controller" in one_error_line(capsys)
 
 
-def test_a_damaged_run_is_named_skipped_and_run_again(
+def test_damaged_runs_are_named_skipped_counted_and_run_again(
     simulate_store: tuple[Path, Path], capsys: pytest.CaptureFixture
 ) -> None:
     config, folder = simulate_store
-    victim = sorted((folder / "runs").iterdir())[0]
-    episodes = victim / "episodes.parquet"
-    episodes.write_bytes(episodes.read_bytes()[:100])  # truncated
+    runs = sorted((folder / "runs").iterdir())
+    truncated, flipped, deleted = (run / "episodes.parquet" for run in runs[:3])
+    truncated.write_bytes(truncated.read_bytes()[:100])
+    data = bytearray(flipped.read_bytes())
+    data[len(data) // 2] ^= 0x01  # same size: only the checksum tells
+    flipped.write_bytes(bytes(data))
+    deleted.unlink()
+    old = runs[3] / MARKER  # written before checksums were recorded: still sound
+    old.write_text(
+        json.dumps({k: v for k, v in json.loads(old.read_text()).items() if k != "sha256"})
+    )
+    reasons = {truncated: r"\d+ bytes, \d+ written", flipped: "checksum", deleted: "missing"}
     capsys.readouterr()
-    for command in ("summary", "report"):
-        with pytest.warns(UserWarning, match=f"damaged run {victim.name} skipped"):
-            assert main([command, str(folder)]) == 0
-    assert "7 runs" in capsys.readouterr().out
-    assert victim.name not in Store(folder).finished()  # so the sweep runs it again
+    for command in (["summary"], ["report"], ["plot", "--kind", "phase"]):
+        with pytest.warns(UserWarning) as caught:
+            assert main([*command, str(folder)]) == 0
+        lines = [str(warning.message) for warning in caught]
+        for path, reason in reasons.items():
+            pattern = rf"damaged run {path.parent.name} skipped \({re.escape(str(path))}: {reason}"
+            assert any(re.match(pattern, line) for line in lines), (pattern, lines)
+        assert "3 of 8 finished runs damaged and skipped" in lines[-1]
+    assert "5 runs in" in capsys.readouterr().out.split("wrote")[0]
+    assert set(Store(folder).finished()) == {run.name for run in runs[3:]}
+    assert main(["store", "check", str(folder)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split()[:3] for line in out[:3]] == [
+        [path.parent.name, "damaged", str(path)] for path in reasons
+    ]
+    assert out[3].endswith("5 sound, 3 damaged, 0 unfinished; `phbench sweep` runs them again")
     assert main(["sweep", str(config), "--results", str(folder.parent), "--workers", "1"]) == 0
-    assert "1 to run" in capsys.readouterr().err
-    assert len(pd.read_parquet(episodes)) == 4  # whole again
-    assert main(["summary", str(folder)]) == 0
-    assert "8 runs" in capsys.readouterr().out
+    assert "3 to run" in capsys.readouterr().err
+    assert main(["store", "check", str(folder)]) == 0
+    assert capsys.readouterr().out.endswith("8 sound, 0 damaged, 0 unfinished; all well\n")
+    assert all(len(pd.read_parquet(path)) == 4 for path in reasons)  # whole again
+
+
+def test_store_check_refuses_what_is_no_results_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    for folder in (tmp_path / "missing", tmp_path):
+        assert main(["store", "check", str(folder)]) == 2
+        assert "results folder" in one_error_line(capsys)

@@ -117,16 +117,14 @@ def certify_folder(folder: Path, force: bool = False) -> dict[str, pd.DataFrame 
     folder): run_id -> its table, or the reason it has none. Stored tables are reused
     unless ``force``."""
     folder = Path(folder)
-    if (folder / "runs.parquet").exists() and folder.parent.name == "runs":
-        store, run_ids = Store(folder.parent.parent), [folder.name]
-    else:
-        store = Store(folder)
-        if not store.root.is_dir():
-            raise PhbenchError(f"{folder}: no such results folder")
-        run_ids = sorted(store.finished())
+    one_run = (folder / "runs.parquet").exists() and folder.parent.name == "runs"
+    store = Store(folder.parent.parent if one_run else folder)
+    if not store.root.is_dir():
+        raise PhbenchError(f"{folder}: no such results folder")
+    finished = store.finished()  # verifies every run's files once
+    run_ids = [folder.name] if one_run else sorted(finished)
     if not run_ids:
         raise PhbenchError(f"{folder}: no finished runs")
-    finished = store.finished()
     out: dict[str, pd.DataFrame | str] = {}
     for run_id in run_ids:
         path = store.run_folder(run_id) / f"{TABLE}.parquet"

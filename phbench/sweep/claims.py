@@ -71,6 +71,15 @@ def is_stale(path: Path, now: float | None = None) -> bool:
     return same_host and not _alive(int(owner.get("pid", -1)))
 
 
+def describe(path: Path) -> str | None:
+    """Who holds the claim at ``path`` and whether it is stale, or None when there is none."""
+    owner = _owner(path)
+    if owner is None and not path.exists():
+        return None
+    who = f"{owner.get('host')} pid {owner.get('pid')}" if owner else "an unknown owner"
+    return f"{'stale claim' if is_stale(path) else 'claimed'} by {who}"
+
+
 def try_claim(folder: Path) -> Claim | None:
     """Claim the run whose folder is ``folder``; None when another live process holds it."""
     folder.mkdir(parents=True, exist_ok=True)

@@ -10,11 +10,13 @@ Every file is written to a temporary name in the same folder and moved into plac
 ``os.replace``, so a killed sweep leaves whole files or none. A run folder without its
 marker is unfinished: it is cleared and run again. Only Parquet and JSON are read back.
 
-The marker records each table file's size in bytes (``files``). A finished run whose
-table file is missing, has another size or cannot be read as Parquet is *damaged*: loading
-skips it with a one-line warning naming the run and the file, and ``finished`` leaves it
-out, so the next ``phbench sweep`` runs it again. (Markers written before sizes were
-recorded are checked for the files' presence and readability only.)
+The marker records each table file's size in bytes and the SHA-256 of its bytes
+(``phbench.sweep.integrity``). A finished run whose marker is unreadable, or whose table
+file is missing, unreadable, of another size or checksum, or not Parquet, is *damaged*:
+loading skips it with a one-line warning naming the run and the file (and a count), and
+``finished`` leaves it out, so the next ``phbench sweep`` runs it again. Each file is
+verified once per load. (Markers written before checksums were recorded are checked by
+size, those before sizes by presence; a run's Parquet is parsed only by ``load``.)
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import shutil
 import tempfile
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +35,7 @@ import pandas as pd
 
 from phbench.errors import PhbenchError
 from phbench.sweep.claims import CLAIM
+from phbench.sweep.integrity import Damage, damage, file_records, table_path
 from phbench.sweep.worker import RunOutcome
 
 MARKER = "complete.json"
@@ -63,6 +67,14 @@ def read_json(path: Path) -> Any:
         raise PhbenchError(f"{path}: cannot read ({error})") from None
 
 
+@dataclass
+class Loaded:
+    """The tables over a store's sound finished runs, and its damaged runs."""
+
+    tables: dict[str, pd.DataFrame]
+    damaged: dict[str, Damage]
+
+
 class Store:
     """The results folder ``root`` of one sweep."""
 
@@ -73,11 +85,11 @@ class Store:
     def run_folder(self, run_id: str) -> Path:
         return self.runs / run_id
 
-    def markers(self) -> dict[str, dict[str, Any]]:
-        """run_id -> completion marker (status, tables) of every finished run."""
+    def markers(self) -> dict[str, Any]:
+        """run_id -> completion marker of every run that has one (None: unreadable)."""
         if not self.runs.is_dir():
             return {}
-        return {path.parent.name: read_json(path) for path in sorted(self.runs.glob(f"*/{MARKER}"))}
+        return {path.parent.name: _marker(path) for path in sorted(self.runs.glob(f"*/{MARKER}"))}
 
     def finished(self) -> dict[str, str]:
         """run_id -> status of every finished run that is not damaged."""
@@ -90,25 +102,12 @@ class Store:
     def is_finished(self, run_id: str) -> bool:
         """Whether one run is finished and not damaged (reads only its own marker)."""
         path = self.run_folder(run_id) / MARKER
-        if not path.is_file():
-            return False
-        try:
-            marker = read_json(path)
-        except PhbenchError:
-            return False
-        return self.damage(run_id, marker) is None
+        return path.is_file() and self.damage(run_id, _marker(path)) is None
 
-    def damage(self, run_id: str, marker: dict[str, Any]) -> str | None:
-        """Why a finished run is damaged (a missing file or one of another size), or None."""
+    def damage(self, run_id: str, marker: Any) -> Damage | None:
+        """Why a finished run is damaged (see the module), or None; its Parquet unparsed."""
         folder = self.run_folder(run_id)
-        sizes = marker.get("files", {})
-        for name in marker.get("tables", []):
-            path = folder / f"{name}.parquet"
-            if not path.is_file():
-                return f"{path}: missing"
-            if name in sizes and path.stat().st_size != sizes[name]:
-                return f"{path}: {path.stat().st_size} bytes, {sizes[name]} written"
-        return None
+        return damage(folder, folder / MARKER, marker)
 
     def forget(self, run_id: str) -> None:
         """Drop a run (finished or not), so that it runs again."""
@@ -132,38 +131,34 @@ class Store:
             shutil.rmtree(leftover) if leftover.is_dir() else leftover.unlink()
         for name, table in outcome.tables.items():
             write_atomically(
-                folder / f"{name}.parquet", lambda path, t=table: t.to_parquet(path, index=False)
+                table_path(folder, name), lambda path, t=table: t.to_parquet(path, index=False)
             )
-        marker = {
-            "run_id": outcome.run_id,
-            "status": outcome.status,
-            "tables": sorted(outcome.tables),
-            "files": {name: (folder / f"{name}.parquet").stat().st_size for name in outcome.tables},
-        }
-        write_json(folder / MARKER, marker)
+        tables = sorted(outcome.tables)
+        marker = {"run_id": outcome.run_id, "status": outcome.status, "tables": tables}
+        write_json(folder / MARKER, marker | file_records(folder, tables))
         (folder / CLAIM).unlink(missing_ok=True)  # the run is stored: its claim has ended
 
     def add_table(self, run_id: str, name: str, table: pd.DataFrame) -> None:
         """Add (or replace) one table of a finished run, then rewrite its marker."""
         folder = self.run_folder(run_id)
         marker = read_json(folder / MARKER)
-        write_atomically(
-            folder / f"{name}.parquet", lambda path: table.to_parquet(path, index=False)
-        )
+        write_atomically(table_path(folder, name), lambda path: table.to_parquet(path, index=False))
         marker["tables"] = sorted({*marker["tables"], name})
-        if "files" in marker:
-            marker["files"][name] = (folder / f"{name}.parquet").stat().st_size
+        for key, records in file_records(folder, [name]).items():
+            marker.setdefault(key, {}).update(records)
         write_json(folder / MARKER, marker)
 
-    def load(self) -> dict[str, pd.DataFrame]:
-        """Every table, concatenated over the finished runs that are not damaged (in run_id
-        order); each damaged run is skipped with a warning naming it and the file."""
+    def read(self) -> Loaded:
+        """Every table, concatenated over the sound finished runs (in run_id order), and the
+        damaged runs; each damaged run is warned about in one line naming it and the file,
+        then their count."""
         parts: dict[str, list[pd.DataFrame]] = {}
-        damaged = 0
-        for run_id, marker in self.markers().items():
+        markers = self.markers()
+        damaged = {}
+        for run_id, marker in markers.items():
             frames, reason = self._read_run(run_id, marker)
             if reason is not None:
-                damaged += 1
+                damaged[run_id] = reason
                 warnings.warn(
                     f"damaged run {run_id} skipped ({reason}); `phbench sweep` runs it again",
                     stacklevel=2,
@@ -171,20 +166,41 @@ class Store:
                 continue
             for name, frame in frames.items():
                 parts.setdefault(name, []).append(frame)
-        return {name: pd.concat(frames, ignore_index=True) for name, frames in parts.items()}
+        if damaged:
+            warnings.warn(
+                f"{len(damaged)} of {len(markers)} finished runs damaged and skipped "
+                f"(`phbench store check {self.root}` lists them)",
+                stacklevel=2,
+            )
+        tables = {name: pd.concat(frames, ignore_index=True) for name, frames in parts.items()}
+        return Loaded(tables, damaged)
 
-    def _read_run(
-        self, run_id: str, marker: dict[str, Any]
-    ) -> tuple[dict[str, pd.DataFrame], str | None]:
+    def load(self) -> dict[str, pd.DataFrame]:
+        """Every table over the sound finished runs (``read``, which warns of damaged ones)."""
+        return self.read().tables
+
+    def verify(self, run_id: str, marker: Any) -> Damage | None:
+        """Why a finished run is damaged, its Parquet parsed too, or None."""
+        return self._read_run(run_id, marker)[1]
+
+    def _read_run(self, run_id: str, marker: Any) -> tuple[dict[str, pd.DataFrame], Damage | None]:
         """(tables, None) of a finished run, or ({}, why it is damaged)."""
         reason = self.damage(run_id, marker)
         if reason is not None:
             return {}, reason
         frames = {}
         for name in marker["tables"]:
-            path = self.run_folder(run_id) / f"{name}.parquet"
+            path = table_path(self.run_folder(run_id), name)
             try:
                 frames[name] = pd.read_parquet(path)
             except (OSError, ValueError) as error:
-                return {}, f"{path}: not readable as Parquet ({type(error).__name__})"
+                return {}, Damage(path, f"not readable as Parquet ({type(error).__name__})")
         return frames, None
+
+
+def _marker(path: Path) -> Any:
+    """The completion marker at ``path``, or None when it cannot be read as JSON."""
+    try:
+        return read_json(path)
+    except PhbenchError:
+        return None
