@@ -1,9 +1,12 @@
-"""Reading inputs defensively: configs that are not UTF-8 text, damaged store files, and
-``phbench report`` / ``plot`` on a store of runs that evaluate no controller."""
+"""Reading inputs defensively and writing safely: configs that are not UTF-8 text, damaged
+store files, writes that fail (a full disk), and ``phbench report`` / ``plot`` on a store of
+runs that evaluate no controller."""
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import re
 from pathlib import Path
 
@@ -12,19 +15,32 @@ import pytest
 import yaml
 
 from phbench.cli.main import main
+from phbench.sweep.claims import CLAIM
 from phbench.sweep.store import MARKER, Store
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def quick_simulate(folder: Path, seeds: list[int]) -> Path:
+    """configs/quick-simulate.yaml at a short horizon with these seeds, written to folder."""
+    config = yaml.safe_load((ROOT / "configs" / "quick-simulate.yaml").read_text())
+    config["base"]["options"] |= {"horizon": 0.1, "dt": 0.01}
+    config["sweep"]["seeds"] = seeds
+    path = folder / "quick-simulate.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return path
+
+
+def sweep(config: Path) -> int:
+    """``phbench sweep`` of ``config`` in this process, into the config's folder."""
+    return main(["sweep", str(config), "--results", str(config.parent), "--workers", "1"])
+
+
 @pytest.fixture
 def simulate_store(tmp_path: Path) -> tuple[Path, Path]:
     """(config, store folder) of configs/quick-simulate.yaml at a short horizon."""
-    config = yaml.safe_load((ROOT / "configs" / "quick-simulate.yaml").read_text())
-    config["base"]["options"] |= {"horizon": 0.1, "dt": 0.01}
-    path = tmp_path / "quick-simulate.yaml"
-    path.write_text(yaml.safe_dump(config))
-    assert main(["sweep", str(path), "--results", str(tmp_path), "--workers", "1"]) == 0
+    path = quick_simulate(tmp_path, [0, 1])
+    assert sweep(path) == 0
     return path, tmp_path / "quick-simulate"
 
 
@@ -94,7 +110,7 @@ def test_damaged_runs_are_named_skipped_counted_and_run_again(
         [path.parent.name, "damaged", str(path)] for path in reasons
     ]
     assert out[3].endswith("5 sound, 3 damaged, 0 unfinished; `phbench sweep` runs them again")
-    assert main(["sweep", str(config), "--results", str(folder.parent), "--workers", "1"]) == 0
+    assert sweep(config) == 0
     assert "3 to run" in capsys.readouterr().err
     assert main(["store", "check", str(folder)]) == 0
     assert capsys.readouterr().out.endswith("8 sound, 0 damaged, 0 unfinished; all well\n")
@@ -107,3 +123,54 @@ def test_store_check_refuses_what_is_no_results_folder(
     for folder in (tmp_path / "missing", tmp_path):
         assert main(["store", "check", str(folder)]) == 2
         assert "results folder" in one_error_line(capsys)
+
+
+def inject(monkeypatch: pytest.MonkeyPatch, writer: str, code: int, nth: int) -> list[Path]:
+    """Make the ``nth`` file of a run written by ``writer`` (``to_parquet``: a table,
+    ``write_text``: a marker) fail with OSError(code) after writing part of it; returns the
+    (temporary) paths written so far."""
+    owner = pd.DataFrame if writer == "to_parquet" else Path
+    real, calls = getattr(owner, writer), []
+
+    def write(self, target, *args, **kwargs):  # type: ignore[no-untyped-def]
+        path = Path(target) if writer == "to_parquet" else self
+        if path.parent.parent.name == "runs":
+            calls.append(path)
+            if len(calls) == nth:
+                path.write_bytes(b"PAR1 part of a file")
+                raise OSError(code, os.strerror(code))
+        return real(self, target, *args, **kwargs)
+
+    monkeypatch.setattr(owner, writer, write)
+    return calls
+
+
+def test_failed_writes_leave_the_run_unfinished_and_a_rerun_completes_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    config = quick_simulate(tmp_path, [0])  # 4 runs
+    store = Store(tmp_path / "quick-simulate")
+    finished: set[str] = set()
+    failures = [  # the writer, the error, which of its calls fails, runs stored after
+        ("to_parquet", errno.ENOSPC, 3, 1),  # the second run's first table
+        ("write_text", errno.EIO, 1, 1),  # the next run's marker
+        ("to_parquet", errno.EACCES, 3, 2),
+    ]
+    for writer, code, nth, stored in failures:
+        calls = inject(monkeypatch, writer, code, nth)
+        assert sweep(config) == 1
+        monkeypatch.undo()
+        victim = calls[-1].parent / calls[-1].name[1:].rsplit(".", 2)[0]  # its final name
+        text = f"{errno.errorcode[code]} (errno {code}): {os.strerror(code)}"
+        errors = [line for line in capsys.readouterr().err.splitlines() if "error:" in line]
+        assert errors == [
+            f"error: {victim}: cannot write ({text}); the sweep stopped, rerun it to resume"
+        ]
+        assert finished <= set(store.finished()) and len(store.finished()) == stored
+        finished = set(store.finished())
+        assert not victim.parent.exists()  # nothing of the attempt is left, its claim neither
+        assert not list(store.runs.glob("*/.*")) and not list(store.runs.glob(f"*/{CLAIM}"))
+    assert sweep(config) == 0
+    assert "2 to run" in capsys.readouterr().err
+    assert main(["store", "check", str(store.root)]) == 0
+    assert capsys.readouterr().out.endswith("4 sound, 0 damaged, 0 unfinished; all well\n")

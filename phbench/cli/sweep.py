@@ -5,7 +5,8 @@ in this process (``--workers 1``), in a local pool of processes (default: one pe
 or on Dask (``--executor dask`` for a local cluster, ``--scheduler tcp://HOST:PORT`` to
 join one). ``--shards N`` splits every JAX optimizer step of a run over N CPU cores (for a
 single long run with ``--workers 1``; ``PHBENCH_JAX_SHARDS``). Exit status 1 when a run
-failed or was lost (a diverged run is a result).
+failed or was lost (a diverged run is a result), or when a table could not be written (a
+full disk: the sweep stops, see ``run_sweep``).
 """
 
 from __future__ import annotations
@@ -87,4 +88,6 @@ def run(args: argparse.Namespace) -> int:
             "holds them",
             file=sys.stderr,
         )
+    if report.stopped:
+        print(f"error: {report.stopped}; the sweep stopped, rerun it to resume", file=sys.stderr)
     return 1 if troubled else 0

@@ -10,6 +10,7 @@ from phbench import __version__
 from phbench.sweep.config import DEFAULT_RESULTS, SweepConfig
 from phbench.sweep.executors import Executor
 from phbench.sweep.expand import expand
+from phbench.sweep.files import WriteError
 from phbench.sweep.progress import Progress
 from phbench.sweep.spec import RunSpec
 from phbench.sweep.store import Store
@@ -20,12 +21,14 @@ Rerun = Literal["none", "failed", "all"]
 
 @dataclass
 class SweepReport:
-    """What a sweep did: its folder, and how many runs ended how (``cached``: before)."""
+    """What a sweep did: its folder, how many runs ended how (``cached``: before), and why
+    it stopped before its end (a run whose tables could not be written), or None."""
 
     folder: Path
     total: int
     cached: int
     counts: dict[str, int]
+    stopped: str | None = None
 
 
 def swept_columns(runs: list[RunSpec]) -> list[str]:
@@ -53,7 +56,12 @@ def run_sweep(
     stream: TextIO | None = None,
 ) -> SweepReport:
     """Run every unfinished run of the sweep; ``rerun="failed"`` runs failed ones again,
-    ``rerun="all"`` every run (their stored tables are replaced, never duplicated)."""
+    ``rerun="all"`` every run (their stored tables are replaced, never duplicated).
+
+    A run whose tables cannot be written is lost (left unfinished) and stops the sweep: the
+    runs not started are not started, those in flight are not stored (the executor's
+    exit), the finished ones stay. A full disk or a failing one would fail every next
+    write, each after its run was computed for nothing."""
     runs = expand(config, source)
     store = Store(config.output_folder(source, results))
     store.write_manifest(manifest(config, runs))
@@ -65,6 +73,7 @@ def run_sweep(
             del finished[run.run_id]
     todo = [run for run in runs if run.run_id not in finished]
     progress = Progress(len(runs), len(runs) - len(todo), stream)
+    stopped = None
     with executor:
         progress.start(executor.description)
         for run, outcome in executor.run(todo, store.runs.resolve()):
@@ -75,7 +84,13 @@ def run_sweep(
             if outcome.status == ELSEWHERE:
                 progress.finished(run, ELSEWHERE, 0.0, outcome.message)
                 continue
-            store.write(outcome)
+            try:
+                store.write(outcome)
+            except WriteError as error:
+                stopped = str(error)
+                progress.finished(run, "lost", outcome.wall_time_s, f"{stopped}; sweep stopped")
+                break
             progress.finished(run, outcome.status, outcome.wall_time_s, outcome.message)
     progress.close()
-    return SweepReport(store.root, progress.total, progress.cached, dict(progress.counts))
+    counts = dict(progress.counts)
+    return SweepReport(store.root, progress.total, progress.cached, counts, stopped)

@@ -7,8 +7,11 @@ Layout::
     <out>/runs/<run_id>/complete.json   written last: the run is finished
 
 Every file is written to a temporary name in the same folder and moved into place with
-``os.replace``, so a killed sweep leaves whole files or none. A run folder without its
-marker is unfinished: it is cleared and run again. Only Parquet and JSON are read back.
+``os.replace`` (``phbench.sweep.files``), so a killed sweep leaves whole files or none. A
+run folder without its marker is unfinished: it is cleared and run again. A run whose
+files cannot be written (a full disk, an I/O error, no permission) is dropped, claim and
+all, and the ``WriteError`` names the path and the errno: the run stays unfinished. Only
+Parquet and JSON are read back.
 
 The marker records each table file's size in bytes and the SHA-256 of its bytes
 (``phbench.sweep.integrity``). A finished run whose marker is unreadable, or whose table
@@ -21,12 +24,8 @@ size, those before sizes by presence; a run's Parquet is parsed only by ``load``
 
 from __future__ import annotations
 
-import json
-import os
 import shutil
-import tempfile
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,36 +34,13 @@ import pandas as pd
 
 from phbench.errors import PhbenchError
 from phbench.sweep.claims import CLAIM
+from phbench.sweep.files import WriteError, read_json, write_atomically, write_json, writing
 from phbench.sweep.integrity import Damage, damage, file_records, table_path
 from phbench.sweep.worker import RunOutcome
 
 MARKER = "complete.json"
 MANIFEST = "sweep.json"
 RUNS_FOLDER = "runs"
-
-
-def write_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    """Call ``write(temporary)`` on a temporary file beside ``path``, then move it there."""
-    descriptor, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(descriptor)
-    temporary = Path(name)
-    try:
-        write(temporary)
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
-
-
-def write_json(path: Path, value: Any) -> None:
-    write_atomically(path, lambda temporary: temporary.write_text(json.dumps(value, indent=1)))
-
-
-def read_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as error:
-        raise PhbenchError(f"{path}: cannot read ({error})") from None
 
 
 @dataclass
@@ -122,21 +98,32 @@ class Store:
         return read_json(path) if path.exists() else None
 
     def write(self, outcome: RunOutcome) -> None:
-        """Store a finished run: its tables, then its marker."""
+        """Store a finished run: its tables, then its marker. When a file cannot be written
+        the run is dropped (see the module) and the WriteError raised."""
+        try:
+            self._write(outcome)
+        except WriteError:
+            self.forget(outcome.run_id)  # frees the space; the claim goes, the run can rerun
+            raise
+        (self.run_folder(outcome.run_id) / CLAIM).unlink(missing_ok=True)  # its claim ends
+
+    def _write(self, outcome: RunOutcome) -> None:
         folder = self.run_folder(outcome.run_id)
-        folder.mkdir(parents=True, exist_ok=True)
-        for leftover in folder.iterdir():  # of an interrupted attempt; the claim stays
-            if leftover.name == CLAIM:
-                continue
-            shutil.rmtree(leftover) if leftover.is_dir() else leftover.unlink()
+        with writing(folder):
+            folder.mkdir(parents=True, exist_ok=True)
+            for leftover in folder.iterdir():  # of an interrupted attempt; the claim stays
+                if leftover.name == CLAIM:
+                    continue
+                shutil.rmtree(leftover) if leftover.is_dir() else leftover.unlink()
         for name, table in outcome.tables.items():
             write_atomically(
                 table_path(folder, name), lambda path, t=table: t.to_parquet(path, index=False)
             )
         tables = sorted(outcome.tables)
         marker = {"run_id": outcome.run_id, "status": outcome.status, "tables": tables}
-        write_json(folder / MARKER, marker | file_records(folder, tables))
-        (folder / CLAIM).unlink(missing_ok=True)  # the run is stored: its claim has ended
+        with writing(folder):  # reads the tables back for their sizes and checksums
+            records = file_records(folder, tables)
+        write_json(folder / MARKER, marker | records)
 
     def add_table(self, run_id: str, name: str, table: pd.DataFrame) -> None:
         """Add (or replace) one table of a finished run, then rewrite its marker."""
