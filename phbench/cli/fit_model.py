@@ -20,9 +20,7 @@ from pathlib import Path
 
 from phbench.cli.arguments import add_run_arguments
 from phbench.errors import PhbenchError
-from phbench.policy.evaluation import TEST_SEED
 from phbench.registry import default_registry
-from phbench.seeds import stream
 
 DEFAULT_FOLDER = Path("results") / "fit-model"
 
@@ -73,26 +71,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from phbench.core import PortHamiltonian
-    from phbench.models import (
-        NeuralPH,
-        NeuralPHSettings,
-        TrainSettings,
-        fit,
-        init_params,
-        save_model,
-        step_excitation,
-    )
-    from phbench.models.evaluation import (
-        component_error_table,
-        component_summary,
-        q_grid,
-        relative_errors,
-        rollout_error_table,
-        rollouts,
-    )
-    from phbench.nn import tree_map
-    from phbench.simulate import sample_initial_states
+    from phbench.models import NeuralPHSettings, TrainSettings, save_model
+    from phbench.models.evaluation import component_summary
+    from phbench.models.study import DataSettings, EvalSettings, learn_model
 
     for name in ("trajectories", "epochs", "batch_size", "eval_states"):
         if getattr(args, name) < 1:
@@ -119,36 +100,29 @@ def run(args: argparse.Namespace) -> int:
         lr=args.lr,
         seed=args.seed,
     )
-
-    plant = PortHamiltonian(system, backend)
-    data = step_excitation(
-        plant,
+    data_settings = DataSettings(
+        args.trajectories, observation=args.observation, noise_std=args.noise
+    )
+    study = learn_model(
+        system,
         task,
-        args.trajectories,
-        seed=stream(args.seed, "warmup_data"),
-        observation=args.observation,
-        noise_std=args.noise,
+        backend,
+        settings,
+        train,
+        data_settings,
+        EvalSettings(args.eval_states, args.eval_T),
+        args.seed,
     )
-    model = NeuralPH(
-        system, settings, init_params(system, settings, stream(args.seed, "model_init"))
-    )
-    result = fit(model, data, backend, train)
-    learned = PortHamiltonian(model.with_params(tree_map(backend.asarray, result.params)), backend)
-
-    z0 = backend.to_numpy(sample_initial_states(plant, task, args.eval_states, TEST_SEED))
-    ts, z, z_hat = rollouts(plant, learned, z0, args.eval_T, 0.01, data.observation)
-    errors = rollout_error_table(ts, *relative_errors(z, z_hat, system.periodic))
-    grid = q_grid(task, 41 if system.n == 1 else 21)
-    components, scale = component_error_table(plant, learned, grid)
+    result, errors = study.fit, study.rollout_error
 
     out.mkdir(parents=True, exist_ok=True)
     save_model(out / "model.npz", system.name, settings, result.params)
     result.history.to_parquet(out / "history.parquet", index=False)
     errors.to_parquet(out / "rollout_error.parquet", index=False)
-    components.to_parquet(out / "component_error.parquet", index=False)
+    study.component_error.to_parquet(out / "component_error.parquet", index=False)
 
     last = errors.iloc[-1]
-    print(f"{system!r} on {backend!r}: {len(data)} trajectories ({args.observation})")
+    print(f"{system!r} on {backend!r}: {len(study.data)} trajectories ({args.observation})")
     print(f"fit: {result.status} ({result.message}) in {result.seconds:.1f} s")
     if len(result.history):
         first = result.history.iloc[0]
@@ -157,10 +131,10 @@ def run(args: argparse.Namespace) -> int:
         f"Err({last['t']:g} s) mean {last['err_mean']:.4f} "
         f"[{last['err_lo']:.4f}, {last['err_hi']:.4f}]; plain {last['plain_mean']:.4f}"
     )
-    print(f"component relative RMS errors (raw / aligned, scale c = {scale:.4f}):")
-    for _, row in component_summary(components).iterrows():
+    print(f"component relative RMS errors (raw / aligned, scale c = {study.scale:.4f}):")
+    for _, row in component_summary(study.component_error).iterrows():
         print(f"  {row['component']:>15} {row['raw_relative']:.4f} / {row['aligned_relative']:.4f}")
-    stiffness = model.with_params(result.params).stiffness()
+    stiffness = study.model.with_params(result.params).stiffness()
     if len(stiffness):
         print("learned spring stiffness: " + " ".join(f"{k:.4f}" for k in stiffness))
     print(f"wrote {out}/")

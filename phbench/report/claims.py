@@ -12,6 +12,10 @@ Claims are listed in a YAML file (read with ``yaml.safe_load``), a list of entri
 - ``kind: success``: the success rate of the runs in ``folder`` (``where`` as above)
   against ``at_least``: ``reproduced`` when the mean success rate reaches it, else
   ``not reproduced``. Ours: the rate with its 95 % interval over seeds, then test states;
+- ``kind: below``: a summary metric of the runs in ``folder`` (``metric``, a ``metric.*``
+  column of the runs table, e.g. a model's ``err_final``; ``where`` as above) against
+  ``level``: ``reproduced`` when the upper end of its 95 % interval over seeds lies below
+  the level, else ``not reproduced``. Ours: the mean with its interval and the seeds;
 - ``kind: pending``: not in the archive yet; ``reason`` says why.
 
 Every entry has ``claim`` (the text) and ``seed`` (the seed's number or statement).
@@ -28,9 +32,10 @@ from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES
 from phbench.report.compare import comparison, parse_compare
 from phbench.report.data import load_results, resolve_column, value_text
+from phbench.report.metrics import metrics_table
 from phbench.report.tables import comparison_table
 
-KINDS = ("compare", "success", "pending")
+KINDS = ("compare", "success", "below", "pending")
 
 
 def read_claims(path: Path) -> list[dict[str, Any]]:
@@ -82,13 +87,18 @@ def _compare(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, st
     return ours, "reproduced" if row["verdict"] == expected else "opposite"
 
 
-def _success(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
+def _group_row(entry: dict[str, Any], root: Path, table_of: Any, resamples: int) -> Any:
+    """The one row of ``table_of(results, by, resamples=...)`` in the entry's ``where``."""
     results = load_results(root / entry["folder"])
     where = _where(results, entry)
-    table = _select(comparison_table(results, list(where), resamples=resamples), where)
+    table = _select(table_of(results, list(where), resamples=resamples), where)
     if len(table) != 1:
         raise PhbenchError(f"claim {entry['claim']!r}: {len(table)} groups match its where")
-    row = table.iloc[0]
+    return table.iloc[0]
+
+
+def _success(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
+    row = _group_row(entry, root, comparison_table, resamples)
     ours = (
         f"success {100 * row['success_rate']:.1f} % [{100 * row['success_rate_lo']:.1f}, "
         f"{100 * row['success_rate_hi']:.1f}], {int(row['seeds'])} seeds"
@@ -97,15 +107,23 @@ def _success(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, st
     return ours, "reproduced" if reached else "not reproduced"
 
 
+def _below(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
+    row, metric = _group_row(entry, root, metrics_table, resamples), entry["metric"]
+    mean, low, high = (row[f"{metric}_{part}"] for part in ("mean", "lo", "hi"))
+    ours = f"{metric} {mean:.3g} [{low:.3g}, {high:.3g}], {int(row['seeds'])} seeds"
+    return ours, "reproduced" if high < float(entry["level"]) else "not reproduced"
+
+
+CHECKS = {"compare": _compare, "success": _success, "below": _below}
+
+
 def markdown_claims(path: Path, root: Path, resamples: int = RESAMPLES) -> str:
     """The claims table in Markdown (see the module)."""
     lines = ["| claim | seed | ours [95 % CI] | verdict |", "|---|---|---|---|"]
     for entry in read_claims(path):
         if entry["kind"] == "pending":
             ours, verdict = f"not in the archive yet: {entry.get('reason', '')}".strip(), "pending"
-        elif entry["kind"] == "compare":
-            ours, verdict = _compare(entry, root, resamples)
         else:
-            ours, verdict = _success(entry, root, resamples)
+            ours, verdict = CHECKS[entry["kind"]](entry, root, resamples)
         lines.append(f"| {entry['claim']} | {entry['seed']} | {ours} | {verdict} |")
     return "\n".join(lines) + "\n"

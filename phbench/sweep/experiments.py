@@ -34,6 +34,7 @@ BUILTIN_MODULES: tuple[str, ...] = (
     "phbench.sweep.simulate_kind",
     "phbench.sweep.policy_kind",
     "phbench.sweep.colearn_kind",
+    "phbench.sweep.fit_kind",
 )
 
 

@@ -1,0 +1,127 @@
+"""The ``fit`` experiment kind: learn a NeuralPH model of the run's plant, score it.
+
+One run is ``phbench.models.study.learn_model``: step-excited data (the run seed draws the
+initial states, the initialisation, the split and the minibatches), a fit, and the model
+against the plant on the fixed test states (the same for every seed, so runs are paired).
+
+Tables: ``curves`` (train and validation loss per epoch), ``rollout_error`` (Err(t) and
+Plain(t) per time, mean and 2.5/97.5 % quantiles over the rollouts), ``component_error``
+(M^-1, grad V, g, D per grid point, raw and aligned). Metrics (``metric.*``, compared by
+``phbench report``): ``err_step_horizon`` (Err at the data's step horizon, the end of
+what the model was trained on), ``err_1s``, ``err_final`` (at ``eval_horizon``),
+``plain_final``, ``best_val_loss``, ``fit_s`` and ``<component>_error`` (relative RMS,
+aligned) for M^-1, grad V and g. A diverged fit marks the run ``diverged``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import Field
+
+from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+from phbench.sweep.policy_kind import resolve
+
+Widths = list[int]
+
+
+class FitOptions(ExperimentOptions):
+    """Options of ``fit`` (``base.options`` of a sweep config); times in s."""
+
+    trajectories: int = Field(512, ge=1, description="initial states of the step data")
+    step_horizon: float = Field(0.15, gt=0, description="length of each step trajectory")
+    observation: Literal["momentum", "velocity"] = "momentum"
+    noise: float = Field(0.0, ge=0, description="measurement noise standard deviation")
+    loss: Literal["derivative", "rollout"] = "derivative"
+    epochs: int = Field(100, ge=1)
+    patience: int = Field(20, ge=1, description="epochs without a better validation loss")
+    batch_size: int = Field(256, ge=1)
+    optimizer: Literal["adam", "radam"] = "adam"
+    lr: float = Field(1e-3, gt=0)
+    damping: Literal["constant", "state", "none"] = "constant"
+    spring: bool = Field(True, description="learned joint spring for non-periodic angles")
+    mass_hidden: Widths = Field([300, 300, 300], min_length=1, description="M^-1 widths")
+    potential_hidden: Widths = Field([50, 50], min_length=1, description="V network widths")
+    input_hidden: Widths = Field([400, 400], min_length=1, description="g network widths")
+    eval_states: int = Field(512, ge=1, description="test rollouts")
+    eval_horizon: float = Field(3.0, gt=0, description="length of the test rollouts")
+
+    def model_settings(self) -> Any:
+        from phbench.models import NeuralPHSettings
+
+        return NeuralPHSettings(
+            mass_hidden=tuple(self.mass_hidden),
+            potential_hidden=tuple(self.potential_hidden),
+            input_hidden=tuple(self.input_hidden),
+            damping=self.damping,
+            spring=self.spring,
+        )
+
+    def train_settings(self, seed: int) -> Any:
+        from phbench.models import TrainSettings
+
+        return TrainSettings(
+            loss=self.loss,
+            epochs=self.epochs,
+            patience=self.patience,
+            batch_size=self.batch_size,
+            optimizer=self.optimizer,
+            lr=self.lr,
+            seed=seed,
+        )
+
+
+def study_metrics(study: Any, options: FitOptions) -> dict[str, float]:
+    """The run's summary numbers (see the module)."""
+    from phbench.models.evaluation import component_summary
+    from phbench.models.study import error_at
+
+    errors = study.rollout_error
+    metrics = {
+        "err_step_horizon": error_at(errors, options.step_horizon),
+        "err_1s": error_at(errors, 1.0),
+        "err_final": error_at(errors, options.eval_horizon),
+        "plain_final": error_at(errors, options.eval_horizon, "plain_mean"),
+        "best_val_loss": float(study.fit.best_val_loss),
+        "fit_s": float(study.fit.seconds),
+    }
+    summary = component_summary(study.component_error).set_index("component")
+    for name in ("mass_inv", "grad_potential", "input_matrix"):
+        metrics[f"{name}_error"] = float(summary.loc[name, "aligned_relative"])
+    return metrics
+
+
+@experiment("fit", options=FitOptions, version="1")
+def run_fit(spec: dict[str, Any]) -> ExperimentResult:
+    """Fit a NeuralPH to step-excited data of the plant; score it against the plant."""
+    from phbench.models.study import DataSettings, EvalSettings, learn_model
+
+    options = FitOptions.model_validate(spec["experiment"]["options"])
+    system, task, backend = resolve(spec)
+    seed = spec["seed"]
+    data = DataSettings(
+        options.trajectories, options.step_horizon, options.observation, options.noise
+    )
+    study = learn_model(
+        system,
+        task,
+        backend,
+        options.model_settings(),
+        options.train_settings(seed),
+        data,
+        EvalSettings(options.eval_states, options.eval_horizon),
+        seed,
+    )
+    history = study.fit.history
+    curves = history.rename(columns={"epoch": "step", "train_loss": "loss"})[
+        ["step", "loss", "val_loss"]
+    ]
+    curves.insert(0, "phase", "fit")
+    curves.insert(0, "iteration", 0)
+    tables = {
+        "curves": curves,
+        "rollout_error": study.rollout_error,
+        "component_error": study.component_error,
+    }
+    status = "diverged" if study.fit.status == "diverged" else "ok"
+    return ExperimentResult(tables, study_metrics(study, options), status, study.fit.message)
