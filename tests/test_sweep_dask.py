@@ -1,4 +1,5 @@
-"""Dask: a sweep on a LocalCluster of 2 worker processes gives the local executor's tables."""
+"""Executors agree: the same sweeps run in this process, on a pool of 2 processes and on a
+Dask LocalCluster of 2 workers give bit-identical tables (timing and provenance aside)."""
 
 from __future__ import annotations
 
@@ -6,30 +7,66 @@ import io
 from pathlib import Path
 
 import pytest
+from test_sweep_policy import TINY
 from test_sweep_run import assert_same_tables
 
 import phbench.results as results
 from phbench.sweep.config import parse_config
-from phbench.sweep.executors import Dask, InProcess
+from phbench.sweep.executors import Dask, Executor, InProcess, ProcessPool
 from phbench.sweep.runner import run_sweep
 
 pytest.importorskip("distributed")
 
-CONFIG = {
-    "name": "dask",
+SIMULATE = {
+    "name": "simulate",
     "base": {
         "system": {"name": "planar"},
         "options": {"horizon": 0.2, "dt": 0.05, "batch": 2},
     },
     "sweep": {"grid": {"base.system.parameters.mass": [0.5, 1.0]}, "seeds": [0, 1]},
 }
+POLICY = {
+    "name": "policy",
+    "experiment": {"kind": "policy"},
+    "base": {
+        "system": {"name": "torsional"},
+        "task": "swingup",
+        "backend": {"name": "torch", "dtype": "float64"},
+        "options": TINY | {"gain_grid": False},  # not the gain grid's 120 rollouts
+    },
+}
 
 
-def test_dask_local_cluster_matches_local_executor(tmp_path: Path) -> None:
-    config = parse_config(CONFIG, "dask.yaml")
-    local = run_sweep(config, "dask.yaml", InProcess(), tmp_path / "a", stream=io.StringIO())
-    distributed = run_sweep(config, "dask.yaml", Dask(2), tmp_path / "b", stream=io.StringIO())
-    assert distributed.counts["ok"] == 4
-    tables = results.load(distributed.folder)
-    assert tables["runs"]["provenance.host"].notna().all()
-    assert_same_tables(results.load(local.folder), tables)
+class Lent:
+    """An entered executor lent to several sweeps: they neither start nor stop it."""
+
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+        self.description = executor.description
+
+    def __enter__(self) -> Lent:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def run(self, runs, runs_folder=None):  # type: ignore[no-untyped-def]
+        return self.executor.run(runs, runs_folder)
+
+
+def test_executors_give_bit_identical_tables(tmp_path: Path) -> None:
+    configs = [parse_config(data, f"{data['name']}.yaml") for data in (SIMULATE, POLICY)]
+    executors = {"in-process": InProcess(), "pool": ProcessPool(2), "dask": Dask(2)}
+    tables = {}
+    for name, executor in executors.items():
+        with executor:
+            for config in configs:
+                report = run_sweep(
+                    config, "t.yaml", Lent(executor), tmp_path / name, stream=io.StringIO()
+                )
+                assert report.counts["ok"] == report.total, (name, config.name)
+                tables[name, config.name] = results.load(report.folder)
+    assert tables["dask", "simulate"]["runs"]["provenance.host"].notna().all()
+    for config in configs:
+        for name in ("pool", "dask"):
+            assert_same_tables(tables["in-process", config.name], tables[name, config.name])

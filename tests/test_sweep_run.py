@@ -17,13 +17,13 @@ import yaml
 import phbench.results as results
 from phbench.cli.main import main as phbench_main
 from phbench.sweep.config import parse_config
-from phbench.sweep.executors import InProcess, ProcessPool
+from phbench.sweep.executors import InProcess
 from phbench.sweep.runner import run_sweep
 from phbench.sweep.store import MARKER
 
 TESTS = Path(__file__).parent
-#: Columns that differ between two executions of the same run.
-VOLATILE = ("wall_time_s", "started_at", "provenance.")
+#: Columns that differ between two executions of the same run (timing and provenance).
+VOLATILE = ("wall_time_s", "started_at", "seconds", "provenance.")
 
 
 def probe_config(name: str, sweep: dict, **options: object) -> dict:
@@ -50,9 +50,10 @@ def stable(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def assert_same_tables(left: dict[str, pd.DataFrame], right: dict[str, pd.DataFrame]) -> None:
+    """The same tables, bit for bit, but for the volatile columns."""
     assert sorted(left) == sorted(right)
     for name in left:
-        pd.testing.assert_frame_equal(stable(left[name]), stable(right[name]))
+        pd.testing.assert_frame_equal(stable(left[name]), stable(right[name]), check_exact=True)
 
 
 def test_failure_and_divergence_are_isolated(tmp_path: Path) -> None:
@@ -105,14 +106,6 @@ def test_seeds_reproduce_simulations(tmp_path: Path) -> None:
     assert (first["runs"]["status"] == "ok").all()
     assert len(first["episodes"]) == 4 and len(first["trajectories"]) == 2 * 2 * 5
     assert_same_tables(first, second)
-
-
-def test_process_pool_matches_in_process(tmp_path: Path) -> None:
-    data = probe_config("pool", {"grid": {"base.options.scale": [1.0, 2.0]}, "seeds": [0, 1, 2]})
-    local = results.load(sweep(data, tmp_path / "a").folder)
-    pooled = results.load(sweep(data, tmp_path / "b", ProcessPool(2)).folder)
-    assert len(local["runs"]) == 6
-    assert_same_tables(local, pooled)
 
 
 def test_killed_sweep_resumes_to_the_same_tables(tmp_path: Path) -> None:
