@@ -15,6 +15,8 @@ docs can drift from the archive that made it. The commands:
 - ``archive ROOT``: the state of the archive (``phbench.report.archive``);
 - ``claims FILE``: the paper's claims against the archive (``phbench.report.claims``);
 - ``report FOLDER [--by COLUMNS] [--compact]``: the comparison table (``phbench.report.tables``);
+  for runs that evaluate no controller (a ``fit`` sweep), the table of their summary metrics
+  (``phbench.report.metrics``), ``--metrics NAMES`` choosing the columns (default all);
 - ``report FOLDER --compare COLUMN=A,B [--by COLUMNS]``: the paired comparison
   (``phbench.report.compare``);
 - ``report FOLDER --training [--by COLUMNS]``: training-length convergence
@@ -48,6 +50,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--compare")
     parser.add_argument("--compact", action="store_true")
     parser.add_argument("--training", action="store_true")
+    parser.add_argument("--metrics", type=lambda text: [p for p in text.split(",") if p])
     parser.add_argument("--resamples", type=int, default=RESAMPLES)
     parser.add_argument("--seed", type=int, default=0)
     return parser
@@ -57,7 +60,8 @@ def render(command: str, root: Path) -> str:
     """The Markdown that ``command`` (``report FOLDER ...``) generates, folders under ``root``."""
     from phbench.report.compare import comparison, markdown_comparison, parse_compare
     from phbench.report.data import grouping, load_results
-    from phbench.report.tables import comparison_table, markdown_table
+    from phbench.report.metrics import markdown_metrics, metric_names, metrics_table
+    from phbench.report.tables import comparison_table, evaluated, markdown_table
     from phbench.report.training import markdown_training, training_table
 
     words = shlex.split(command)
@@ -83,6 +87,9 @@ def render(command: str, root: Path) -> str:
         return markdown_comparison(comparison(results, by, spec, **options), by, spec)
     if args.training:
         return markdown_training(training_table(results, by), by)
+    if not evaluated(results):
+        names = args.metrics or metric_names(results)
+        return markdown_metrics(metrics_table(results, by, **options), by, names)
     return markdown_table(comparison_table(results, by, **options), by, compact=args.compact)
 
 
