@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.common import provenance, write_results
+from phbench.sweep.claims import Sweep
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import Executor, Finished, limit_threads, make_executor
 from phbench.sweep.runner import run_sweep
@@ -80,8 +81,8 @@ class Timestamped:
     def __exit__(self, *exc: object) -> None:
         self.executor.__exit__(*exc)
 
-    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
-        for finished in self.executor.run(runs, runs_folder):
+    def run(self, runs: Iterable[RunSpec], sweep: Sweep | None = None) -> Iterator[Finished]:
+        for finished in self.executor.run(runs, sweep):
             self.finished_at.append(time.perf_counter())
             yield finished
 

@@ -1,11 +1,14 @@
 """Test-only experiment kinds (importable as ``sweep_kinds`` with tests/ on the path).
 
 ``probe`` is fast and deterministic: it draws ``rows`` numbers from the run's seed, can
-sleep first (to be interrupted), and can fail or diverge on request.
+sleep first (to be interrupted), and can fail or diverge on request. In a process whose
+environment sets ``PROBE_DELAY_S`` it also sleeps that long first: a delay that is not part
+of the spec, so that its tables equal those of the same runs without it.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Any, Literal
 
@@ -14,6 +17,8 @@ import pandas as pd
 from pydantic import Field
 
 from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+
+DELAY_ENV = "PROBE_DELAY_S"
 
 
 class ProbeOptions(ExperimentOptions):
@@ -27,7 +32,7 @@ class ProbeOptions(ExperimentOptions):
 def run_probe(spec: dict[str, Any]) -> ExperimentResult:
     """Draw ``rows`` scaled normals from the seed; fail or diverge on request."""
     options = ProbeOptions.model_validate(spec["experiment"]["options"])
-    time.sleep(options.sleep)
+    time.sleep(options.sleep + float(os.environ.get(DELAY_ENV, 0)))
     if options.outcome == "fail":
         raise RuntimeError("probe asked to fail")
     values = np.random.default_rng(spec["seed"]).normal(size=options.rows) * options.scale

@@ -12,9 +12,13 @@ import time
 from pathlib import Path
 
 import yaml
+from test_sweep_run import probe_config
 
 from phbench.sweep import claims
 from phbench.sweep.claims import CLAIM, is_stale, release, try_claim
+from phbench.sweep.config import parse_config
+from phbench.sweep.expand import expand
+from phbench.sweep.worker import execute
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,6 +49,25 @@ def test_stale_claims_are_taken_over(tmp_path: Path) -> None:
     old = time.time() - claims.STALE_S - 1
     os.utime(folder / CLAIM, (old, old))
     assert is_stale(folder / CLAIM)  # no heartbeat for longer than STALE_S
+    sweep = claims.this_sweep(tmp_path)
+    mine = other | {"sweep": {"host": "another-host", "pid": 1, "id": sweep.id}}
+    (folder / CLAIM).write_text(json.dumps(mine))
+    assert not is_stale(folder / CLAIM)  # held for another sweep
+    assert is_stale(folder / CLAIM, sweep=sweep)  # an attempt this sweep gave up (lost worker)
+    orphan = other | {"sweep": owner | {"id": "z"}}
+    (folder / CLAIM).write_text(json.dumps(orphan))
+    assert is_stale(folder / CLAIM)  # the sweep that would store it is gone
+    (tmp_path / "live").mkdir()
+    (tmp_path / "live" / CLAIM).write_text(json.dumps(mine))
+    claims.clear_stale(tmp_path)  # as a sweep starting does
+    assert not (folder / CLAIM).exists() and (tmp_path / "live" / CLAIM).exists()
+
+
+def test_a_worker_that_does_not_see_the_results_folder_runs_unclaimed(tmp_path: Path) -> None:
+    run = expand(parse_config(probe_config("apart", {}), "t.yaml"), "t.yaml")[0]
+    absent = tmp_path / "elsewhere" / "runs"  # the results folder on the sweep's machine
+    assert execute(run, claims.this_sweep(absent)).status == "ok"
+    assert not absent.parent.exists()
 
 
 def test_two_sweeps_at_once_compute_each_run_once(tmp_path: Path) -> None:

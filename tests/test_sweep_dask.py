@@ -50,8 +50,8 @@ class Lent:
     def __exit__(self, *exc: object) -> None:
         return None
 
-    def run(self, runs, runs_folder=None):  # type: ignore[no-untyped-def]
-        return self.executor.run(runs, runs_folder)
+    def run(self, runs, sweep=None):  # type: ignore[no-untyped-def]
+        return self.executor.run(runs, sweep)
 
 
 def test_executors_give_bit_identical_tables(tmp_path: Path) -> None:

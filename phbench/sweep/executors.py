@@ -13,11 +13,11 @@ import multiprocessing
 import os
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from pathlib import Path
 from typing import Any, Protocol
 
 from phbench.errors import PhbenchError
 from phbench.registry import default_registry
+from phbench.sweep.claims import Sweep
 from phbench.sweep.spec import RunSpec
 from phbench.sweep.worker import RunOutcome, execute
 
@@ -41,8 +41,8 @@ class Executor(Protocol):
 
     def __exit__(self, *exc: object) -> None: ...
 
-    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
-        """Execute ``runs`` (claimed in ``runs_folder`` when given) and yield each as it
+    def run(self, runs: Iterable[RunSpec], sweep: Sweep | None = None) -> Iterator[Finished]:
+        """Execute ``runs`` (claimed for ``sweep`` when given) and yield each as it
         finishes."""
         ...
 
@@ -66,9 +66,9 @@ class InProcess:
     def __exit__(self, *exc: object) -> None:
         return None
 
-    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
+    def run(self, runs: Iterable[RunSpec], sweep: Sweep | None = None) -> Iterator[Finished]:
         for run in runs:
-            yield run, execute(run, runs_folder)
+            yield run, execute(run, sweep)
 
 
 class ProcessPool:
@@ -88,9 +88,9 @@ class ProcessPool:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
 
-    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
+    def run(self, runs: Iterable[RunSpec], sweep: Sweep | None = None) -> Iterator[Finished]:
         assert self._pool is not None, "use ProcessPool as a context manager"
-        futures = {self._pool.submit(execute, run, runs_folder): run for run in runs}
+        futures = {self._pool.submit(execute, run, sweep): run for run in runs}
         for future in as_completed(futures):
             error = future.exception()
             yield futures[future], future.result() if error is None else error
@@ -139,12 +139,12 @@ class Dask:
         if self._cluster is not None:
             self._cluster.close()
 
-    def run(self, runs: Iterable[RunSpec], runs_folder: Path | None = None) -> Iterator[Finished]:
+    def run(self, runs: Iterable[RunSpec], sweep: Sweep | None = None) -> Iterator[Finished]:
         from distributed import as_completed as dask_completed
 
         runs = list(runs)
         keys = [f"phbench-run-{r.run_id}" for r in runs]
-        futures = self._client.map(execute, runs, runs_folder=runs_folder, key=keys)
+        futures = self._client.map(execute, runs, sweep=sweep, key=keys)
         by_key = {future.key: run for future, run in zip(futures, runs, strict=True)}
         for future in dask_completed(futures):
             try:

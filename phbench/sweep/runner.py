@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Literal, TextIO
 
 from phbench import __version__
+from phbench.sweep.claims import clear_stale, this_sweep
 from phbench.sweep.config import DEFAULT_RESULTS, SweepConfig
 from phbench.sweep.executors import Executor
 from phbench.sweep.expand import expand
@@ -72,11 +73,12 @@ def run_sweep(
             store.forget(run.run_id)
             del finished[run.run_id]
     todo = [run for run in runs if run.run_id not in finished]
+    clear_stale(store.runs)  # claims that a killed sweep of this host left on any worker
     progress = Progress(len(runs), len(runs) - len(todo), stream)
     stopped = None
     with executor:
         progress.start(executor.description)
-        for run, outcome in executor.run(todo, store.runs.resolve()):
+        for run, outcome in executor.run(todo, this_sweep(store.runs.resolve())):
             if isinstance(outcome, BaseException):
                 message = f"{type(outcome).__name__}: {outcome}".splitlines()[0]
                 progress.finished(run, "lost", 0.0, f"{message} (rerun the sweep to retry)")

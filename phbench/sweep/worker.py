@@ -3,9 +3,10 @@
 Runs wherever the executor puts it (this process, a pool worker, a Dask worker) and
 returns the tables to the caller, which stores them. Whatever the experiment raises
 becomes a ``failed`` row with the message; the tables of a failed run are dropped. Given
-the store's runs folder, a run is first claimed (``phbench.sweep.claims``): a run that
-another live sweep holds, or that has finished meanwhile, comes back as ``elsewhere``
-without being computed.
+the sweep that stores it (its runs folder, ``phbench.sweep.claims.Sweep``), a run is first
+claimed: a run that another live sweep holds, or that has finished meanwhile, comes back
+as ``elsewhere`` without being computed. A worker that does not see the results folder (a
+Dask worker on a machine that does not share it) computes the run unclaimed.
 """
 
 from __future__ import annotations
@@ -14,12 +15,11 @@ import json
 import time
 import traceback
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from phbench.sweep.claims import heartbeat, release, try_claim
+from phbench.sweep.claims import Sweep, heartbeat, release, try_claim
 from phbench.sweep.dotted import flatten
 from phbench.sweep.experiments import ExperimentResult, get_kind
 from phbench.sweep.provenance import now, process_provenance
@@ -71,15 +71,15 @@ def _checked(result: Any) -> ExperimentResult:
     return result
 
 
-def execute(run: RunSpec, runs_folder: Path | None = None) -> RunOutcome:
-    """Run one spec, claimed first when ``runs_folder`` (the store's) is given (see the
-    module); never raises for an error of the experiment."""
-    if runs_folder is None:
-        return compute(run)
+def execute(run: RunSpec, sweep: Sweep | None = None) -> RunOutcome:
+    """Run one spec, claimed first for ``sweep`` when given (see the module); never raises
+    for an error of the experiment."""
+    if sweep is None or not sweep.runs_folder.parent.is_dir():
+        return compute(run)  # unclaimed, or on a worker that does not see the results folder
     from phbench.sweep.store import Store
 
-    claim = try_claim(runs_folder / run.run_id)
-    if claim is not None and Store(runs_folder.parent).is_finished(run.run_id):
+    claim = try_claim(sweep.runs_folder / run.run_id, sweep)
+    if claim is not None and Store(sweep.runs_folder.parent).is_finished(run.run_id):
         release(claim)
         claim = None
     if claim is None:
