@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 # runs one worker per core instead.
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: setup test demo lint bench clean
+.PHONY: setup test test-long demo lint bench clean
 
 setup: $(VENV)/.installed
 
@@ -23,6 +23,11 @@ $(VENV)/.installed: pyproject.toml constraints.txt examples/duffing/pyproject.to
 
 test: setup
 	$(PY) -m pytest -n 2 --durations=15
+
+# The tests marked `long` (end-to-end smoke runs of whole tools), which the default suite
+# leaves out to stay short; CI runs them after `make test`.
+test-long: setup
+	$(PY) -m pytest -n 2 -m long --durations=5
 
 demo: setup
 	$(VENV)/bin/phbench list

@@ -238,6 +238,7 @@ def test_kernel_profile_accounts_for_the_step(tmp_path: Path) -> None:
     assert "cores busy on average" in table.with_suffix(".md").read_text()
 
 
+@pytest.mark.long
 def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
     run_module("benchmarks.suite", "--quick", "--out", str(tmp_path))
     [table] = [path for path in tmp_path.glob("*.csv") if path.name[:4].isdigit()]
