@@ -19,6 +19,20 @@ pytest_plugins = ["phbench.testing.plugin"]
 MakePH = Callable[..., PortHamiltonian]
 Simulate = Callable[..., Any]
 
+#: kit checks of this suite's matrix in the long tier (``make test-long``): ``sweep_run`` is
+#: one policy run per system x controller x backend (32, minutes of JAX compiling); the
+#: default suite runs it on torch through tests/test_plugin_kit.py (``check-plugin duffing``
+#: with every built-in controller, the new-plugin skeletons with the built-in systems)
+LONG_CHECKS = ("sweep_run",)
+
+
+@pytest.hookimpl(tryfirst=True)  # before ``-m 'not long'`` deselects
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark the matrix's ``LONG_CHECKS`` cases ``long`` (kit items carry their ``case``)."""
+    for item in items:
+        if getattr(getattr(item, "case", None), "check", None) in LONG_CHECKS:
+            item.add_marker(pytest.mark.long)
+
 
 @pytest.fixture(scope="session")
 def make_ph() -> MakePH:

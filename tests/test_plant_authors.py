@@ -14,6 +14,7 @@ from distributions import install_distribution, run_phbench
 
 from phbench import PhbenchError, Task
 from phbench.results import load
+from phbench.testing.sweep_run import TINY  # the contract kit's one-run options
 
 ARM = '''
 import math
@@ -152,18 +153,6 @@ def phbench_systems():
     return [TwoSprings]
 '''
 
-TINY = {
-    "iters": 2,
-    "batch": 4,
-    "horizon": 0.2,
-    "test": 8,
-    "eval_horizon": 0.4,
-    "record_states": 2,
-    "record_horizon": 0.1,
-    "saved_trajectories": 2,
-    "hidden": 8,
-    "gain_grid": False,
-}
 CONTROLLERS = ("oes", "pd_plus", "eb_pbc", "neural")
 
 

@@ -18,11 +18,39 @@ import broken_plugins
 import pytest
 from distributions import install_distribution, run_phbench
 
-from phbench.registry import Registry
+from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
 from phbench.results import load
 from phbench.testing import CHECKS, Case, contract_cases, run_case
 
 ROOT = Path(__file__).resolve().parents[1]
+WITH_CONTROLLER = ("controller", "sweep")  # the scopes of the cases with a controller
+
+STASHED = '''
+"""u = -s k y with a scale s that init_params keeps on the controller object instead of in
+the parameter tree: a controller made afresh to draw or certify stored parameters has none."""
+from typing import Any
+
+import numpy as np
+
+from phbench import Controller, hookimpl
+
+
+class StashedScale(Controller):
+    name = "stashed_scale"
+    passive = False
+
+    def init_params(self, rng: np.random.Generator, ph: Any, task: Any) -> Any:
+        self.scale = 0.5
+        return {"log_gain": np.zeros(ph.m)}
+
+    def control(self, t: Any, z: Any, params: Any, ph: Any, task: Any) -> Any:
+        return -self.scale * ph.xp.exp(params["log_gain"]) * ph.passive_output(z)
+
+
+@hookimpl
+def phbench_controllers() -> list[type[Controller]]:
+    return [StashedScale]
+'''
 
 
 @pytest.fixture(scope="module")
@@ -57,11 +85,8 @@ def test_the_correct_spring_passes(registry: Registry) -> None:
         for case in contract_cases(registry, {"good_spring"})
         if case.controller is None
     ]
-    assert {r.case.check for r in results} == set(CHECKS) - {
-        "controller_shapes",
-        "controller_determinism",
-        "closed_loop",
-    }
+    with_controllers = {check for check, (scope, _) in CHECKS.items() if scope in WITH_CONTROLLER}
+    assert {r.case.check for r in results} == set(CHECKS) - with_controllers
     assert [(r.case.check, r.status, r.reason) for r in results if r.status == "fail"] == []
     assert [r.case.check for r in results if r.status == "skip"] == ["backend_parity"]
 
@@ -85,6 +110,38 @@ def test_check_plugin_names_the_failed_property_and_state(tmp_path: Path) -> Non
     assert "grad H is not finite at q = (0), p = (0)" in failed
     assert ("mass_inverse_spd", "kinked_spring-torch", "pass") in rows
     assert result.stdout.splitlines()[-1].startswith("2 passed, 2 failed, 0 skipped")
+
+
+def test_sweep_run_fails_a_controller_that_only_a_sweep_breaks(tmp_path: Path) -> None:
+    """The per-call checks pass a controller that keeps a constant on itself; its sweep run
+    fails where the stored parameters are evaluated by a fresh controller, with the line."""
+    install_distribution(tmp_path, "stashed-scale", "0.1", {"stashed_scale": STASHED})
+    only = {"PHBENCH_PLUGINS": "stashed_scale,torch,torsional"}
+    result = run_phbench(tmp_path, "check-plugin", "stashed_scale", env=only)
+    assert result.returncode == 1, result.stdout + result.stderr
+    rows = {tuple(line.split()[:3]): line for line in result.stdout.splitlines()}
+    case = "torsional-stashed_scale-torch"
+    for check in ("controller_shapes", "controller_determinism", "closed_loop"):
+        assert (check, case, "pass") in rows, result.stdout
+    failed = rows[("sweep_run", case, "fail")]
+    assert (
+        "the sweep run of torsional with stashed_scale on torch failed: AttributeError: "
+        "'StashedScale' object has no attribute 'scale' (raised at "
+    ) in failed
+    assert "stashed_scale.py:" in failed and " in control)" in failed
+
+
+def test_sweep_runs_one_backend_per_controller_unless_a_backend_is_checked() -> None:
+    """A system or controller gets one sweep run per pairing, on the reference backend; a
+    backend under test gets every pairing."""
+    registry = default_registry()
+    sweeps = [case for case in contract_cases(registry, {"duffing"}) if case.check == "sweep_run"]
+    assert {case.backend for case in sweeps} == {REFERENCE_BACKEND}
+    assert sorted(case.controller for case in sweeps) == registry.names("controller")
+    sweeps = [case for case in contract_cases(registry, {"jax"}) if case.check == "sweep_run"]
+    assert {case.backend for case in sweeps} == {"jax"}
+    pairs = len(registry.names("system")) * len(registry.names("controller"))
+    assert len(sweeps) == pairs
 
 
 @pytest.mark.parametrize(

@@ -83,11 +83,12 @@ def axis_labels(fig: Any) -> list[list[str]]:
 
 
 def plot(
-    results: Results, by: list[str], kinds: list[FigureKind], out: Path
+    results: Results, by: list[str], kinds: list[FigureKind], out: Path, draft: bool = False
 ) -> tuple[list[dict[str, Any]], list[str]]:
     """Draw ``kinds``; (index entries of the new figures, ``kind: why`` of those that drew
     nothing: what they need, or the error that stopped them). The index
-    ``out/figures.json`` keeps other kinds' entries."""
+    ``out/figures.json`` keeps other kinds' entries. ``draft``: small PNGs only, no PDF
+    (``phbench.report.style.save``)."""
     context = Context(results, by, groups(results, by))
     entries, skipped = [], []
     with plt.rc_context(RC):
@@ -101,12 +102,12 @@ def plot(
                 skipped.append(f"{kind.name}: needs {kind.needs}")
             for figure in drawn:
                 width, height = figure.figure.get_size_inches()
-                png, pdf = save(figure.figure, out, figure.stem)
+                png, pdf = save(figure.figure, out, figure.stem, draft)
                 entries.append(
                     {
                         "kind": kind.name,
                         "png": png.name,
-                        "pdf": pdf.name,
+                        "pdf": pdf.name if pdf else None,
                         "title": figure.title,
                         "caption": figure.caption,
                         "width_in": float(width),

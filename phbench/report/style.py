@@ -30,6 +30,7 @@ from phbench.report.data import Group
 COLUMN = 3.4
 TEXT = 7.0
 DPI = 300
+DRAFT_DPI = 30  # a draft: every figure drawn and rendered, as a small PNG only
 CONTROLLER_COLOURS: dict[str, str] = {
     "oes": "#0072B2",
     "pd_plus": "#D55E00",
@@ -119,13 +120,14 @@ def safe_stem(text: str) -> str:
     return stem or "figure"
 
 
-def save(fig: Any, folder: Path, stem: str) -> tuple[Path, Path]:
-    """Write ``fig`` as ``folder/stem.png`` (DPI) and ``.pdf``; close it; (png, pdf)."""
+def save(fig: Any, folder: Path, stem: str, draft: bool = False) -> tuple[Path, Path | None]:
+    """Write ``fig`` as ``folder/stem.png`` (DPI) and ``.pdf``, or with ``draft`` as a PNG
+    at ``DRAFT_DPI`` only; close it; (png, pdf or None)."""
     folder.mkdir(parents=True, exist_ok=True)
-    paths = (folder / f"{safe_stem(stem)}.png", folder / f"{safe_stem(stem)}.pdf")
-    for path in paths:
+    png, pdf = folder / f"{safe_stem(stem)}.png", folder / f"{safe_stem(stem)}.pdf"
+    for path in (png,) if draft else (png, pdf):
         if path.resolve().parent != folder.resolve():
             raise PhbenchError(f"{path}: outside the figure folder {folder}")
-        fig.savefig(path, dpi=DPI)
+        fig.savefig(path, dpi=DRAFT_DPI if draft else DPI)
     plt.close(fig)
-    return paths
+    return png, None if draft else pdf

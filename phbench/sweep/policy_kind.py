@@ -280,10 +280,15 @@ def result_tables(result: Any, figures: dict[str, Any]) -> ExperimentResult:
     return ExperimentResult(tables, metrics, result.status, result.message)
 
 
-@experiment("policy", options=PolicyOptions, version="2")
-def run_policy(spec: dict[str, Any]) -> ExperimentResult:
-    """Train a controller on the exact or perturbed plant; evaluate it on the true plant."""
-    options = PolicyOptions.model_validate(spec["experiment"]["options"])
+def run_known_plant(options: PolicyOptions, spec: dict[str, Any]) -> ExperimentResult:
+    """One ``policy`` run of a resolved spec with its validated ``options`` (an instance of
+    ``PolicyOptions`` or of a subclass that changes how a step is set up)."""
     system, task, backend = resolve(spec)
     result = options.train_on_known_plant(system, task, backend, spec["seed"])
     return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
+
+
+@experiment("policy", options=PolicyOptions, version="2")
+def run_policy(spec: dict[str, Any]) -> ExperimentResult:
+    """Train a controller on the exact or perturbed plant; evaluate it on the true plant."""
+    return run_known_plant(PolicyOptions.model_validate(spec["experiment"]["options"]), spec)

@@ -4,7 +4,9 @@ A case is one check on one system (``torsional``), a system on a backend
 (``torsional-jax``) or a system, a controller and a backend (``torsional-oes-jax``).
 ``contract_cases`` lists every case of the registry that involves a plugin under test, so
 a new system is checked on every backend and with every controller, a new controller on
-every system and a new backend with everything. ``execute`` runs one case (raising
+every system and a new backend with everything; the one-run sweep of ``sweep_run``
+(``phbench.testing.sweep_run``) pairs each system and controller on one backend, the
+reference one, unless backends are named. ``execute`` runs one case (raising
 ``ContractError`` or ``NotApplicableError``); ``run_case`` turns that into a ``CheckResult``.
 """
 
@@ -18,12 +20,12 @@ from typing import Literal
 
 from phbench.backend import Backend
 from phbench.core import PortHamiltonian
-from phbench.registry import Registry
+from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
 from phbench.testing import controller_checks, system_checks
 from phbench.testing.failures import ContractError, NotApplicableError, raised
 from phbench.testing.sampling import Plant, configurations, inputs, plants, states
 
-Scope = Literal["system", "backend", "parity", "controller"]
+Scope = Literal["system", "backend", "parity", "controller", "sweep"]
 Status = Literal["pass", "fail", "skip"]
 
 
@@ -112,6 +114,7 @@ CHECKS: dict[str, tuple[Scope, str]] = {
     "controller_shapes": ("controller", "finite parameters, u (B, m), H_d (B,)"),
     "controller_determinism": ("controller", "same seed, same parameters; same inputs, same u"),
     "closed_loop": ("controller", "finite closed loop; dH_d/dt <= 0 when passive"),
+    "sweep_run": ("sweep", "one tiny policy run as a sweep makes it, its report and figures"),
 }
 
 
@@ -163,6 +166,9 @@ def _execute_controller(case: Case, registry: Registry, system_factory: type) ->
     reason = refusal(system_factory.n, system_factory.m) if callable(refusal) else None
     if reason is not None:
         raise NotApplicableError(reason)
+    if case.check == "sweep_run":
+        _execute_sweep(case, registry, system_factory)
+        return
     chosen = backend(registry, case.backend)  # type: ignore[arg-type]
     if case.check == "closed_loop":
         plant = _closed_loop_plant(system_factory)
@@ -174,6 +180,15 @@ def _execute_controller(case: Case, registry: Registry, system_factory: type) ->
         controller_checks.check_shapes(controller, ph)
     else:
         controller_checks.check_determinism(controller, ph)
+
+
+def _execute_sweep(case: Case, registry: Registry, system_factory: type) -> None:
+    """``sweep_run``: a sweep looks its plugins up in the installed ones."""
+    if registry is not default_registry():
+        raise NotApplicableError("a sweep runs the installed plugins (default_registry) only")
+    from phbench.testing.sweep_run import check_sweep_run
+
+    check_sweep_run(system_factory, case.controller, case.backend)  # type: ignore[arg-type]
 
 
 def run_case(case: Case, registry: Registry) -> CheckResult:
@@ -203,7 +218,8 @@ def involved(case: Case, registry: Registry) -> set[str]:
 
 def contract_cases(registry: Registry, under_test: Collection[str] | None = None) -> list[Case]:
     """Every case over the registry's systems x controllers x backends that involves at
-    least one plugin named in ``under_test`` (every case when it is None)."""
+    least one plugin named in ``under_test`` (every case when it is None). A ``sweep`` case
+    pairs a system and a controller on the backends ``sweep_backends`` picks."""
     backends, controllers = registry.names("backend"), registry.names("controller")
     by_scope: dict[Scope, list[str]] = {}
     for name, (scope, _) in CHECKS.items():
@@ -218,7 +234,23 @@ def contract_cases(registry: Registry, under_test: Collection[str] | None = None
             for b in backends
             for check in by_scope["controller"]
         ]
+        cases += [
+            Case(check, system, controller, b)
+            for controller in controllers
+            for b in sweep_backends(backends, under_test)
+            for check in by_scope["sweep"]
+        ]
     if under_test is None:
         return cases
     wanted = set(under_test)
     return [case for case in cases if involved(case, registry) & wanted]
+
+
+def sweep_backends(backends: list[str], under_test: Collection[str] | None) -> list[str]:
+    """The backends of the ``sweep`` cases: the backends named in ``under_test``, else one,
+    the reference backend (also for ``under_test`` None: a run costs seconds, a JAX one
+    tens of seconds of compiling, and every backend's other checks run anyway)."""
+    tested = [b for b in backends if under_test is not None and b in under_test]
+    if tested or not backends:
+        return tested
+    return [REFERENCE_BACKEND if REFERENCE_BACKEND in backends else backends[0]]

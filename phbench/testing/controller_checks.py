@@ -6,7 +6,8 @@ H_d(z) (B,) in J. The checks:
 
 - ``check_shapes``: the declaration (``name`` and the boolean traits ``passive``,
   ``injects_damping``, ``gain_parameters``, ``needs_full_actuation``), finite float
-  parameters, u of shape (B, m), H_d of shape (B,) when passive and K(t, z) of shape
+  parameters (exactly {log_kp (n,), log_kd (m,)} with ``gain_parameters``), u of shape
+  (B, m), H_d of shape (B,) when passive and K(t, z) of shape
   (B, m, m) with a positive semidefinite symmetric part when it injects damping, all finite;
 - ``check_determinism``: the same seed gives the same parameters, the same inputs the same u;
 - ``check_closed_loop``: with randomised parameters on the plant with drawn parameters, the
@@ -76,6 +77,8 @@ def check_shapes(factory: type[Controller], ph: PortHamiltonian) -> None:
                         f"task {task.name!r}: parameter {path!r} is not a finite float array "
                         f"(dtype {leaf.dtype})"
                     )
+            if factory.gain_parameters:
+                check_gain_tree(tree, ph, task)
             params = ph.backend.parameters(tree)
             outputs = [("u(t, z)", _inputs(controller, TIMES[-1], z, params, ph, task))]
             shapes = [(batch, ph.m)]
@@ -101,6 +104,18 @@ def check_shapes(factory: type[Controller], ph: PortHamiltonian) -> None:
                     raise ContractError(f"task {task.name!r}: {name} is not finite at {worst}")
             if factory.injects_damping:
                 check_damping_semidefinite(outputs[-1][1], ph, z, task)
+
+
+def check_gain_tree(tree: Any, ph: PortHamiltonian, task: Task) -> None:
+    """``gain_parameters``: the parameters are exactly {log_kp (n,), log_kd (m,)}, the tree
+    the gain grid of a sweep fills in."""
+    expected = {"log_kp": (ph.n,), "log_kd": (ph.m,)}
+    found = {path: leaf.shape for path, leaf in flatten_tree(tree).items()}
+    if found != expected:
+        raise ContractError(
+            f"task {task.name!r}: gain_parameters is True, so the parameters must be "
+            f"{expected}, got {found}"
+        )
 
 
 def check_damping_semidefinite(gains: np.ndarray, ph: PortHamiltonian, z: Any, task: Task) -> None:

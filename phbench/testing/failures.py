@@ -8,6 +8,7 @@ raises is reported as a failure too, with the file and line where it was raised.
 
 from __future__ import annotations
 
+import re
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
@@ -39,13 +40,32 @@ LIBRARIES = frozenset(
 )
 
 
+Frame = tuple[str, int, str]  # file, line, function
+
+#: a frame of a traceback as Python prints it
+FRAME = re.compile(r'File "(?P<file>[^"]+)", line (?P<line>\d+), in (?P<name>\S+)')
+
+
+def _innermost(frames: Sequence[Frame]) -> str:
+    """``file.py:42 in potential``: the innermost frame outside the array libraries (the
+    plugin's or phbench's line), else the innermost one."""
+    ours = [frame for frame in frames if not LIBRARIES & set(Path(frame[0]).parts)]
+    file, line, name = (ours or frames)[-1]
+    return f"{file}:{line} in {name}"
+
+
 def raised(error: BaseException) -> str:
-    """``ValueError: message (raised at file.py:42 in potential)`` for an unexpected error,
-    at the innermost frame outside the array libraries (the plugin's or phbench's line)."""
-    frames = traceback.extract_tb(error.__traceback__)
+    """``ValueError: message (raised at file.py:42 in potential)`` for an unexpected error."""
+    frames = [
+        (f.filename, f.lineno or 0, f.name) for f in traceback.extract_tb(error.__traceback__)
+    ]
     if not frames:
         return f"{type(error).__name__}: {error}"
-    ours = [frame for frame in frames if not LIBRARIES & set(Path(frame.filename).parts)]
-    frame = (ours or frames)[-1]
-    where = f"{frame.filename}:{frame.lineno} in {frame.name}"
-    return f"{type(error).__name__}: {error} (raised at {where})"
+    return f"{type(error).__name__}: {error} (raised at {_innermost(frames)})"
+
+
+def raised_in(text: str) -> str:
+    """`` (raised at file.py:42 in control)`` for a traceback stored as text; empty when it
+    holds no frame."""
+    frames = [(m["file"], int(m["line"]), m["name"]) for m in FRAME.finditer(text)]
+    return f" (raised at {_innermost(frames)})" if frames else ""
