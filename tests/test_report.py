@@ -40,6 +40,18 @@ SIZES = {
     "saved_trajectories": 4,
     "certificate": False,
 }
+#: one co-learning run: oes, a learned model, one outer iteration, at toy sizes
+LEARNED = SIZES | {
+    "controller": "oes",
+    "rounds": 1,
+    "warmup_states": 2,
+    "warmup_epochs": 2,
+    "refit_epochs": 2,
+    "model_hidden": 8,
+    "model_batch": 64,
+    "policy_trajectories": 2,
+    "policy_horizon": 0.3,
+}
 CONTROLLER = "experiment.options.controller"
 RHO = "experiment.options.rho"
 
@@ -66,18 +78,7 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def learned(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One co-learning run (oes, learned model, one outer iteration) at toy sizes."""
-    options = SIZES | {
-        "controller": "oes",
-        "rounds": 1,
-        "warmup_states": 2,
-        "warmup_epochs": 2,
-        "refit_epochs": 2,
-        "model_hidden": 8,
-        "model_batch": 64,
-        "policy_trajectories": 2,
-        "policy_horizon": 0.3,
-        "certificate": True,
-    }
+    options = LEARNED | {"certificate": True}
     config = {
         "name": "learned",
         "experiment": {"kind": "colearn"},

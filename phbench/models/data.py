@@ -21,7 +21,8 @@ full grid of 5^m input vectors (25 for the two-link pendulum). The result has
 N * 5^m trajectories, ordered initial state major, input minor.
 
 Files are ``.npz`` with the arrays above plus ``observation`` (a 0-d string); they are read
-with ``np.load(allow_pickle=False)``.
+with ``np.load(allow_pickle=False)`` (``phbench.inputs.read_npz``) and checked against the
+schema, one line naming the file for any problem.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ import numpy as np
 from phbench.backend import Method, time_grid
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
+from phbench.inputs import array_of, read_npz, text_of
 from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
@@ -45,6 +47,7 @@ Array = Any
 Policy = Callable[[Array, Array], Array]
 OBSERVATIONS: tuple[str, ...] = ("momentum", "velocity")
 STEP_LEVELS: tuple[float, ...] = (-2.0, -1.0, 0.0, 1.0, 2.0)
+DATASET = "dataset"
 
 
 @dataclass(frozen=True)
@@ -225,11 +228,12 @@ def save_dataset(path: Path, dataset: Dataset) -> None:
 
 
 def load_dataset(path: Path) -> Dataset:
-    """Read a dataset written by ``save_dataset``."""
-    if not Path(path).is_file():
-        raise PhbenchError(f"no dataset file {str(path)!r}")
-    with np.load(path, allow_pickle=False) as data:
-        missing = [key for key in ("t", "z", "zdot", "u", "observation") if key not in data]
-        if missing:
-            raise PhbenchError(f"dataset {str(path)!r} lacks the array {missing[0]!r}")
-        return Dataset(data["t"], data["z"], data["zdot"], data["u"], str(data["observation"][()]))
+    """Read a dataset written by ``save_dataset``; one-line errors naming the file."""
+    data = read_npz(path, DATASET)
+    t = array_of(data, "t", 1, path, DATASET)
+    z, zdot, u = (array_of(data, key, 3, path, DATASET) for key in ("z", "zdot", "u"))
+    observation = text_of(data, "observation", path, DATASET)
+    try:
+        return Dataset(t, z, zdot, u, observation)
+    except PhbenchError as error:
+        raise PhbenchError(f"{path}: {error}") from None

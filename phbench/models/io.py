@@ -3,7 +3,8 @@
 Layout: one array per parameter leaf, keyed by its path in the tree with ``/`` between
 the parts (``mass_inv/0/w``: layer 0's weight of the M^-1 network; integer parts are list
 indices), plus ``__settings__`` (the ``NeuralPHSettings`` as a JSON string) and
-``__system__`` (the true system's plugin name). Read with ``np.load(allow_pickle=False)``.
+``__system__`` (the true system's plugin name). Read with ``np.load(allow_pickle=False)``
+(``phbench.inputs.read_npz``), every problem one line naming the file.
 A file written before the spring prior existed (its settings lack ``spring``) is read with
 the settings of that model: no spring, raw angle features, q unscaled, scalar gain 1.
 """
@@ -18,11 +19,13 @@ from typing import Any
 import numpy as np
 
 from phbench.errors import PhbenchError
+from phbench.inputs import array_of, read_npz, text_of
 from phbench.models.neural_ph import NeuralPHSettings
 from phbench.nn import flatten_tree, unflatten_tree
 
 SETTINGS_KEY = "__settings__"
 SYSTEM_KEY = "__system__"
+MODEL = "model"
 LEGACY_SETTINGS = {"spring": False, "raw_angles": True, "coordinate_scale": 1.0, "scalar_gain": 1.0}
 
 
@@ -36,18 +39,37 @@ def save_model(path: Path, system_name: str, settings: NeuralPHSettings, params:
 
 
 def load_model(path: Path) -> tuple[str, NeuralPHSettings, dict[str, Any]]:
-    """(system name, settings, numpy params) from a file written by ``save_model``."""
-    if not Path(path).is_file():
-        raise PhbenchError(f"no model file {str(path)!r}")
-    with np.load(path, allow_pickle=False) as data:
-        if SETTINGS_KEY not in data or SYSTEM_KEY not in data:
-            raise PhbenchError(f"{str(path)!r} is not a NeuralPH model file")
-        raw = json.loads(str(data[SETTINGS_KEY][()]))
-        if "spring" not in raw:
-            raw |= LEGACY_SETTINGS
-        flat = {key: data[key] for key in data.files if key not in (SETTINGS_KEY, SYSTEM_KEY)}
-        system_name = str(data[SYSTEM_KEY][()])
-    settings = NeuralPHSettings(
-        **{key: tuple(value) if isinstance(value, list) else value for key, value in raw.items()}
-    )
-    return system_name, settings, unflatten_tree(flat)
+    """(system name, settings, numpy params) from a file written by ``save_model``; one-line
+    errors naming the file."""
+    data = read_npz(path, MODEL)
+    system_name = text_of(data, SYSTEM_KEY, path, MODEL)
+    settings = _settings(_json_object(text_of(data, SETTINGS_KEY, path, MODEL), path), path)
+    flat = {key: value for key, value in data.items() if key not in (SETTINGS_KEY, SYSTEM_KEY)}
+    for key in flat:
+        array_of(flat, key, None, path, MODEL)
+    try:
+        return system_name, settings, unflatten_tree(flat)
+    except KeyError:
+        raise PhbenchError(f"{path}: parameter names are not a tree of layers") from None
+
+
+def _json_object(text: str, path: Path) -> dict[str, Any]:
+    """The JSON object of the settings string."""
+    try:
+        raw = json.loads(text)
+    except ValueError as error:
+        raise PhbenchError(f"{path}: {SETTINGS_KEY} is not JSON ({error})") from None
+    if not isinstance(raw, dict):
+        raise PhbenchError(f"{path}: {SETTINGS_KEY} is not a JSON object")
+    return raw
+
+
+def _settings(raw: dict[str, Any], path: Path) -> NeuralPHSettings:
+    """The settings of a model file (legacy ones completed, see the module)."""
+    if "spring" not in raw:
+        raw |= LEGACY_SETTINGS
+    values = {key: tuple(value) if isinstance(value, list) else value for key, value in raw.items()}
+    try:
+        return NeuralPHSettings(**values)
+    except (TypeError, PhbenchError) as error:
+        raise PhbenchError(f"{path}: {SETTINGS_KEY}: {error}") from None

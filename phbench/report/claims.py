@@ -1,6 +1,6 @@
 """The paper's claims against the archive: one row per claim, our paired result and a verdict.
 
-Claims are listed in a YAML file (read with ``yaml.safe_load``), a list of entries:
+Claims are listed in a UTF-8 YAML file (``phbench.inputs.read_yaml``), a list of entries:
 
 - ``kind: compare``: a paired comparison (``phbench.report.compare``) in ``folder`` of
   ``compare: COLUMN=A,B`` on ``metric`` (``effort_u2``, ``terminal_error`` or
@@ -26,9 +26,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from phbench.errors import PhbenchError
+from phbench.inputs import read_yaml
 from phbench.report.bootstrap import RESAMPLES
 from phbench.report.compare import comparison, parse_compare
 from phbench.report.data import load_results, resolve_column, value_text
@@ -40,10 +39,7 @@ KINDS = ("compare", "success", "below", "pending")
 
 def read_claims(path: Path) -> list[dict[str, Any]]:
     """The claim entries of a YAML file, checked for their keys."""
-    try:
-        entries = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as error:
-        raise PhbenchError(f"{path}: cannot read claims ({error})") from None
+    entries = read_yaml(path, "claims")
     if not isinstance(entries, list):
         raise PhbenchError(f"{path}: expected a list of claims")
     for number, entry in enumerate(entries, 1):

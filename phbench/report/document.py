@@ -11,7 +11,6 @@ relative to the report.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from phbench.report.compare import CompareSpec, comparison, markdown_comparison
 from phbench.report.data import Results, short_name
 from phbench.report.metrics import latex_metrics, markdown_metrics, metric_names, metrics_table
 from phbench.report.tables import comparison_table, evaluated, latex_table, markdown_table
+from phbench.sweep.files import read_json
 
 FORMATS: tuple[str, ...] = ("md", "tex", "csv")
 FIGURE_INDEX = "figures.json"
@@ -43,12 +43,15 @@ def check_formats(formats: list[str]) -> list[str]:
 def figure_entries(figures: Path) -> list[dict[str, Any]]:
     """The index entries (file, kind, caption) of ``figures`` whose PNG exists."""
     index = figures / FIGURE_INDEX
-    if not index.is_file():
+    if not index.exists():
         return []
-    try:
-        entries = json.loads(index.read_text())
-    except (OSError, ValueError) as error:
-        raise PhbenchError(f"{index}: cannot read ({error})") from None
+    entries = read_json(index)
+    if not isinstance(entries, list) or not all(
+        isinstance(entry, dict) and isinstance(entry.get("png"), str) for entry in entries
+    ):
+        raise PhbenchError(
+            f"{index}: not a figure index (a list of entries with 'png'); rerun phbench plot"
+        )
     return [
         entry
         for entry in entries

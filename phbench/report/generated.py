@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from phbench.errors import PhbenchError
+from phbench.inputs import read_text
 from phbench.report.bootstrap import RESAMPLES
 
 BLOCK = re.compile(r"(<!-- phbench (?P<command>.+?) -->\n)(?P<text>.*?)(<!-- /phbench -->)", re.S)
@@ -104,7 +105,7 @@ class Stale:
 
 def regenerate(path: Path, root: Path, write: bool) -> list[Stale]:
     """The stale blocks of one Markdown file; rewritten in place when ``write``."""
-    text = path.read_text()
+    text = read_text(path, "Markdown")
     stale: list[Stale] = []
 
     def replace(match: re.Match[str]) -> str:

@@ -26,9 +26,9 @@ import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from phbench import inputs
 from phbench.backend import DTYPES
 from phbench.errors import PhbenchError
 
@@ -226,24 +226,8 @@ def describe(error: ValidationError, model: type[BaseModel]) -> tuple[str, str]:
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    """The mapping in a YAML file, by ``yaml.safe_load``; one-line errors."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PhbenchError(f"{path}: no such config file") from None
-    except UnicodeDecodeError as error:
-        raise PhbenchError(
-            f"{path}: not UTF-8 text (byte {error.start}: {error.reason}); save the config as UTF-8"
-        ) from None
-    except OSError as error:
-        raise PhbenchError(f"{path}: cannot read ({error.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
-        problem = getattr(error, "problem", None) or "invalid YAML"
-        raise PhbenchError(f"{path}{where}: YAML syntax error: {problem}") from None
+    """The mapping in a YAML config file (``phbench.inputs.read_yaml``); one-line errors."""
+    data = inputs.read_yaml(path, "config")
     if not isinstance(data, dict):
         raise PhbenchError(f"{path}: expected a mapping of keys at the top level")
     return data

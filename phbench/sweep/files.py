@@ -59,7 +59,10 @@ def write_json(path: Path, value: Any) -> None:
 
 
 def read_json(path: Path) -> Any:
+    """The value of a UTF-8 JSON file; a one-line error naming it when it cannot be read."""
     try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as error:
-        raise PhbenchError(f"{path}: cannot read ({error})") from None
+    except OSError as error:
+        raise PhbenchError(f"{path}: cannot read ({error.strerror or error})") from None
+    except ValueError as error:
+        raise PhbenchError(f"{path}: not JSON text ({error})") from None

@@ -94,8 +94,19 @@ class Store:
         write_json(self.root / MANIFEST, manifest)
 
     def manifest(self) -> dict[str, Any] | None:
+        """The record of the last sweep (None: none yet); an error when it is not one."""
         path = self.root / MANIFEST
-        return read_json(path) if path.exists() else None
+        if not path.exists():
+            return None
+        manifest = read_json(path)
+        if not isinstance(manifest, dict) or not all(
+            isinstance(manifest.get(key, []), list) for key in ("run_ids", "swept")
+        ):
+            raise PhbenchError(
+                f"{path}: not a sweep record (an object with lists run_ids and swept); "
+                "`phbench sweep` of its config writes it again"
+            )
+        return manifest
 
     def write(self, outcome: RunOutcome) -> None:
         """Store a finished run: its tables, then its marker. When a file cannot be written
