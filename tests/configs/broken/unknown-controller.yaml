@@ -1,0 +1,6 @@
+# expect: base.options.controller: unknown controller 'oess' (known:
+name: broken
+experiment: {kind: policy}
+base:
+  system: {name: torsional}
+  options: {controller: oess}
