@@ -44,10 +44,17 @@
   seed: "1008 / 1134 vs 1617 / 1711"
   kind: pending
   reason: "two_link-paradigms, 3 seeds"
-- claim: "Learned pH models predict beyond the 0.15 s training horizon"
+- claim: "Learned pH models predict beyond the 0.15 s training horizon (torsional: Err(3 s) < 0.05)"
+  seed: "qualitative (figures)"
+  kind: below
+  folder: evidence/model-prediction
+  where: {system.name: torsional}
+  metric: err_final
+  level: 0.05
+- claim: "Learned pH models predict beyond the 0.15 s training horizon (planar: Err(3 s) < 0.05)"
   seed: "qualitative (figures)"
   kind: pending
-  reason: "a multi-seed model-fitting sweep (no fit experiment kind yet)"
+  reason: "model-prediction, planar seeds (they run after the torsional ones)"
 - claim: "Planar regulation over parameters ~ U(0, 2): every trajectory regulated to the origin"
   seed: "every trajectory (phase portraits)"
   kind: success
