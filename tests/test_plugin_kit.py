@@ -196,14 +196,44 @@ def test_example_sweeps_next_to_a_builtin(tmp_path: Path) -> None:
     assert set(runs["status"]) == {"ok"}
 
 
-# -- the template --------------------------------------------------------------------------
-def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> None:
-    """Write the skeleton, pip-install it into a folder and run its pytest: its own test and
-    the kit's cases, collected through the one conftest line. The torch cases only (the jax
-    half compiles for ~20 s and checks the same code as the example package's run)."""
-    result = run_phbench(None, "new-plugin", "rotor", "--dir", str(tmp_path))
+# -- the templates -------------------------------------------------------------------------
+#: kind -> (plugin name, the pytest -k selection, its own tests, kit cases among those passed,
+#: the scopes of the checks that must appear). Torch only: the jax half compiles for ~20 s and
+#: checks the same code as the example package's run; one sweep_run for the system (the
+#: example package's check-plugin runs the others), one built-in plant for the others.
+SKELETONS = {
+    "system": (
+        "rotor",
+        "not jax and not parity and (not sweep_run or oes)",
+        {"test_undamped_period_is_two_pi_sqrt_m_over_k"},
+        {"test_power_balance[rotor-torch]", "test_sweep_run[rotor-oes-torch]"},
+        ("system", "backend", "controller", "sweep"),
+    ),
+    "controller": (
+        "shaper",
+        "not conftest or torsional-shaper-torch",
+        {"test_at_rest_only_the_shaped_spring_acts"},
+        {"test_closed_loop[torsional-shaper-torch]", "test_sweep_run[torsional-shaper-torch]"},
+        ("controller", "sweep"),
+    ),
+    "backend": (
+        "relay",
+        "not conftest or torsional-relay or torsional-pd_plus-relay",
+        {"test_rk4_integrates_a_decay", "test_grad_is_per_sample"},
+        {"test_power_balance[torsional-relay]", "test_sweep_run[torsional-pd_plus-relay]"},
+        ("backend", "controller", "sweep"),
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(SKELETONS))
+def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path, kind: str) -> None:
+    """Write the skeleton of a kind, pip-install it into a folder and run its pytest: its own
+    tests and the kit's cases, collected through the one conftest line."""
+    name, selection, own, cases, scopes = SKELETONS[kind]
+    result = run_phbench(None, "new-plugin", name, "--kind", kind, "--dir", str(tmp_path))
     assert result.returncode == 0, result.stderr
-    package = tmp_path / "phbench-rotor"
+    package = tmp_path / f"phbench-{name}"
     assert (package / "tests" / "conftest.py").read_text().count("phbench.testing.plugin") == 1
     site = tmp_path / "site"
     pip = ("pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--target")
@@ -213,9 +243,8 @@ def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> No
         capture_output=True,
         timeout=300,
     )
-    torch_only = "not jax and not parity"
     tests = subprocess.run(
-        [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", "-k", torch_only],
+        [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", "-k", selection],
         cwd=package,
         capture_output=True,
         text=True,
@@ -223,11 +252,10 @@ def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> No
         timeout=600,
     )
     assert tests.returncode == 0, tests.stdout[-3000:]
-    passed = re.findall(r"::(\S+) PASSED", tests.stdout)
-    assert "test_undamped_period_is_two_pi_sqrt_m_over_k" in passed
-    assert {"test_power_balance[rotor-torch]", "test_closed_loop[rotor-oes-torch]"} <= set(passed)
-    kit = {name.split("[")[0].removeprefix("test_") for name in passed}
-    assert kit >= set(CHECKS) - {"backend_parity"}
+    passed = set(re.findall(r"::(\S+) PASSED", tests.stdout))
+    assert own | cases <= passed, tests.stdout[-3000:]
+    kit = {name.split("[")[0].removeprefix("test_") for name in passed - own}
+    assert kit == {check for check, (scope, _) in CHECKS.items() if scope in scopes}
 
 
 def test_every_public_name_is_documented() -> None:

@@ -8,8 +8,10 @@ import ast
 import subprocess
 import sys
 
+import pytest
+
 import phbench
-from phbench.template import skeleton
+from phbench.template import KINDS, skeleton
 
 
 def test_every_public_name_resolves() -> None:
@@ -27,8 +29,9 @@ def test_importing_the_api_loads_no_array_library() -> None:
     assert done.stdout.strip() == ""
 
 
-def test_the_template_imports_only_the_public_api() -> None:
-    for path, text in skeleton("rotor").items():
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_the_template_imports_only_the_public_api(kind: str) -> None:
+    for path, text in skeleton("rotor", kind).items():
         if not path.endswith(".py"):
             continue
         modules = {

@@ -1,8 +1,9 @@
-"""``phbench new-plugin NAME [--dir DIR]``: write an installable system plugin skeleton.
+"""``phbench new-plugin NAME [--kind system|controller|backend] [--dir DIR]``: write an
+installable plugin skeleton.
 
-The package ``DIR/phbench-NAME`` holds a working plant to edit, its ``phbench`` entry
-point, a sweep config and tests (the contract kit and a physics test); see
-``phbench.template`` and docs/plugins.md.
+The package ``DIR/phbench-NAME`` holds a working plugin of the kind to edit (a plant, a
+controller or a backend; default a system), its ``phbench`` entry point, a sweep config and
+tests (the contract kit and a test of its own); see ``phbench.template`` and docs/plugins.md.
 """
 
 from __future__ import annotations
@@ -15,8 +16,14 @@ from phbench.registry import KINDS, default_registry
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    parser = subparsers.add_parser("new-plugin", help="write a system plugin package skeleton")
+    parser = subparsers.add_parser("new-plugin", help="write a plugin package skeleton")
     parser.add_argument("name", help="the plugin name, e.g. rotor (a module and config name)")
+    parser.add_argument(
+        "--kind",
+        choices=KINDS,
+        default="system",
+        help="what the package provides: a system (default), a controller or a backend",
+    )
     parser.add_argument(
         "--dir", type=Path, default=Path("."), help="where to create phbench-NAME/ (default .)"
     )
@@ -31,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
         if args.name in registry.names(kind):
             origin = registry.info(kind, args.name).origin
             raise PhbenchError(f"a {kind} named {args.name!r} is already installed ({origin})")
-    folder = write_skeleton(args.name, args.dir)
+    folder = write_skeleton(args.name, args.dir, args.kind)
     print(f"wrote {folder}/")
     print(f"next: pip install -e {folder} && phbench check-plugin {args.name}")
     return 0

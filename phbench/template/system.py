@@ -1,43 +1,13 @@
-"""The skeleton of a system plugin package, written by ``phbench new-plugin NAME``.
+"""The skeleton of a system plugin: a damped mass on a linear spring, to edit.
 
-``skeleton("rotor")`` gives the files of an installable package ``phbench-rotor``: the
-module ``phbench_rotor.py`` with a working plant (a damped mass on a linear spring, to edit),
-its entry point in the ``phbench`` group, a sweep config, and tests: the one-line hookup
-of the contract kit in ``tests/conftest.py`` and a test of the plant's own physics.
+``MODULE`` is the plant ``phbench_NAME.py`` with every declaration commented, ``TEST`` a test
+of its own physics (the undamped period), ``SWEEP`` a simulate sweep of it next to the
+built-in ``torsional``; placeholders ``$name``, ``$cls`` (see ``phbench.template``).
 """
 
 from __future__ import annotations
 
-import re
-from pathlib import Path
 from string import Template
-
-from phbench.errors import PhbenchError
-
-NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_]*$")
-
-PYPROJECT = Template("""\
-[build-system]
-requires = ["setuptools>=64"]
-build-backend = "setuptools.build_meta"
-
-[project]
-name = "$dist"
-version = "0.1.0"
-description = "A phbench system plugin: $name"
-requires-python = ">=3.11"
-dependencies = ["phbench"]
-
-# phbench finds the plugin through this entry point: name = module.
-[project.entry-points.phbench]
-$name = "$module"
-
-[tool.setuptools]
-py-modules = ["$module"]
-
-[tool.pytest.ini_options]
-testpaths = ["tests"]
-""")
 
 MODULE = Template('''\
 """$name: a phbench system plugin. Edit the physics; keep the interface.
@@ -99,11 +69,6 @@ def phbench_systems() -> list[type[System]]:
     return [$cls]
 ''')
 
-CONFTEST = """\
-# The phbench contract kit: one test per check and case, over this package's plugins.
-pytest_plugins = ["phbench.testing.plugin"]
-"""
-
 TEST = Template('''\
 """The plant's own physics, beside the contract kit's generic checks."""
 
@@ -141,56 +106,3 @@ sweep:
     base.system.name: [$name, torsional]
   seeds: [0, 1]
 """)
-
-README = Template("""\
-# $dist
-
-A phbench system plugin: the plant `$name` (module `$module.py`).
-
-    pip install -e .               # registers the entry point
-    phbench list                   # shows: system  $name  $dist ...
-    phbench check-plugin $name     # the contract kit: a pass/fail table
-    pytest                         # the same kit, one test per case, and tests/test_$name.py
-    phbench sweep sweep.yaml --workers 1
-""")
-
-
-def class_name(name: str) -> str:
-    """``my_plant`` -> ``MyPlant``."""
-    return "".join(part.capitalize() for part in name.split("_") if part)
-
-
-def skeleton(name: str) -> dict[str, str]:
-    """Relative path -> text of every file of the package ``phbench-<name>``."""
-    if not NAME_PATTERN.match(name):
-        raise PhbenchError(
-            f"plugin name {name!r} must be lower case letters, digits and _ , starting "
-            "with a letter (it becomes a module name and a config value)"
-        )
-    values = {
-        "name": name,
-        "cls": class_name(name),
-        "dist": f"phbench-{name.replace('_', '-')}",
-        "module": f"phbench_{name}",
-    }
-    return {
-        "pyproject.toml": PYPROJECT.substitute(values),
-        f"{values['module']}.py": MODULE.substitute(values),
-        "tests/conftest.py": CONFTEST,
-        f"tests/test_{name}.py": TEST.substitute(values),
-        "sweep.yaml": SWEEP.substitute(values),
-        "README.md": README.substitute(values),
-    }
-
-
-def write_skeleton(name: str, parent: Path) -> Path:
-    """Write the package into ``parent/phbench-<name>`` (which must not exist); returns it."""
-    files = skeleton(name)
-    folder = parent / f"phbench-{name.replace('_', '-')}"
-    if folder.exists():
-        raise PhbenchError(f"{folder} already exists; choose another name or --dir")
-    for relative, text in files.items():
-        path = folder / relative
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text)
-    return folder
