@@ -11,14 +11,18 @@ export OMP_NUM_THREADS ?= 1
 
 setup: $(VENV)/.installed
 
+# pip -qq prints errors only: with one -q it still relays what the build backend prints as
+# warnings, such as setuptools' notice on every editable install (nothing to act on).
+PIP := $(PY) -m pip install -qq
+
 $(VENV)/.installed: pyproject.toml constraints.txt examples/duffing/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
+	$(PIP) --upgrade pip
 	# The CPU wheel first, so nothing later can pull a CUDA build of torch.
-	$(PY) -m pip install --quiet -c constraints.txt "torch==2.13.0"
-	$(PY) -m pip install --quiet -c constraints.txt -e ".[jax,dask,dev]"
+	$(PIP) -c constraints.txt "torch==2.13.0"
+	$(PIP) -c constraints.txt -e ".[jax,dask,dev]"
 	# The example third-party plugin, installed as any outside package would be.
-	$(PY) -m pip install --quiet -c constraints.txt -e examples/duffing
+	$(PIP) -c constraints.txt -e examples/duffing
 	touch $@
 
 test: setup
@@ -46,7 +50,7 @@ lint: setup
 # The performance suite (benchmarks/suite.py), with torchdyn installed as the peer; writes
 # benchmarks/results/<date>-<host>.{csv,md} and one file pair per benchmark.
 bench: setup
-	$(PY) -m pip install --quiet -c constraints.txt -e ".[peer]"
+	$(PIP) -c constraints.txt -e ".[peer]"
 	$(PY) -m pip uninstall --quiet --yes torchvision
 	$(PY) -m benchmarks.suite
 

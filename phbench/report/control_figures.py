@@ -21,7 +21,7 @@ import numpy as np
 from phbench.report import landscape
 from phbench.report.context import Context, Drawn, Truth, option
 from phbench.report.data import rows_of
-from phbench.report.style import COLUMN, TEXT, coordinate_label, figure
+from phbench.report.style import COLUMN, TEXT, coordinate_label, figure, legend
 
 DESIGN_TITLES = {"learned": "learned model", "perturbed": "perturbed model"}
 POTENTIAL_POINTS = 201
@@ -104,7 +104,7 @@ def _potential_1link(context: Context, pairs: list[tuple[Any, str]], system: str
     ax.plot([], [], color="grey", label="V + V*")
     ax.set_xlabel(coordinate_label(plant.system, 0))
     ax.set_ylabel("potential [J]")
-    ax.legend(frameon=False)
+    legend(ax)
     return Drawn(
         f"potential-{system}",
         f"Shaped potential: {system}",

@@ -14,7 +14,7 @@ from __future__ import annotations
 from phbench.report import landscape
 from phbench.report.context import Context, Drawn, Truth, option
 from phbench.report.data import rows_of
-from phbench.report.style import COLUMN, TEXT, coordinate_label, figure
+from phbench.report.style import COLUMN, TEXT, coordinate_label, figure, legend
 
 COMPONENT_TITLES = {"mass_inv": "$M^{-1}(q)$", "potential": "$V(q)$ [J]", "input_matrix": "$g(q)$"}
 
@@ -48,7 +48,7 @@ def model_error(context: Context) -> list[Drawn]:
     ax.set_yscale("log")
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"Err(t) $= |z - \hat z| / |z + \hat z|$")
-    ax.legend(frameon=False)
+    legend(ax)
     return [
         Drawn(
             "model_error",
@@ -78,7 +78,7 @@ def model_fit(context: Context) -> list[Drawn]:
             ax.plot(q, part["model"].to_numpy(), label=group.label, **look.line())
             ax.set_title(title)
             ax.set_xlabel(coordinate_label(landscape.plant_of(results.row(run)).system, 0))
-    axes[0, 0].legend(frameon=False)
+    legend(axes[0, 0])
     return [
         Drawn(
             "model_fit",

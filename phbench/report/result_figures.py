@@ -33,7 +33,7 @@ import pandas as pd
 
 from phbench.report.context import Context, Drawn
 from phbench.report.data import SEED, Group, groups, short_name
-from phbench.report.style import COLUMN, Look, figure, looks
+from phbench.report.style import COLUMN, Look, figure, legend, looks
 from phbench.report.tables import comparison_table, evaluated
 
 LOG_SPAN = 100.0
@@ -162,7 +162,7 @@ def sensitivity(context: Context) -> list[Drawn]:
         axes[1, 0].set_xlabel(short_name(column))
         _log_if_wide(axes[1, 0], table["effort_u2_mean"].to_numpy(dtype=float))
         _log_if_wide(axes[1, 0], table[column].to_numpy(dtype=float), "x", LOG_X_SPAN)
-        axes[0, 0].legend(frameon=False)
+        legend(axes[0, 0])
         drawn.append(
             Drawn(
                 f"sensitivity-{short_name(column)}",
@@ -201,7 +201,7 @@ def front(context: Context) -> list[Drawn]:
         ax.set_yscale("log")
         ax.set_xlabel(EFFORT_LABEL)
         ax.set_ylabel(r"mean terminal error $|z_T - z^*|$")
-        ax.legend(frameon=False)
+        legend(ax)
         drawn.append(
             Drawn(
                 f"front-{name}",
@@ -264,7 +264,7 @@ def convergence(context: Context) -> list[Drawn]:
     ax.set_ylabel("model mean Err")
     for ax in axes[1]:
         ax.set_xlabel("outer iteration")
-    axes[0, 0].legend(frameon=False)
+    legend(axes[0, 0])
     return [
         Drawn(
             "convergence",
@@ -303,7 +303,7 @@ def training(context: Context) -> list[Drawn]:
     axes[0, 1].set_ylabel("success [%]")
     for ax in axes[0]:
         ax.set_xlabel("policy optimizer step")
-    axes[0, 0].legend(frameon=False)
+    legend(axes[0, 0])
     return [
         Drawn(
             "training",

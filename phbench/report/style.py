@@ -105,6 +105,13 @@ def figure(width: float, height: float, rows: int = 1, columns: int = 1, **optio
     )
 
 
+def legend(ax: Any) -> None:
+    """The axes' legend without a frame, placed where it hides the least data. ``loc="best"``
+    is asked for explicitly: matplotlib warns when the search for that place takes over a
+    second (long trajectories on a busy machine) only if the location was left to default."""
+    ax.legend(loc="best", frameon=False)
+
+
 def coordinate_label(system: Any, index: int, rate: bool = False) -> str:
     """Axis label of q_i (or qdot_i with ``rate``) in the unit the system declares
     (``System.coordinate_units``: rad or m, per s for rates); no subscript when n = 1."""

@@ -82,7 +82,10 @@ class TorchBackend(Backend):
         torch = self._torch
         if isinstance(value, torch.Tensor):
             return value.to(dtype=self._torch_dtype, device=self._device)
-        return torch.as_tensor(np.asarray(value), dtype=self._torch_dtype, device=self._device)
+        array = np.asarray(value)
+        if not array.flags.writeable:  # a read-only view (of a JAX array, a stored table):
+            array = array.copy()  # a tensor sharing its memory could write to it
+        return torch.as_tensor(array, dtype=self._torch_dtype, device=self._device)
 
     def to_numpy(self, value: Any) -> np.ndarray:
         return value.detach().cpu().numpy()
