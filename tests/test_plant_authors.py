@@ -14,6 +14,7 @@ from distributions import install_distribution, run_phbench
 
 from phbench import PhbenchError, Task
 from phbench.results import load
+from phbench.testing import CHECKS
 from phbench.testing.sweep_run import TINY  # the contract kit's one-run options
 
 ARM = '''
@@ -154,6 +155,11 @@ def phbench_systems():
 '''
 
 CONTROLLERS = ("oes", "pd_plus", "eb_pbc", "neural")
+#: Every check of the kit but its one-run sweep, which these tests make themselves, through
+#: ``phbench sweep``, with more controllers and the report and plot commands.
+PER_CALL_CHECKS = [
+    arg for check in sorted(set(CHECKS) - {"sweep_run"}) for arg in ("--check", check)
+]
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +209,7 @@ def test_arm_with_a_fixed_gain_controller_passes_the_kit_and_sweeps(
     site: Path, tmp_path: Path
 ) -> None:
     env = only(*CONTROLLERS, "torch")
-    kit = run_phbench(site, "check-plugin", "arm", "pdg_fixed", env=env)
+    kit = run_phbench(site, "check-plugin", "arm", "pdg_fixed", *PER_CALL_CHECKS, env=env)
     assert kit.returncode == 0, kit.stdout + kit.stderr
     assert " 0 failed" in kit.stdout.splitlines()[-1]
 
@@ -236,7 +242,7 @@ def test_underactuated_plant_skips_what_does_not_apply_and_trains_neural(
     site: Path, tmp_path: Path
 ) -> None:
     env = only(*CONTROLLERS, "torch")
-    kit = run_phbench(site, "check-plugin", "two_springs", env=env)
+    kit = run_phbench(site, "check-plugin", "two_springs", *PER_CALL_CHECKS, env=env)
     assert kit.returncode == 0, kit.stdout + kit.stderr
     skipped = [line for line in kit.stdout.splitlines() if " skip " in f" {line} "]
     for name in ("oes", "pd_plus", "eb_pbc"):
