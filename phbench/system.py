@@ -11,7 +11,7 @@ axis B:
 - ``damping(xp, q)``: D(q), shape (B, n, n), symmetric positive semidefinite.
 
 Everything else (H, grad H, f, y, d) is derived once, in ``phbench.core``. Systems never
-import torch or jax.
+name an array library: ``xp`` is the only one they see.
 """
 
 from __future__ import annotations

@@ -273,3 +273,14 @@ def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
         assert 0 < float(row["startup_s"]) < float(row["total_s"])
         assert float(row["steady_runs_per_min"]) > 0
     assert float(one["steady_speedup"]) == 1.0
+
+
+@pytest.mark.long
+def test_soak_kills_and_restarts_the_sweep_and_checks_the_store(tmp_path: Path) -> None:
+    run_module("benchmarks.soak", "--runs", "12", "--kill-every", "4", "--max-lives", "2",
+               "--out", str(tmp_path))  # fmt: skip
+    [path] = tmp_path.glob("soak-*.csv")
+    with path.open() as handle:
+        [row] = list(csv.DictReader(handle))
+    assert (row["runs"], row["stored"]) == ("12", "12") and int(row["kills"]) >= 1
+    assert row["lost"] == row["duplicated"] == row["damaged"] == row["orphans_left"] == "0"

@@ -17,6 +17,7 @@ from test_sweep_run import probe_config
 from phbench.sweep import claims
 from phbench.sweep.claims import CLAIM, is_stale, release, try_claim
 from phbench.sweep.config import parse_config
+from phbench.sweep.executors import PARENT_POLL_S
 from phbench.sweep.expand import expand
 from phbench.sweep.worker import execute
 
@@ -92,3 +93,37 @@ def test_two_sweeps_at_once_compute_each_run_once(tmp_path: Path) -> None:
     runs = {p.name for p in (tmp_path / "quick-simulate" / "runs").iterdir()}
     assert computed[0] | computed[1] == runs and len(runs) == 8
     assert not list((tmp_path / "quick-simulate" / "runs").glob(f"*/{CLAIM}"))
+
+
+def session_processes(session: int) -> list[int]:
+    """Pids of the live processes of session ``session`` (field 6 of /proc/PID/stat)."""
+    members = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            state, _, _, sid = stat.read_text().rsplit(")", 1)[1].split()[:4]
+        except OSError:
+            continue
+        if int(sid) == session and state != "Z":
+            members.append(int(stat.parent.name))
+    return members
+
+
+def test_pool_workers_end_when_their_sweep_is_killed(tmp_path: Path) -> None:
+    config = yaml.safe_load((ROOT / "configs" / "quick-simulate.yaml").read_text())
+    config["base"]["options"] |= {"batch": 64, "horizon": 20.0, "dt": 0.001}  # runs of seconds
+    path = tmp_path / "quick-simulate.yaml"
+    path.write_text(yaml.safe_dump(config))
+    command = [sys.executable, "-m", "phbench.cli.main", "sweep", str(path)]
+    command += ["--results", str(tmp_path), "--workers", "2"]
+    sweep = subprocess.Popen(command, start_new_session=True, stderr=subprocess.DEVNULL)
+    runs = tmp_path / "quick-simulate" / "runs"
+    deadline = time.monotonic() + 300
+    while len(list(runs.glob(f"*/{CLAIM}"))) < 2:  # both workers are running a run
+        assert sweep.poll() is None and time.monotonic() < deadline, "no run started"
+        time.sleep(0.2)
+    sweep.kill()
+    sweep.wait()
+    deadline = time.monotonic() + 10 * PARENT_POLL_S + 5
+    while session_processes(sweep.pid) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert session_processes(sweep.pid) == [], "pool workers outlived their sweep"

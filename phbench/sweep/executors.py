@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Protocol
@@ -30,6 +32,8 @@ THREAD_LIMITS = {
     "MKL_NUM_THREADS": "1",
     "OPENBLAS_NUM_THREADS": "1",
 }
+#: Seconds between a pool worker's checks that the sweep that started it is alive.
+PARENT_POLL_S = 1.0
 
 
 class Executor(Protocol):
@@ -55,6 +59,23 @@ def limit_threads() -> None:
         registry.info("backend", name).factory.limit_threads()
 
 
+def _exit_when_orphaned(parent: int) -> None:
+    """Exit this process once ``parent`` is no longer its parent (the sweep died: killed,
+    out of memory). Nobody would store what it computes, and its claim is stale already."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
+def start_pool_worker(parent: int) -> None:
+    """Initializer of a pool worker: one thread per library (``limit_threads``), and a
+    daemon thread that ends the worker when the sweep process ``parent`` dies."""
+    limit_threads()
+    threading.Thread(
+        target=_exit_when_orphaned, args=(parent,), name="phbench-orphan-watch", daemon=True
+    ).start()
+
+
 class InProcess:
     """One run after another in this process."""
 
@@ -72,7 +93,8 @@ class InProcess:
 
 
 class ProcessPool:
-    """A local pool of ``workers`` spawned processes, one thread each."""
+    """A local pool of ``workers`` spawned processes, one thread each, which end when the
+    sweep process that started them dies."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -81,7 +103,9 @@ class ProcessPool:
 
     def __enter__(self) -> ProcessPool:
         context = multiprocessing.get_context("spawn")
-        self._pool = ProcessPoolExecutor(self.workers, context, initializer=limit_threads)
+        self._pool = ProcessPoolExecutor(
+            self.workers, context, initializer=start_pool_worker, initargs=(os.getpid(),)
+        )
         return self
 
     def __exit__(self, *exc: object) -> None:
