@@ -45,7 +45,7 @@ def summary(folder: Path | str, max_rows: int = SUMMARY_ROWS) -> str:
     """A table of the runs (swept values, status, metrics, wall time) and the totals."""
     store = _store(Path(folder))
     manifest = store.manifest() or {}
-    loaded = store.read()
+    loaded = store.read(["runs"])
     runs = loaded.tables.get("runs")
     expected = len(manifest.get("run_ids", []))
     damaged = f", {len(loaded.damaged)} damaged (skipped)" if loaded.damaged else ""

@@ -48,8 +48,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
     from phbench.colearn.steps import initial_policy, phi_step
     from phbench.core import PortHamiltonian
     from phbench.policy.evaluation import evaluate_controller, summarize
@@ -77,9 +75,10 @@ def run(args: argparse.Namespace) -> int:
         dissipation=not args.no_dissipation,
         test=args.test,
         eval_horizon=args.eval_T,
+        adjoint=args.adjoint,
     )
     controller = options.make_controller()
-    settings = replace(options.policy_settings(args.seed), adjoint=args.adjoint)
+    settings = options.policy_settings(args.seed)
     lr = settings.optimizer.lr
     params = initial_policy(controller, ph, task, settings, args.seed, gain_grid=True)
     result = phi_step(controller, ph, task, settings, params, 0)

@@ -60,6 +60,7 @@ class PolicySettings:
     batch: initial states per iteration.
     iters: optimizer steps.
     method: ``rk4`` (default) or ``dopri5``.
+    rtol, atol: dopri5's relative and absolute tolerances.
     adjoint: gradients by the continuous adjoint instead of backpropagation.
     seed: seed of the batches of initial states (step k: ``stream(seed, "policy_batch", k)``).
     optimizer: Adam/RAdam settings.
@@ -73,6 +74,8 @@ class PolicySettings:
     batch: int = 512
     iters: int = 500
     method: Method = "rk4"
+    rtol: float = 1e-7
+    atol: float = 1e-9
     adjoint: bool = False
     seed: int = 0
     optimizer: OptimizerSettings = field(
@@ -134,6 +137,8 @@ class PolicyObjective:
             self.ts,
             args=params,
             method=solver.method,
+            rtol=solver.rtol,
+            atol=solver.atol,
             adjoint=solver.adjoint,
         )
 

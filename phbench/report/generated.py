@@ -14,6 +14,8 @@ docs can drift from the archive that made it. The commands:
 
 - ``archive ROOT``: the state of the archive (``phbench.report.archive``);
 - ``claims FILE``: the paper's claims against the archive (``phbench.report.claims``);
+- ``options KIND``: the options of an experiment kind, from its model
+  (``phbench.report.options``);
 - ``report FOLDER [--by COLUMNS] [--compact]``: the comparison table (``phbench.report.tables``);
   for runs that evaluate no controller (a ``fit`` sweep), the table of their summary metrics
   (``phbench.report.metrics``), ``--metrics NAMES`` choosing the columns (default all);
@@ -74,9 +76,14 @@ def render(command: str, root: Path) -> str:
         from phbench.report.claims import markdown_claims
 
         return markdown_claims(root / words[1], root)
+    if words[:1] == ["options"] and len(words) == 2:
+        from phbench.report.options import markdown_options
+
+        return markdown_options(words[1])
     if not words or words[0] != "report":
         raise PhbenchError(
-            f"docs block {command!r}: known blocks are 'archive ROOT', 'claims FILE', 'report ...'"
+            f"docs block {command!r}: known blocks are 'archive ROOT', 'claims FILE', "
+            "'options KIND', 'report ...'"
         )
     args = _parser().parse_args(words[1:])
     results = load_results(root / args.folder)

@@ -23,20 +23,24 @@ from phbench.sweep.policy_kind import PolicyOptions, resolve, result_tables
 class ColearnOptions(PolicyOptions):
     """Options of ``colearn``: those of ``policy`` plus the loop's (times in s)."""
 
-    paradigm: Literal["exact", "perturbed", "learned"] = "learned"  # type: ignore[assignment]
-    mode: Literal["alternating", "joint"] = "alternating"
+    paradigm: Literal["exact", "perturbed", "learned"] = Field(  # type: ignore[assignment]
+        "learned", description="design model: co-learned (NeuralPH), the plant, or perturbed"
+    )
+    mode: Literal["alternating", "joint"] = Field(
+        "alternating", description="the loop, or the naive end-to-end ablation"
+    )
     rounds: int = Field(3, ge=0, description="K, outer iterations of Phase 1")
     warmup_states: int = Field(64, ge=1, description="step-excitation initial states")
-    step_horizon: float = Field(0.15, gt=0)
+    step_horizon: float = Field(0.15, gt=0, description="length of the step trajectories")
     policy_trajectories: int = Field(32, ge=1, description="policy rollouts per iteration")
-    policy_horizon: float = Field(1.5, gt=0)
+    policy_horizon: float = Field(1.5, gt=0, description="length of the policy rollouts")
     mix: float = Field(0.5, ge=0, le=1, description="policy-excited fraction of theta data")
     model_hidden: int = Field(64, ge=1, description="width of every NeuralPH hidden layer")
     model_layers: int = Field(2, ge=1, description="hidden layers of every NeuralPH network")
-    warmup_epochs: int = Field(100, ge=1)
-    refit_epochs: int = Field(30, ge=1)
-    model_batch: int = Field(256, ge=1)
-    model_lr: float = Field(1e-3, gt=0)
+    warmup_epochs: int = Field(100, ge=1, description="epochs of the Phase 0 model fit")
+    refit_epochs: int = Field(30, ge=1, description="epochs of each theta-step refit")
+    model_batch: int = Field(256, ge=1, description="trajectories per model minibatch")
+    model_lr: float = Field(1e-3, gt=0, description="learning rate of the model")
 
     def colearn_settings(self, seed: int) -> Any:
         from phbench.colearn.loop import ColearnSettings

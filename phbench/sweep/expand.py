@@ -156,7 +156,7 @@ class _Resolver:
             raise self.fail(f"base.options.{error.key}", str(error), point) from None
         except PhbenchError as error:
             raise self.fail("base.options", str(error), point) from None
-        return options.model_dump(mode="json")
+        return options.spec_options()
 
     def resolve(self, point: Point, seed: int) -> RunSpec:
         base = self._base(point)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict
 
@@ -47,9 +47,30 @@ class OptionError(PhbenchError):
 
 
 class ExperimentOptions(BaseModel):
-    """Base class of the options model of a kind: strict types, unknown keys rejected."""
+    """Base class of the options model of a kind: strict types, unknown keys rejected.
+
+    Every option, at its default or not, enters a run's spec and so its run id
+    (``spec_options``), except the options named in ``LATER_OPTIONS``: options added to a
+    kind after runs of it were archived, whose default reproduces what the kind did before
+    they existed. Left out of the spec while at their default, they keep the run ids (and
+    the archive) of those runs valid; set to anything else, they enter it.
+    """
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+    LATER_OPTIONS: ClassVar[frozenset[str]] = frozenset()
+
+    def spec_options(self) -> dict[str, Any]:
+        """The options as they enter the run spec (JSON values; see the class)."""
+        dumped = self.model_dump(mode="json")
+        defaults = {
+            name: type(self).model_fields[name].get_default(call_default_factory=True)
+            for name in self.LATER_OPTIONS
+        }
+        return {
+            key: value
+            for key, value in dumped.items()
+            if key not in defaults or value != defaults[key]
+        }
 
     def check(self, system: Any, task: Any) -> None:
         """Checks of the options against the run's system class and task that a field

@@ -30,15 +30,21 @@ class FitOptions(ExperimentOptions):
 
     trajectories: int = Field(512, ge=1, description="initial states of the step data")
     step_horizon: float = Field(0.15, gt=0, description="length of each step trajectory")
-    observation: Literal["momentum", "velocity"] = "momentum"
+    observation: Literal["momentum", "velocity"] = Field(
+        "momentum", description="data of (q, p) or of (q, qdot)"
+    )
     noise: float = Field(0.0, ge=0, description="measurement noise standard deviation")
-    loss: Literal["derivative", "rollout"] = "derivative"
-    epochs: int = Field(100, ge=1)
+    loss: Literal["derivative", "rollout"] = Field(
+        "derivative", description="match dz/dt at every sample, or short rollouts of data windows"
+    )
+    epochs: int = Field(100, ge=1, description="passes over the training data (at most)")
     patience: int = Field(20, ge=1, description="epochs without a better validation loss")
-    batch_size: int = Field(256, ge=1)
-    optimizer: Literal["adam", "radam"] = "adam"
-    lr: float = Field(1e-3, gt=0)
-    damping: Literal["constant", "state", "none"] = "constant"
+    batch_size: int = Field(256, ge=1, description="trajectories per minibatch")
+    optimizer: Literal["adam", "radam"] = Field("adam", description="the model's optimizer")
+    lr: float = Field(1e-3, gt=0, description="learning rate")
+    damping: Literal["constant", "state", "none"] = Field(
+        "constant", description="learned D: softplus diagonal, L_D(q)^T L_D(q), or none"
+    )
     spring: bool = Field(True, description="learned joint spring for non-periodic angles")
     mass_hidden: Widths = Field([300, 300, 300], min_length=1, description="M^-1 widths")
     potential_hidden: Widths = Field([50, 50], min_length=1, description="V network widths")

@@ -42,26 +42,42 @@ GAIN_LR = 0.1  # default learning rate of log-gain controllers (``gain_parameter
 class PolicyOptions(ExperimentOptions):
     """Options of ``policy`` (``base.options`` of a sweep config); times in s."""
 
+    LATER_OPTIONS = frozenset({"method", "rtol", "atol", "adjoint"})
+
     controller: str = Field(description="controller plugin name")
-    paradigm: Literal["exact", "perturbed"] = "exact"
+    paradigm: Literal["exact", "perturbed"] = Field(
+        "exact", description="design model: the plant itself, or with relative parameter errors"
+    )
     perturbation: dict[str, float] | None = Field(
         None, description="relative errors by role or parameter (default: the seed's)"
     )
     hidden: int = Field(64, ge=1, description="controller hidden width")
     kappa: float = Field(0.01, gt=0, description="damping floor of oes")
-    damping: Literal["tz", "z", "constant"] = "tz"
+    damping: Literal["tz", "z", "constant"] = Field(
+        "tz", description="oes: the damping network K*(t, z), K*(z) or a constant K"
+    )
     iters: int = Field(200, ge=0, description="policy optimizer steps (per phi-step)")
     batch: int = Field(64, ge=1, description="initial states per step")
     horizon: float = Field(3.0, gt=0, description="training horizon T")
-    dt: float = Field(0.02, gt=0, description="rk4 step of policy training")
+    dt: float = Field(0.02, gt=0, description="step (rk4) and output interval of policy training")
+    method: Literal["rk4", "dopri5"] = Field(
+        "rk4", description="solver of the training rollouts (dopri5: adaptive, rtol and atol)"
+    )
+    rtol: float = Field(1e-7, gt=0, description="dopri5: relative tolerance")
+    atol: float = Field(1e-9, gt=0, description="dopri5: absolute tolerance")
+    adjoint: bool = Field(
+        False, description="training gradients by the continuous adjoint, not backpropagation"
+    )
     lr: float | None = Field(None, gt=0, description="default 3e-3 networks, 0.1 gains")
     cosine: bool = Field(True, description="cosine-anneal the learning rate to lr / 100")
     clip: float | None = Field(100.0, gt=0, description="global gradient-norm clipping")
     energy_scale: float = Field(2.0, gt=0, description="oes: V* unit / spread of H")
     eta: float = Field(1e-3, ge=0, description="effort weight")
-    dissipation: bool = True
-    lambda_diss: float = Field(1.0, ge=0)
-    rho: float = Field(1e-3, ge=0)
+    dissipation: bool = Field(True, description="add the dissipation regularizer L_diss")
+    lambda_diss: float = Field(1.0, ge=0, description="weight of L_diss")
+    rho: float = Field(
+        1e-3, ge=0, description="L_diss: required dissipation rate per squared error"
+    )
     gain_grid: bool = Field(True, description="gain controllers start from the gain grid")
     checkpoints: int = Field(
         0,
@@ -70,8 +86,10 @@ class PolicyOptions(ExperimentOptions):
         "(convergence table; 0: never)",
     )
     test: int = Field(200, ge=1, description="test initial states on the true plant")
-    eval_horizon: float = Field(5.0, gt=0)
-    eval_dt: float = Field(0.02, gt=0)
+    eval_horizon: float = Field(
+        5.0, gt=0, description="length of the test episodes on the true plant"
+    )
+    eval_dt: float = Field(0.02, gt=0, description="rk4 step of the test episodes")
     record_states: int = Field(8, ge=1, description="initial states of the model records")
     record_horizon: float = Field(0.5, gt=0, description="horizon of the model records")
     saved_trajectories: int = Field(
@@ -104,6 +122,10 @@ class PolicyOptions(ExperimentOptions):
             dt=self.dt,
             batch=self.batch,
             iters=self.iters,
+            method=self.method,
+            rtol=self.rtol,
+            atol=self.atol,
+            adjoint=self.adjoint,
             seed=seed,
             optimizer=OptimizerSettings(
                 name="adam",

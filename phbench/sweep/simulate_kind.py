@@ -27,7 +27,9 @@ class SimulateOptions(ExperimentOptions):
     batch: int = Field(4, ge=1, description="initial states per run")
     horizon: float = Field(5.0, gt=0, description="T in s")
     dt: float = Field(0.01, gt=0, description="step and output interval in s")
-    method: Literal["rk4", "dopri5"] = "rk4"
+    method: Literal["rk4", "dopri5"] = Field(
+        "rk4", description="solver (dopri5: adaptive, rtol 1e-7, atol 1e-9)"
+    )
     u: float = Field(0.0, allow_inf_nan=False, description="constant input on every channel")
     trajectories: bool = Field(False, description="also return the trajectory table")
     divergence_threshold: float = Field(1e6, gt=0, description="|H| beyond it: diverged")

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import shutil
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -146,15 +147,15 @@ class Store:
             marker.setdefault(key, {}).update(records)
         write_json(folder / MARKER, marker)
 
-    def read(self) -> Loaded:
-        """Every table, concatenated over the sound finished runs (in run_id order), and the
-        damaged runs; each damaged run is warned about in one line naming it and the file,
-        then their count."""
+    def read(self, names: Sequence[str] | None = None) -> Loaded:
+        """Every table (or only the tables ``names``), concatenated over the sound finished
+        runs (in run_id order), and the damaged runs; each damaged run is warned about in
+        one line naming it and the file, then their count."""
         parts: dict[str, list[pd.DataFrame]] = {}
         markers = self.markers()
         damaged = {}
         for run_id, marker in markers.items():
-            frames, reason = self._read_run(run_id, marker)
+            frames, reason = self._read_run(run_id, marker, names)
             if reason is not None:
                 damaged[run_id] = reason
                 warnings.warn(
@@ -181,13 +182,18 @@ class Store:
         """Why a finished run is damaged, its Parquet parsed too, or None."""
         return self._read_run(run_id, marker)[1]
 
-    def _read_run(self, run_id: str, marker: Any) -> tuple[dict[str, pd.DataFrame], Damage | None]:
-        """(tables, None) of a finished run, or ({}, why it is damaged)."""
+    def _read_run(
+        self, run_id: str, marker: Any, names: Sequence[str] | None = None
+    ) -> tuple[dict[str, pd.DataFrame], Damage | None]:
+        """(tables, None) of a finished run (all, or those of ``names`` it has), or ({}, why
+        it is damaged)."""
         reason = self.damage(run_id, marker)
         if reason is not None:
             return {}, reason
         frames = {}
-        for name in marker["tables"]:
+        for name in (
+            marker["tables"] if names is None else sorted(set(names) & set(marker["tables"]))
+        ):
             path = table_path(self.run_folder(run_id), name)
             try:
                 frames[name] = pd.read_parquet(path)
