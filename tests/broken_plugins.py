@@ -21,7 +21,7 @@ from phbench import (
     diagonal_matrix,
     hookimpl,
 )
-from phbench.template import skeleton
+from phbench.cli.templates import skeleton
 
 BOX = (-2.0, 2.0)
 

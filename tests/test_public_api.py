@@ -11,7 +11,7 @@ import sys
 import pytest
 
 import phbench
-from phbench.template import KINDS, skeleton
+from phbench.cli.templates import KINDS, skeleton
 
 
 def test_every_public_name_resolves() -> None:

@@ -3,7 +3,7 @@ installable plugin skeleton.
 
 The package ``DIR/phbench-NAME`` holds a working plugin of the kind to edit (a plant, a
 controller or a backend; default a system), its ``phbench`` entry point, a sweep config and
-tests (the contract kit and a test of its own); see ``phbench.template`` and docs/plugins.md.
+tests (the contract kit and a test of its own); see ``phbench.cli.templates`` and docs/plugins.md.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from phbench.template import write_skeleton
+    from phbench.cli.templates import write_skeleton
 
     registry = default_registry()
     for kind in KINDS:

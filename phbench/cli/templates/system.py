@@ -2,7 +2,7 @@
 
 ``MODULE`` is the plant ``phbench_NAME.py`` with every declaration commented, ``TEST`` a test
 of its own physics (the undamped period), ``SWEEP`` a simulate sweep of it next to the
-built-in ``torsional``; placeholders ``$name``, ``$cls`` (see ``phbench.template``).
+built-in ``torsional``; placeholders ``$name``, ``$cls`` (see ``phbench.cli.templates``).
 """
 
 from __future__ import annotations

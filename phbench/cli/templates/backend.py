@@ -5,7 +5,7 @@ backend, to replace one method at a time.
 delegating to the built-in ``torch`` backend, so the package runs and passes the kit as
 written), ``TEST`` tests of what any backend must do (rk4 of a decay, a gradient),
 ``SWEEP`` a simulate sweep on it next to ``torch``; placeholders ``$name``, ``$cls`` (see
-``phbench.template``).
+``phbench.cli.templates``).
 """
 
 from __future__ import annotations

@@ -2,9 +2,9 @@
 
 ``skeleton("rotor", "system")`` gives the files of an installable package ``phbench-rotor``:
 its module ``phbench_rotor.py`` holding a working plugin of the kind (a damped mass on a
-spring, ``phbench.template.system``; a passive gain controller,
-``phbench.template.controller``; a backend delegating to the built-in torch backend,
-``phbench.template.backend``), its entry point in the ``phbench`` group, a sweep config,
+spring, ``phbench.cli.templates.system``; a passive gain controller,
+``phbench.cli.templates.controller``; a backend delegating to the built-in torch backend,
+``phbench.cli.templates.backend``), its entry point in the ``phbench`` group, a sweep config,
 and tests: the one-line hookup of the contract kit in ``tests/conftest.py`` and a test of
 the plugin's own behaviour. Every module imports phbench only as ``phbench``.
 """
@@ -15,8 +15,8 @@ import re
 from pathlib import Path
 from types import ModuleType
 
+from phbench.cli.templates import backend, common, controller, system
 from phbench.errors import PhbenchError
-from phbench.template import backend, common, controller, system
 
 NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_]*$")
 

@@ -3,7 +3,7 @@ damping on the passive output, to edit.
 
 ``MODULE`` is the law ``phbench_NAME.py`` with its traits declared, ``TEST`` a test of the
 law itself (at rest only the shaped spring acts), ``SWEEP`` a short policy sweep of it next
-to the built-in ``pd_plus``; placeholders ``$name``, ``$cls`` (see ``phbench.template``).
+to the built-in ``pd_plus``; placeholders ``$name``, ``$cls`` (see ``phbench.cli.templates``).
 """
 
 from __future__ import annotations
