@@ -46,3 +46,14 @@ def phbench_backends() -> list[type[Any]]:
     Called once when the registry loads. A backend owns arrays, dtype, device, autodiff
     and ODE integration; its constructor may import its array library.
     """
+
+
+@hookspec
+def phbench_experiments() -> list[Any]:
+    """Return experiment kinds (``phbench.sweep.experiments.ExperimentKind``: a name, an
+    options model and ``run(spec) -> ExperimentResult``; declared with
+    ``@phbench.sweep.experiments.experiment``, returned as ``kind_of(run)``).
+
+    Called once when the registry loads. A kind is what one run of a sweep does; the
+    built-in ``simulate``, ``fit``, ``policy`` and ``colearn`` register through this hook.
+    """

@@ -10,11 +10,14 @@ the reason and named in a ``PluginLoadWarning``, once per process.
 Environment variables (for tests and for users with a broken plugin):
 
 - ``PHBENCH_DISABLE_PLUGIN_AUTOLOAD=1``: load no entry points at all;
-- ``PHBENCH_PLUGINS=planar,torch``: load only the entry points with these names.
+- ``PHBENCH_PLUGINS=planar,torch``: load only the entry points with these names (the
+  built-in experiment kinds are entry points too: ``PHBENCH_PLUGINS=planar,torch,policy``
+  to sweep policy runs).
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata as metadata
 import inspect
 import os
@@ -29,12 +32,13 @@ import pluggy
 from phbench import _hookspecs
 from phbench.errors import PluginError
 
-Kind = Literal["system", "controller", "backend"]
-KINDS: tuple[Kind, ...] = ("system", "controller", "backend")
+Kind = Literal["system", "controller", "backend", "experiment"]
+KINDS: tuple[Kind, ...] = ("system", "controller", "backend", "experiment")
 _HOOK_OF_KIND: dict[Kind, str] = {
     "system": "phbench_systems",
     "controller": "phbench_controllers",
     "backend": "phbench_backends",
+    "experiment": "phbench_experiments",
 }
 DISABLE_AUTOLOAD_ENV = "PHBENCH_DISABLE_PLUGIN_AUTOLOAD"
 ONLY_PLUGINS_ENV = "PHBENCH_PLUGINS"
@@ -57,7 +61,7 @@ class PluginInfo:
     """One factory a plugin provides.
 
     Attributes:
-        kind: ``system``, ``controller`` or ``backend``.
+        kind: ``system``, ``controller``, ``backend`` or ``experiment``.
         name: the factory's unique name within its kind.
         factory: the class to instantiate.
         source: the entry point (or registration name) that provided it.
@@ -131,9 +135,18 @@ class Registry:
         if not provided and source not in self.problems:
             self._problem(
                 source,
-                f"{_origin(source, distribution, version)} provides no system, controller or "
-                f"backend: {_why_empty(plugin, source, marked=bool(hooks))}",
+                f"{_origin(source, distribution, version)} provides no system, controller, "
+                f"backend or experiment kind: {_why_empty(plugin, source, marked=bool(hooks))}",
             )
+
+    def register_module(self, path: str) -> None:
+        """Import the module ``path`` and register it (a project-local plugin that no entry
+        point lists, named by a sweep config); a module already registered is left alone."""
+        try:
+            module = importlib.import_module(path)
+        except ImportError as error:
+            raise PluginError(f"cannot import plugin module {path!r} ({error})") from None
+        self.register(module, path)
 
     def _collect(self, kind: Kind, hook_function: Any, source: str) -> int:
         """Record the factories of one hook; returns how many it gave."""

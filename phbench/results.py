@@ -24,6 +24,14 @@ def _store(folder: Path) -> Store:
     return store
 
 
+def display_path(folder: Path) -> Path:
+    """``folder`` as a user reads it: relative to the working directory when inside it."""
+    try:
+        return folder.resolve().relative_to(Path.cwd().resolve())
+    except ValueError:
+        return folder
+
+
 def load(folder: Path | str) -> dict[str, pd.DataFrame]:
     """Table name -> DataFrame over the finished runs of the sweep in ``folder``."""
     return _store(Path(folder)).load()
@@ -50,7 +58,11 @@ def summary(folder: Path | str, max_rows: int = SUMMARY_ROWS) -> str:
     expected = len(manifest.get("run_ids", []))
     damaged = f", {len(loaded.damaged)} damaged (skipped)" if loaded.damaged else ""
     if runs is None or runs.empty:
-        return f"{store.root}: no finished runs" + (f" of {expected}" if expected else "") + damaged
+        return (
+            f"{display_path(store.root)}: no finished runs"
+            + (f" of {expected}" if expected else "")
+            + damaged
+        )
     swept = [column for column in manifest.get("swept", []) if column in runs.columns]
     metrics = [column for column in runs.columns if column.startswith("metric.")]
     shown = runs[["run_id", *swept, "status", *metrics, "wall_time_s"]].rename(
@@ -69,4 +81,4 @@ def summary(folder: Path | str, max_rows: int = SUMMARY_ROWS) -> str:
     pending = len(set(manifest.get("run_ids", [])) - set(runs["run_id"]) - set(loaded.damaged))
     tail = f", {pending} not finished" if pending else ""
     again = "; rerun the sweep to resume" if pending or damaged else ""
-    return f"{text}\n{len(runs)} runs in {store.root}: {totals}{damaged}{tail}{again}"
+    return f"{text}\n{len(runs)} runs in {display_path(store.root)}: {totals}{damaged}{tail}{again}"

@@ -16,16 +16,23 @@ import numpy as np
 import pandas as pd
 from pydantic import Field
 
-from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+from phbench import hookimpl
+from phbench.sweep.experiments import (
+    ExperimentKind,
+    ExperimentOptions,
+    ExperimentResult,
+    experiment,
+    kind_of,
+)
 
 DELAY_ENV = "PROBE_DELAY_S"
 
 
 class ProbeOptions(ExperimentOptions):
-    rows: int = Field(3, ge=1)
-    scale: float = 1.0
-    sleep: float = Field(0.0, ge=0)
-    outcome: Literal["ok", "fail", "diverge"] = "ok"
+    rows: int = Field(3, ge=1, description="numbers drawn")
+    scale: float = Field(1.0, description="their scale")
+    sleep: float = Field(0.0, ge=0, description="seconds to sleep first")
+    outcome: Literal["ok", "fail", "diverge"] = Field("ok", description="how the run ends")
 
 
 @experiment("probe", options=ProbeOptions)
@@ -41,3 +48,9 @@ def run_probe(spec: dict[str, Any]) -> ExperimentResult:
     if options.outcome == "diverge":
         return ExperimentResult({"values": table}, metrics, "diverged", "probe diverged")
     return ExperimentResult({"values": table}, metrics)
+
+
+@hookimpl
+def phbench_experiments() -> list[ExperimentKind]:
+    """This module's experiment kind (registered when a config names this module)."""
+    return [kind_of(run_probe)]

@@ -38,42 +38,32 @@ def test_list_shows_three_systems_and_two_backends() -> None:
         "two_link",
     ]
     assert sorted(row[1] for row in rows if row[0] == "backend") == ["jax", "torch"]
+    kinds = ["colearn", "fit", "policy", "simulate"]
+    assert sorted(row[1] for row in rows if row[0] == "experiment") == kinds
 
 
 @pytest.mark.parametrize("backend", ["torch", "jax"])
-def test_simulate_writes_a_trajectory_table(tmp_path: Path, backend: str) -> None:
-    out = tmp_path / "two_link.parquet"
+def test_simulate_stores_one_run_with_its_trajectories(tmp_path: Path, backend: str) -> None:
     result = phbench(
-        "simulate",
-        "two_link",
-        "--backend",
-        backend,
-        "--u",
-        "0.5",
-        "--T",
-        "0.5",
-        "--dt",
-        "0.01",
-        "--batch",
-        "3",
-        "--out",
-        str(out),
+        *("simulate", "two_link", "--backend", backend, "--u", "0.5", "--horizon", "0.5"),
+        *("--dt", "0.01", "--batch", "3", "--trajectories", "--results", str(tmp_path)),
     )
     assert result.returncode == 0, result.stderr
-    table = pd.read_parquet(out)
+    assert "1 runs in" in result.stdout and "ok 1" in result.stdout
+    [folder] = (tmp_path / "simulate" / "runs").iterdir()
+    table = pd.read_parquet(folder / "trajectories.parquet")
     assert len(table) == 3 * 51
-    assert {"trajectory", "t", "q1", "q2", "p1", "p2", "qdot1", "qdot2", "u1", "u2", "H"} <= set(
-        table.columns
-    )
+    assert {"trajectory", "t", "q1", "q2", "p1", "p2", "u1", "u2", "H"} <= set(table.columns)
     assert np.allclose(table["u1"], 0.5)
     first = table[table.trajectory == 0]
     assert first["t"].is_monotonic_increasing and first["t"].iloc[-1] == pytest.approx(0.5)
+    assert len(pd.read_parquet(folder / "episodes.parquet")) == 3
 
 
 def test_simulate_default_output_stays_in_results(tmp_path: Path) -> None:
-    result = phbench("simulate", "planar", "--T", "0.1", cwd=tmp_path)
+    result = phbench("simulate", "planar", "--horizon", "0.1", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
-    assert (tmp_path / "results" / "simulate" / "planar-torch.parquet").is_file()
+    assert len(list((tmp_path / "results" / "simulate" / "runs").glob("*/complete.json"))) == 1
 
 
 @pytest.mark.parametrize(
@@ -84,10 +74,10 @@ def test_simulate_default_output_stays_in_results(tmp_path: Path) -> None:
         (["simulate", "planar", "--task", "hop"], "hop"),
         (["simulate", "planar", "--param", "mass=heavy"], "mass"),
         (["simulate", "planar", "--param", "colour=1"], "colour"),
-        (["simulate", "planar", "--T", "-1"], "horizon"),
-        (["simulate", "planar", "--T", "1", "--dt", "0.3"], "whole number"),
-        (["simulate", "planar", "--batch", "0"], "--batch"),
-        (["simulate", "planar", "--out", "trajectory.pkl"], "--out"),
+        (["simulate", "planar", "--horizon", "-1"], "horizon"),
+        (["simulate", "planar", "--horizon", "1", "--dt", "0.3"], "whole number"),
+        (["simulate", "planar", "--batch", "0"], "batch"),
+        (["simulate", "planar", "--name", "../outside"], "name"),
     ],
 )
 def test_user_errors_are_one_line_with_exit_code_2(args: list[str], names: str) -> None:

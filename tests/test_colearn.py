@@ -4,11 +4,9 @@ step freezes the other's parameters) and the CLI module."""
 
 from __future__ import annotations
 
-import argparse
 import io
 import itertools
 from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,7 +15,6 @@ import pytest
 
 import phbench.colearn.loop as loop_module
 from phbench import PortHamiltonian, default_registry
-from phbench.cli import colearn as cli
 from phbench.colearn.loop import ColearnSettings, colearn, train_on_plant
 from phbench.colearn.paradigms import SEED_PERTURBATION, parameter_errors, perturbed_system
 from phbench.colearn.progress import PhaseProgress
@@ -156,24 +153,6 @@ def test_fixed_paradigms_are_evaluated_on_the_true_plant(torch_backend) -> None:
     )
     assert not np.allclose(result.episodes["terminal_error"], on_model["terminal_error"])
     assert (result.model_error["derivative_error"] > 0).all()  # the design model is wrong
-
-
-def test_cli_writes_records_and_parameters(tmp_path: Path) -> None:
-    parser = argparse.ArgumentParser()
-    cli.add_parser(parser.add_subparsers())
-    args = parser.parse_args(
-        ["colearn", "torsional", "pd_plus", "--iters", "1", "--policy-iters", "1", "--batch",
-         "2", "--horizon", "0.2", "--warmup-epochs", "1", "--refit-epochs", "1", "--test", "2",
-         "--warmup-states", "2", "--model-hidden", "4", "--backend", "torch",
-         "--out", str(tmp_path)]
-    )  # fmt: skip
-    assert args.run(args) == 0
-    iterations = pd.read_parquet(tmp_path / "iterations.parquet")
-    assert iterations["phase"].tolist() == ["warmup", "theta", "phi"]
-    for name in ("model_error", "curves", "episodes"):
-        assert len(pd.read_parquet(tmp_path / f"{name}.parquet"))
-    assert set(np.load(tmp_path / "policy.npz")) == {"log_kp", "log_kd"}
-    assert "__settings__" in np.load(tmp_path / "model.npz")
 
 
 def flat_copy(tree: Any) -> dict[str, np.ndarray]:

@@ -1,6 +1,5 @@
-"""The ``fit`` experiment kind: model learning as a sweepable run whose model-error tables
-and metrics ``phbench report`` compares, and the one computation it shares with
-``phbench fit-model``."""
+"""The ``fit`` experiment kind: model learning as a sweepable run (one run of it is
+``phbench fit-model``) whose model-error tables and metrics ``phbench report`` compares."""
 
 from __future__ import annotations
 

@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
-import pandas as pd
 import pytest
 import torch
 
 from phbench import PhbenchError, PortHamiltonian, default_registry
-from phbench.cli import fit_model
 from phbench.models import (
     NeuralPH,
     NeuralPHSettings,
@@ -20,7 +16,6 @@ from phbench.models import (
     init_params,
     input_levels,
     load_dataset,
-    load_model,
     save_dataset,
     step_excitation,
 )
@@ -110,36 +105,6 @@ def test_bad_settings_are_user_errors() -> None:
         TrainSettings(loss="mse")
     with pytest.raises(PhbenchError, match="-1"):
         TrainSettings(lr=-1.0)
-
-
-def test_fit_model_command(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    parser = argparse.ArgumentParser()
-    fit_model.add_parser(parser.add_subparsers())
-    args = parser.parse_args(
-        [
-            *("fit-model", "torsional", "--backend", "torch", "--trajectories", "4"),
-            *("--epochs", "2", "--mass-hidden", "8", "--potential-hidden", "8"),
-            *("--input-hidden", "8", "--eval-states", "4", "--eval-T", "0.2"),
-            *("--out", str(tmp_path)),
-        ]
-    )
-    assert args.run(args) == 0
-    out = capsys.readouterr().out
-    assert "Err(0.2 s)" in out and "mass_inv" in out
-    assert load_model(tmp_path / "model.npz")[0] == "torsional"
-    errors = pd.read_parquet(tmp_path / "rollout_error.parquet")
-    assert len(errors) == 21 and {"err_mean", "plain_mean"} <= set(errors)
-    assert set(pd.read_parquet(tmp_path / "component_error.parquet")["component"]) == {
-        "mass_inv",
-        "grad_potential",
-        "input_matrix",
-        "damping",
-    }
-    args.epochs = 0
-    with pytest.raises(PhbenchError, match="--epochs"):
-        args.run(args)
-    with pytest.raises(PhbenchError, match="'3,x'"):
-        fit_model._widths("3,x")
 
 
 def _leaves(tree):  # type: ignore[no-untyped-def]

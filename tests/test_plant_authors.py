@@ -171,8 +171,9 @@ def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def only(*names: str) -> dict[str, str]:
-    """The test plugins and ``names`` of the built-ins, on the torch backend only."""
-    return {"PHBENCH_PLUGINS": ",".join(("arm_system", "arm_controller", "two_springs", *names))}
+    """The test plugins, the policy kind and ``names`` of the built-ins."""
+    plugins = ("arm_system", "arm_controller", "two_springs", "policy", *names)
+    return {"PHBENCH_PLUGINS": ",".join(plugins)}
 
 
 def config(
@@ -285,7 +286,8 @@ def test_underactuated_plant_skips_what_does_not_apply_and_trains_neural(
 def test_nonphysical_parameters_are_one_line_errors(args: tuple[str, ...], message: str) -> None:
     result = run_phbench(None, *args)
     assert result.returncode == 2
-    assert result.stderr.splitlines() == [f"error: {message}"]
+    name = args[-1].split("=")[0]
+    assert result.stderr.splitlines() == [f"error: phbench simulate: --param {name}: {message}"]
 
 
 @pytest.mark.parametrize(

@@ -85,8 +85,10 @@ def test_the_correct_spring_passes(registry: Registry) -> None:
         for case in contract_cases(registry, {"good_spring"})
         if case.controller is None
     ]
-    with_controllers = {check for check, (scope, _) in CHECKS.items() if scope in WITH_CONTROLLER}
-    assert {r.case.check for r in results} == set(CHECKS) - with_controllers
+    not_of_a_system = {
+        check for check, (scope, _) in CHECKS.items() if scope in {*WITH_CONTROLLER, "experiment"}
+    }
+    assert {r.case.check for r in results} == set(CHECKS) - not_of_a_system
     assert [(r.case.check, r.status, r.reason) for r in results if r.status == "fail"] == []
     assert [r.case.check for r in results if r.status == "skip"] == ["backend_parity"]
 
@@ -148,7 +150,7 @@ def test_sweep_runs_one_backend_per_controller_unless_a_backend_is_checked() -> 
     ("args", "message"),
     [
         (("check-plugin",), "name at least one plugin"),
-        (("check-plugin", "nosuch"), "no plugin named 'nosuch' (known: duffing, eb_pbc"),
+        (("check-plugin", "nosuch"), "no plugin named 'nosuch' (known: colearn, duffing, eb_pbc"),
         (("new-plugin", "planar"), "a system named 'planar' is already installed"),
         (("new-plugin", "Bad-Name"), "plugin name 'Bad-Name' must be lower case"),
     ],
@@ -173,7 +175,7 @@ def test_check_plugin_passes_on_the_example_package() -> None:
     result = run_phbench(None, "check-plugin", "duffing")
     assert result.returncode == 0, result.stdout + result.stderr
     checked = {line.split()[0] for line in result.stdout.splitlines()[1:-1]}
-    assert checked == set(CHECKS)
+    assert checked == set(CHECKS) - {"experiment_kind"}  # a system: no experiment kind
     assert " 0 failed, 0 skipped" in result.stdout.splitlines()[-1]
 
 

@@ -3,15 +3,12 @@ plant (PD+ with the seed's gains swings the torsional pendulum up) and the CLI m
 
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from phbench import PortHamiltonian, default_registry
-from phbench.cli import train_policy as cli
 from phbench.controller import ControllerSettings, input_scales
 from phbench.errors import PhbenchError
 from phbench.optim import OptimizerSettings
@@ -137,44 +134,6 @@ def test_pd_plus_with_the_seed_gains_swings_the_torsional_pendulum_up() -> None:
     assert summary["terminal_error"] < 1e-3
     np.testing.assert_allclose(episodes["mean_abs_u"], episodes["effort_l1"] / 5.0, rtol=1e-12)
     assert (episodes["effort_u2"] > 0).all()
-
-
-def test_train_policy_cli_writes_params_and_episodes(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    parser = argparse.ArgumentParser()
-    cli.add_parser(parser.add_subparsers())
-    out = tmp_path / "run"
-    args = parser.parse_args(
-        [
-            "train-policy",
-            "torsional",
-            "neural",
-            "--backend",
-            "torch",
-            "--iters",
-            "2",
-            "--batch",
-            "4",
-            "--horizon",
-            "0.2",
-            "--test",
-            "5",
-            "--out",
-            str(out),
-        ]
-    )
-    assert args.run(args) == 0
-    with np.load(out / "params.npz", allow_pickle=False) as saved:
-        scales = [f"scales/{key}" for key in ("energy", "p", "q", "torque")]
-        assert sorted(saved.files) == [f"policy/{k}/{a}" for k in range(3) for a in "bw"] + scales
-    assert len(pd.read_parquet(out / "episodes.parquet")) == 5
-
-
-def test_train_policy_cli_rejects_an_unknown_task() -> None:
-    parser = argparse.ArgumentParser()
-    cli.add_parser(parser.add_subparsers())
-    args = parser.parse_args(["train-policy", "torsional", "oes", "--task", "nope"])
-    with pytest.raises(PhbenchError):
-        args.run(args)
 
 
 def test_episodes_that_blow_up_are_counted_as_diverged() -> None:

@@ -111,10 +111,11 @@ def test_installed_distribution_is_discovered_and_broken_one_reported(site: Path
 
 
 def test_discovered_system_runs(site: Path, tmp_path: Path) -> None:
-    out = tmp_path / "spring.csv"
-    result = run_phbench(site, "simulate", "throwaway_spring", "--T", "0.5", "--out", str(out))
+    result = run_phbench(
+        site, "simulate", "throwaway_spring", "--horizon", "0.5", "--results", str(tmp_path)
+    )
     assert result.returncode == 0, result.stderr
-    assert out.stat().st_size > 0
+    assert len(list((tmp_path / "simulate" / "runs").glob("*/episodes.parquet"))) == 1
 
 
 def test_autoload_switches(site: Path) -> None:
@@ -151,8 +152,8 @@ def test_an_entry_point_of_the_wrong_object_warns_why(
         warnings.simplefilter("always")
         registry.load_entry_points([name])
     expected = (
-        f"entry point {name!r} of wrong-objects 0.1 provides no system, controller or "
-        f"backend: {WRONG_OBJECTS[name][1]}"
+        f"entry point {name!r} of wrong-objects 0.1 provides no system, controller, "
+        f"backend or experiment kind: {WRONG_OBJECTS[name][1]}"
     )
     assert [str(w.message) for w in caught] == [f"phbench: {expected}"]
     assert [w.category for w in caught] == [PluginLoadWarning]
@@ -182,8 +183,8 @@ def test_check_plugin_says_why_an_entry_point_provides_no_plugin(wrong_site: Pat
     lines = result.stderr.splitlines()
     assert lines[-1] == (
         "error: no plugin named 'unmarked_hook': the entry point 'unmarked_hook' of "
-        "wrong-objects 0.1 provides no system, controller or backend: phbench_systems lacks "
-        "the @phbench.hookimpl marker"
+        "wrong-objects 0.1 provides no system, controller, backend or experiment kind: "
+        "phbench_systems lacks the @phbench.hookimpl marker"
     )
     assert [line for line in lines if line.startswith("warning:")] == [
         "warning: phbench: " + lines[-1].split(": the ", 1)[1]

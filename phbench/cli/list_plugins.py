@@ -5,14 +5,12 @@ from __future__ import annotations
 import argparse
 
 from phbench.cli.table import format_table
-from phbench.registry import default_registry
+from phbench.registry import KINDS, default_registry
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("list", help="list installed plugins")
-    parser.add_argument(
-        "--kind", choices=("system", "controller", "backend"), help="only this kind"
-    )
+    parser.add_argument("--kind", choices=KINDS, help="only this kind")
     parser.set_defaults(run=run)
 
 

@@ -15,28 +15,24 @@ from phbench import __version__
 from phbench.cli import (
     certify,
     check_plugin,
-    colearn,
     docs,
-    fit_model,
     list_plugins,
     new_plugin,
     plot,
     report,
-    simulate,
+    single_run,
     store,
     summary,
     sweep,
-    train_policy,
     validate,
 )
 from phbench.errors import PhbenchError
 
+#: The commands in the order of ``phbench --help``; ``single_run`` adds one command per
+#: experiment kind that declares one (simulate, fit-model, train-policy, colearn).
 COMMANDS = (
     list_plugins,
-    simulate,
-    fit_model,
-    train_policy,
-    colearn,
+    single_run,
     sweep,
     validate,
     summary,

@@ -23,11 +23,15 @@ class PhaseProgress:
     Arguments:
         phases: how many phases the run has in all (for the time-left estimate).
         iterations: K, the number of outer iterations (for display).
+        prefix: text in front of every line (which run it is).
     """
 
-    def __init__(self, phases: int, iterations: int, stream: TextIO | None = None) -> None:
+    def __init__(
+        self, phases: int, iterations: int, stream: TextIO | None = None, prefix: str = ""
+    ) -> None:
         self.phases = phases
         self.iterations = iterations
+        self.prefix = prefix
         self.stream = stream if stream is not None else sys.stderr
         self.done = 0
         self.start = time.perf_counter()
@@ -37,7 +41,7 @@ class PhaseProgress:
         elapsed = time.perf_counter() - self.start
         left = elapsed / self.done * max(self.phases - self.done, 0)
         print(
-            f"[{iteration}/{self.iterations}] {phase:8s} loss {loss:11.5g}   "
+            f"{self.prefix}[{iteration}/{self.iterations}] {phase:8s} loss {loss:11.5g}   "
             f"elapsed {elapsed:7.1f} s   left ~{left:6.1f} s",
             file=self.stream,
             flush=True,

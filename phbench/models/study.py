@@ -13,7 +13,7 @@ plant (``phbench.models.evaluation``):
 - ``component_error``: M^-1, grad V, g and D on the task's q grid (41 points per coordinate
   for one link, 21 for two), raw and with the velocity-data scale c fitted out.
 
-``phbench fit-model`` and the sweep kind ``fit`` both run it.
+The experiment kind ``fit`` runs it (one run of it: ``phbench fit-model``).
 """
 
 from __future__ import annotations

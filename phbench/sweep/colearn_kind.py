@@ -4,10 +4,11 @@
 outer iterations; ``mode: joint`` for the naive end-to-end ablation); ``exact`` and
 ``perturbed`` train on a known plant as the ``policy`` kind does, so one config can sweep
 the paradigms. Every option of ``policy`` applies (``iters`` is the policy steps per
-phi-step). Tables: ``episodes`` (final policy on the true plant), ``curves`` (loss per
-step of every phase), ``model_error`` (per phase and distribution), ``iterations`` (the
-policy summary per phase) and the figure tables of ``policy``; a diverged model fit marks
-the run ``diverged`` (its figure tables then leave the model out).
+phi-step). A line per finished phase goes to stderr while the run goes on
+(``phbench.sweep.run_progress``). Tables: ``episodes`` (final policy on the true plant),
+``curves`` (loss per step of every phase), ``model_error`` (per phase and distribution),
+``iterations`` (the policy summary per phase) and the figure tables of ``policy``; a
+diverged model fit marks the run ``diverged`` (its figure tables then leave the model out).
 """
 
 from __future__ import annotations
@@ -16,8 +17,15 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from phbench.sweep.experiments import ExperimentResult, experiment
+from phbench._hookspecs import hookimpl
+from phbench.sweep.experiments import (
+    ExperimentKind,
+    ExperimentResult,
+    experiment,
+    kind_of,
+)
 from phbench.sweep.policy_kind import PolicyOptions, resolve, result_tables
+from phbench.sweep.run_progress import phase_progress
 
 
 class ColearnOptions(PolicyOptions):
@@ -96,10 +104,19 @@ def run_options(
     return options.train_on_known_plant(system, task, backend, seed, report)
 
 
-@experiment("colearn", options=ColearnOptions, version="2")
+@experiment("colearn", options=ColearnOptions, version="2", command="colearn")
 def run_colearn(spec: dict[str, Any]) -> ExperimentResult:
     """Co-learn a pH model and a controller (or train on a known plant); evaluate on the truth."""
     options = ColearnOptions.model_validate(spec["experiment"]["options"])
     system, task, backend = resolve(spec)
-    result = run_options(options, system, task, backend, spec["seed"])
+    learned = options.paradigm == "learned"
+    phases = options.colearn_settings(spec["seed"]).phases() if learned else 1
+    report = phase_progress(phases, options.rounds if learned else 0)
+    result = run_options(options, system, task, backend, spec["seed"], report)
     return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
+
+
+@hookimpl
+def phbench_experiments() -> list[ExperimentKind]:
+    """This module's experiment kind (registered through the entry point ``colearn``)."""
+    return [kind_of(run_colearn)]

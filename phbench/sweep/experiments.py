@@ -3,9 +3,12 @@
 An experiment kind has a name, a pydantic model of its options (the ``base.options`` of a
 sweep config, validated before anything runs) and a function ``run(spec)`` that takes a
 fully resolved run spec (a plain dict, see ``phbench.sweep.expand``) and returns an
-``ExperimentResult``. Kinds register with the ``experiment`` decorator when their module is
-imported; the built-in modules are imported on first lookup, and a config may name the
-module of a project-local kind (``experiment: {kind: mine, module: mypackage.kinds}``).
+``ExperimentResult``. The ``experiment`` decorator declares a run function a kind; kinds
+are plugins like systems, controllers and backends: a module's ``phbench_experiments``
+hook returns them and an entry point of the group ``phbench`` lists the module (the
+built-in kinds ``simulate``, ``fit``, ``policy`` and ``colearn`` too). A config may also
+name the module of a project-local kind that no entry point lists
+(``experiment: {kind: mine, module: mypackage.kinds}``); it is registered on first use.
 
 A run that raises becomes a ``failed`` row of the ``runs`` table; a run that returns
 ``status="diverged"`` a ``diverged`` one. Every random draw must come from ``spec["seed"]``
@@ -14,7 +17,6 @@ so that a rerun gives the same tables.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
@@ -29,14 +31,6 @@ if TYPE_CHECKING:
 Spec = dict[str, Any]
 Status = Literal["ok", "diverged"]
 
-#: Modules that define the built-in kinds; imported on first lookup.
-BUILTIN_MODULES: tuple[str, ...] = (
-    "phbench.sweep.simulate_kind",
-    "phbench.sweep.policy_kind",
-    "phbench.sweep.colearn_kind",
-    "phbench.sweep.fit_kind",
-)
-
 
 class OptionError(PhbenchError):
     """A bad option found by ``ExperimentOptions.check``; ``key`` is its dotted name."""
@@ -44,6 +38,13 @@ class OptionError(PhbenchError):
     def __init__(self, key: str, message: str) -> None:
         super().__init__(message)
         self.key = key
+
+
+#: Names an option may not have: the arguments of every single-run command
+#: (``phbench.cli.single_run``) that set a run's system, task, backend, seed and store.
+RESERVED_OPTION_NAMES = frozenset(
+    {"system", "task", "param", "backend", "dtype", "device", "seed", "results", "name"}
+)
 
 
 class ExperimentOptions(BaseModel):
@@ -58,6 +59,16 @@ class ExperimentOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
     LATER_OPTIONS: ClassVar[frozenset[str]] = frozenset()
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs: Any) -> None:
+        super().__pydantic_init_subclass__(**kwargs)
+        reserved = sorted(RESERVED_OPTION_NAMES & set(cls.model_fields))
+        if reserved:
+            raise PluginError(
+                f"{cls.__name__}: option names {reserved} are reserved for the run's "
+                "system, task, backend, seed and store"
+            )
 
     def spec_options(self) -> dict[str, Any]:
         """The options as they enter the run spec (JSON values; see the class)."""
@@ -103,6 +114,9 @@ class ExperimentKind:
 
     Attributes:
         version: enters every run's hash; bump it when the kind's results change.
+        doc: what one run does (its first line is the command's help).
+        command: the name of the ``phbench`` subcommand that makes one run of this kind
+            (``phbench.cli.single_run``), or None for none.
     """
 
     name: str
@@ -110,6 +124,7 @@ class ExperimentKind:
     run: Callable[[Spec], ExperimentResult]
     version: str
     doc: str = ""
+    command: str | None = None
 
     @property
     def module(self) -> str:
@@ -121,46 +136,56 @@ class ExperimentKind:
         return self.options.model_validate(spec["experiment"]["options"])
 
 
-_KINDS: dict[str, ExperimentKind] = {}
+#: The attribute under which ``experiment`` attaches a kind to its run function.
+KIND_ATTRIBUTE = "experiment_kind"
 
 
 def experiment(
-    name: str, *, options: type[ExperimentOptions], version: str = "1", doc: str = ""
+    name: str,
+    *,
+    options: type[ExperimentOptions],
+    version: str = "1",
+    doc: str = "",
+    command: str | None = None,
 ) -> Callable[[Callable[[Spec], ExperimentResult]], Callable[[Spec], ExperimentResult]]:
-    """Decorator: register ``run(spec) -> ExperimentResult`` as the experiment kind ``name``."""
+    """Decorator: make ``run(spec) -> ExperimentResult`` the experiment kind ``name``
+    (``kind_of(run)``), which the module's ``phbench_experiments`` hook returns; with
+    ``command``, ``phbench COMMAND`` makes one run of it."""
 
-    def register(run: Callable[[Spec], ExperimentResult]) -> Callable[[Spec], ExperimentResult]:
-        existing = _KINDS.get(name)
-        if existing is not None and existing.module != run.__module__:
-            raise PluginError(
-                f"duplicate experiment kind {name!r}: defined in {existing.module} "
-                f"and in {run.__module__}"
-            )
-        _KINDS[name] = ExperimentKind(name, options, run, version, doc or (run.__doc__ or ""))
+    def declare(run: Callable[[Spec], ExperimentResult]) -> Callable[[Spec], ExperimentResult]:
+        kind = ExperimentKind(name, options, run, version, doc or (run.__doc__ or ""), command)
+        setattr(run, KIND_ATTRIBUTE, kind)
         return run
 
-    return register
+    return declare
 
 
-def _load(module: str | None = None) -> None:
-    for path in (*BUILTIN_MODULES, *([module] if module else [])):
-        try:
-            importlib.import_module(path)
-        except ImportError as error:
-            raise PluginError(f"cannot import experiment module {path!r} ({error})") from None
+def kind_of(run: Callable[[Spec], ExperimentResult]) -> ExperimentKind:
+    """The experiment kind that ``@experiment`` declared on the function ``run``."""
+    kind = getattr(run, KIND_ATTRIBUTE, None)
+    if not isinstance(kind, ExperimentKind):
+        raise PluginError(f"{run!r} is not declared with @phbench.sweep.experiments.experiment")
+    return kind
 
 
 def get_kind(name: str, module: str | None = None) -> ExperimentKind:
-    """The kind ``name``, importing the built-in modules and ``module`` first."""
-    _load(module)
+    """The experiment kind ``name`` of the registry (kinds are plugins, found through the
+    ``phbench_experiments`` hook), after registering the module ``module`` when a config
+    names one (a project-local kind that no entry point lists)."""
+    from phbench.registry import default_registry
+
+    registry = default_registry()
+    if module is not None:
+        registry.register_module(module)
     try:
-        return _KINDS[name]
-    except KeyError:
-        known = ", ".join(sorted(_KINDS)) or "none"
+        return registry.info("experiment", name).factory
+    except PluginError:
+        known = ", ".join(registry.names("experiment")) or "none"
         raise PluginError(f"unknown experiment kind {name!r} (known: {known})") from None
 
 
 def kind_names() -> list[str]:
-    """Every registered kind, after importing the built-in modules."""
-    _load()
-    return sorted(_KINDS)
+    """Every registered experiment kind."""
+    from phbench.registry import default_registry
+
+    return default_registry().names("experiment")

@@ -19,7 +19,14 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+from phbench._hookspecs import hookimpl
+from phbench.sweep.experiments import (
+    ExperimentKind,
+    ExperimentOptions,
+    ExperimentResult,
+    experiment,
+    kind_of,
+)
 from phbench.sweep.policy_kind import resolve
 
 Widths = list[int]
@@ -97,7 +104,7 @@ def study_metrics(study: Any, options: FitOptions) -> dict[str, float]:
     return metrics
 
 
-@experiment("fit", options=FitOptions, version="1")
+@experiment("fit", options=FitOptions, version="1", command="fit-model")
 def run_fit(spec: dict[str, Any]) -> ExperimentResult:
     """Fit a NeuralPH to step-excited data of the plant; score it against the plant."""
     from phbench.models.study import DataSettings, EvalSettings, learn_model
@@ -131,3 +138,9 @@ def run_fit(spec: dict[str, Any]) -> ExperimentResult:
     }
     status = "diverged" if study.fit.status == "diverged" else "ok"
     return ExperimentResult(tables, study_metrics(study, options), status, study.fit.message)
+
+
+@hookimpl
+def phbench_experiments() -> list[ExperimentKind]:
+    """This module's experiment kind (registered through the entry point ``fit``)."""
+    return [kind_of(run_fit)]

@@ -26,14 +26,18 @@ from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
+from phbench._hookspecs import hookimpl
 from phbench.backend import time_grid
 from phbench.errors import PhbenchError
 from phbench.sweep.experiments import (
+    ExperimentKind,
     ExperimentOptions,
     ExperimentResult,
     OptionError,
     experiment,
+    kind_of,
 )
+from phbench.sweep.run_progress import phase_progress
 
 NETWORK_LR = 3e-3  # default learning rate of network controllers (docs/controllers.md)
 GAIN_LR = 0.1  # default learning rate of log-gain controllers (``gain_parameters``)
@@ -306,11 +310,18 @@ def run_known_plant(options: PolicyOptions, spec: dict[str, Any]) -> ExperimentR
     """One ``policy`` run of a resolved spec with its validated ``options`` (an instance of
     ``PolicyOptions`` or of a subclass that changes how a step is set up)."""
     system, task, backend = resolve(spec)
-    result = options.train_on_known_plant(system, task, backend, spec["seed"])
+    report = phase_progress(phases=1, iterations=0)
+    result = options.train_on_known_plant(system, task, backend, spec["seed"], report)
     return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
 
 
-@experiment("policy", options=PolicyOptions, version="2")
+@experiment("policy", options=PolicyOptions, version="2", command="train-policy")
 def run_policy(spec: dict[str, Any]) -> ExperimentResult:
     """Train a controller on the exact or perturbed plant; evaluate it on the true plant."""
     return run_known_plant(PolicyOptions.model_validate(spec["experiment"]["options"]), spec)
+
+
+@hookimpl
+def phbench_experiments() -> list[ExperimentKind]:
+    """This module's experiment kind (registered through the entry point ``policy``)."""
+    return [kind_of(run_policy)]

@@ -15,10 +15,17 @@ import numpy as np
 import pandas as pd
 from pydantic import Field, model_validator
 
+from phbench._hookspecs import hookimpl
 from phbench.backend import time_grid
 from phbench.errors import PhbenchError
 from phbench.registry import default_registry
-from phbench.sweep.experiments import ExperimentOptions, ExperimentResult, experiment
+from phbench.sweep.experiments import (
+    ExperimentKind,
+    ExperimentOptions,
+    ExperimentResult,
+    experiment,
+    kind_of,
+)
 
 
 class SimulateOptions(ExperimentOptions):
@@ -67,7 +74,7 @@ def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
     return table.reset_index()
 
 
-@experiment("simulate", options=SimulateOptions, version="1")
+@experiment("simulate", options=SimulateOptions, version="1", command="simulate")
 def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     """Constant-input rollouts from the task's initial states; energy drift per episode."""
     from phbench.core import PortHamiltonian
@@ -102,3 +109,9 @@ def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
         message = f"trajectories {which}: non-finite or |H| > {options.divergence_threshold:g}"
         return ExperimentResult(tables, metrics, "diverged", message)
     return ExperimentResult(tables, metrics)
+
+
+@hookimpl
+def phbench_experiments() -> list[ExperimentKind]:
+    """This module's experiment kind (registered through the entry point ``simulate``)."""
+    return [kind_of(run_simulate)]

@@ -22,7 +22,9 @@ import pandas as pd
 from phbench.sweep.claims import Sweep, heartbeat, release, try_claim
 from phbench.sweep.dotted import flatten
 from phbench.sweep.experiments import ExperimentResult, get_kind
+from phbench.sweep.progress import swept_text
 from phbench.sweep.provenance import now, process_provenance
+from phbench.sweep.run_progress import running
 from phbench.sweep.spec import RunSpec
 
 RUNS = "runs"
@@ -96,7 +98,9 @@ def compute(run: RunSpec) -> RunOutcome:
     process_provenance()
     started, clock = now(), time.perf_counter()
     try:
-        result = _checked(get_kind(run.spec["experiment"]["kind"], run.module).run(run.spec))
+        kind = get_kind(run.spec["experiment"]["kind"], run.module)
+        with running(f"run {run.run_id} {swept_text(run)}"):
+            result = _checked(kind.run(run.spec))
         status, message, metrics = result.status, result.message, result.metrics
         tables = {
             name: table.assign(run_id=run.run_id)[

@@ -22,10 +22,11 @@ from phbench.backend import Backend
 from phbench.core import PortHamiltonian
 from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
 from phbench.testing import controller_checks, system_checks
+from phbench.testing.experiment_checks import check_experiment_kind
 from phbench.testing.failures import ContractError, NotApplicableError, raised
 from phbench.testing.sampling import Plant, configurations, inputs, plants, states
 
-Scope = Literal["system", "backend", "parity", "controller", "sweep"]
+Scope = Literal["system", "backend", "parity", "controller", "sweep", "experiment"]
 Status = Literal["pass", "fail", "skip"]
 
 
@@ -34,14 +35,17 @@ class Case:
     """One check on one combination of plugins (names as registered)."""
 
     check: str
-    system: str
+    system: str = ""
     controller: str | None = None
     backend: str | None = None
+    experiment: str | None = None
 
     @property
     def id(self) -> str:
-        """``system[-controller][-backend]``, e.g. ``torsional-oes-jax``."""
-        return "-".join(part for part in (self.system, self.controller, self.backend) if part)
+        """``system[-controller][-backend]``, e.g. ``torsional-oes-jax``; an experiment
+        kind's case is the kind's name."""
+        parts = (self.system, self.controller, self.backend, self.experiment)
+        return "-".join(part for part in parts if part)
 
     @property
     def test_name(self) -> str:
@@ -115,6 +119,11 @@ CHECKS: dict[str, tuple[Scope, str]] = {
     "controller_determinism": ("controller", "same seed, same parameters; same inputs, same u"),
     "closed_loop": ("controller", "finite closed loop; dH_d/dt <= 0 when passive"),
     "sweep_run": ("sweep", "one tiny policy run as a sweep makes it, its report and figures"),
+    "experiment_kind": (
+        "experiment",
+        "ExperimentOptions refusing unknown keys, every option described, a version, "
+        "the kind given back by the module workers import",
+    ),
 }
 
 
@@ -137,6 +146,9 @@ def execute(case: Case, registry: Registry) -> None:
     """Run one case: returns, or raises ``ContractError``, ``NotApplicableError`` or what
     the plugin raised."""
     scope, _ = CHECKS[case.check]
+    if scope == "experiment":
+        check_experiment_kind(registry.info("experiment", case.experiment).factory)  # type: ignore[arg-type]
+        return
     factory = registry.info("system", case.system).factory
     if case.check == "declaration":
         system_checks.check_declaration(factory)
@@ -210,7 +222,7 @@ def run_case(case: Case, registry: Registry) -> CheckResult:
 # -- the matrix ---------------------------------------------------------------------------
 def involved(case: Case, registry: Registry) -> set[str]:
     """The plugins a case exercises (a parity case exercises every backend)."""
-    names = {case.system, case.controller, case.backend} - {None}
+    names = {case.system, case.controller, case.backend, case.experiment} - {None, ""}
     if CHECKS[case.check][0] == "parity":
         names |= set(registry.names("backend"))
     return names  # type: ignore[return-value]
@@ -240,6 +252,11 @@ def contract_cases(registry: Registry, under_test: Collection[str] | None = None
             for b in sweep_backends(backends, under_test)
             for check in by_scope["sweep"]
         ]
+    cases += [
+        Case(check, experiment=kind)
+        for kind in registry.names("experiment")
+        for check in by_scope["experiment"]
+    ]
     if under_test is None:
         return cases
     wanted = set(under_test)

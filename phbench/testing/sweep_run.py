@@ -26,11 +26,17 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from phbench._hookspecs import hookimpl
 from phbench.errors import PhbenchError
 from phbench.results import load, summary
 from phbench.sweep.config import BaseRunConfig, SweepConfig, parse_config
 from phbench.sweep.executors import InProcess
-from phbench.sweep.experiments import ExperimentResult, experiment
+from phbench.sweep.experiments import (
+    ExperimentKind,
+    ExperimentResult,
+    experiment,
+    kind_of,
+)
 from phbench.sweep.policy_kind import PolicyOptions, run_known_plant
 from phbench.sweep.runner import run_sweep
 from phbench.testing.failures import ContractError, raised, raised_in
@@ -151,3 +157,9 @@ def check_sweep_run(system: type, controller: str, backend: str) -> None:
             raise ContractError(f"a sweep refuses the run of {label}: {error}") from None
         check_run(report.folder, label)
         make_outputs(report.folder, label)
+
+
+@hookimpl
+def phbench_experiments() -> list[ExperimentKind]:
+    """This module's experiment kind (registered when a config names this module)."""
+    return [kind_of(run_contract_policy)]
