@@ -53,8 +53,11 @@
   level: 0.05
 - claim: "Learned pH models predict beyond the 0.15 s training horizon (planar: Err(3 s) < 0.05)"
   seed: "qualitative (figures)"
-  kind: pending
-  reason: "model-prediction, planar seeds (they run after the torsional ones)"
+  kind: below
+  folder: evidence/model-prediction
+  where: {system.name: planar}
+  metric: err_final
+  level: 0.05
 - claim: "Planar regulation over parameters ~ U(0, 2): every trajectory regulated to the origin"
   seed: "every trajectory (phase portraits)"
   kind: success
