@@ -136,3 +136,24 @@ def test_bad_values_are_one_line_errors_naming_the_key(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and named in err[0], err
     assert not list(tmp_path.rglob("complete.json"))  # refused before anything ran
+
+
+def test_runs_report_their_phases_and_steps(
+    tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every step of the loops is a line at interval 0 (PHBENCH_PROGRESS_S), labelled with
+    the run; a phase ends with its own line."""
+    monkeypatch.setenv("PHBENCH_PROGRESS_S", "0")
+    policy = {**TINY_POLICY, "iters": 3}
+    assert (
+        main(["train-policy", "torsional", "pd_plus", *flags(policy), "--results", str(tmp_path)])
+        == 0
+    )
+    assert main(["fit-model", "torsional", *flags(TINY_FIT), "--results", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    [policy_id] = [p.name for p in (tmp_path / "train-policy" / "runs").iterdir()]
+    steps = [line for line in err.splitlines() if f"run {policy_id} seed=0 phase 1/1 step" in line]
+    assert [line.split(" step ")[1].split()[0] for line in steps] == ["1/3", "2/3", "3/3"]
+    assert any(f"run {policy_id} seed=0 [0/0] phi" in line for line in err.splitlines())
+    epochs = [line for line in err.splitlines() if "phase 1/1 step" in line and "/2 loss" in line]
+    assert [line.split(" step ")[1].split()[0] for line in epochs] == ["1/2", "2/2"]

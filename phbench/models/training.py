@@ -41,6 +41,7 @@ from phbench.models.losses import derivative_loss, rollout_loss
 from phbench.models.neural_ph import NeuralPH
 from phbench.nn import tree_map
 from phbench.optim import OptimizerSettings
+from phbench.progress import report_step
 from phbench.seeds import stream
 
 LOSSES: tuple[str, ...] = ("derivative", "rollout")
@@ -244,6 +245,7 @@ def fit(
                 "seconds": time.perf_counter() - start,
             }
         )
+        report_step(epoch, settings.epochs, val_loss)
         if not math.isfinite(val_loss):
             status, message = "diverged", f"diverged at epoch {epoch}: validation loss {val_loss}"
             break

@@ -45,6 +45,7 @@ from phbench.policy.costs import (
     state_error,
     terminal_cost,
 )
+from phbench.progress import report_step
 from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
@@ -238,6 +239,7 @@ def train_policy(
         if not np.isfinite(loss):
             raise PhbenchError(f"policy loss became {loss} at iteration {iteration}")
         losses.append(loss)
+        report_step(iteration + 1, settings.iters, loss)
         score(iteration + 1)
     wall_s = time.perf_counter() - start - paused
     return TrainingResult(current(), losses, wall_s)

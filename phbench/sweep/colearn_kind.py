@@ -4,7 +4,7 @@
 outer iterations; ``mode: joint`` for the naive end-to-end ablation); ``exact`` and
 ``perturbed`` train on a known plant as the ``policy`` kind does, so one config can sweep
 the paradigms. Every option of ``policy`` applies (``iters`` is the policy steps per
-phi-step). A line per finished phase goes to stderr while the run goes on
+phi-step). Its phases and their steps are reported on stderr while the run goes on
 (``phbench.sweep.run_progress``). Tables: ``episodes`` (final policy on the true plant),
 ``curves`` (loss per step of every phase), ``model_error`` (per phase and distribution),
 ``iterations`` (the policy summary per phase) and the figure tables of ``policy``; a
@@ -25,7 +25,7 @@ from phbench.sweep.experiments import (
     kind_of,
 )
 from phbench.sweep.policy_kind import PolicyOptions, resolve, result_tables
-from phbench.sweep.run_progress import phase_progress
+from phbench.sweep.run_progress import run_progress
 
 
 class ColearnOptions(PolicyOptions):
@@ -111,8 +111,8 @@ def run_colearn(spec: dict[str, Any]) -> ExperimentResult:
     system, task, backend = resolve(spec)
     learned = options.paradigm == "learned"
     phases = options.colearn_settings(spec["seed"]).phases() if learned else 1
-    report = phase_progress(phases, options.rounds if learned else 0)
-    result = run_options(options, system, task, backend, spec["seed"], report)
+    with run_progress(phases, options.rounds if learned else 0) as report:
+        result = run_options(options, system, task, backend, spec["seed"], report)
     return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
 
 

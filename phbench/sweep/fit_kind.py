@@ -28,6 +28,7 @@ from phbench.sweep.experiments import (
     kind_of,
 )
 from phbench.sweep.policy_kind import resolve
+from phbench.sweep.run_progress import run_progress
 
 Widths = list[int]
 
@@ -115,16 +116,17 @@ def run_fit(spec: dict[str, Any]) -> ExperimentResult:
     data = DataSettings(
         options.trajectories, options.step_horizon, options.observation, options.noise
     )
-    study = learn_model(
-        system,
-        task,
-        backend,
-        options.model_settings(),
-        options.train_settings(seed),
-        data,
-        EvalSettings(options.eval_states, options.eval_horizon),
-        seed,
-    )
+    with run_progress(phases=1, iterations=0):  # the fit's epochs, as step lines
+        study = learn_model(
+            system,
+            task,
+            backend,
+            options.model_settings(),
+            options.train_settings(seed),
+            data,
+            EvalSettings(options.eval_states, options.eval_horizon),
+            seed,
+        )
     history = study.fit.history
     curves = history.rename(columns={"epoch": "step", "train_loss": "loss"})[
         ["step", "loss", "val_loss"]

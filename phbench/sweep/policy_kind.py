@@ -37,7 +37,7 @@ from phbench.sweep.experiments import (
     experiment,
     kind_of,
 )
-from phbench.sweep.run_progress import phase_progress
+from phbench.sweep.run_progress import run_progress
 
 NETWORK_LR = 3e-3  # default learning rate of network controllers (docs/controllers.md)
 GAIN_LR = 0.1  # default learning rate of log-gain controllers (``gain_parameters``)
@@ -310,8 +310,8 @@ def run_known_plant(options: PolicyOptions, spec: dict[str, Any]) -> ExperimentR
     """One ``policy`` run of a resolved spec with its validated ``options`` (an instance of
     ``PolicyOptions`` or of a subclass that changes how a step is set up)."""
     system, task, backend = resolve(spec)
-    report = phase_progress(phases=1, iterations=0)
-    result = options.train_on_known_plant(system, task, backend, spec["seed"], report)
+    with run_progress(phases=1, iterations=0) as report:
+        result = options.train_on_known_plant(system, task, backend, spec["seed"], report)
     return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
 
 
