@@ -13,7 +13,7 @@ log on Dask.
 - during a phase, at most every ``TERMINAL_INTERVAL_S`` seconds on a terminal and every
   ``LOG_INTERVAL_S`` elsewhere (``PHBENCH_PROGRESS_S`` overrides both):
   ``run 3f2a9c01 seed=0 phase 2/7 step 120/300 loss 0.0051   elapsed 75.0 s   phase left
-  ~30.1 s`` (from the mean time per step of the loop so far).
+  ~30.1 s`` (from the mean time per step of the loop so far; ``?`` at its first step).
 """
 
 from __future__ import annotations
@@ -72,11 +72,11 @@ class RunProgress(PhaseProgress):
         if now - self.last_line < self.interval:
             return
         self.last_line = now
-        per_step = (now - self.loop_start) / (done - 1) if done > 1 else 0.0
+        per_step = (now - self.loop_start) / (done - 1) if done > 1 else None
+        left = "?" if per_step is None else f"~{per_step * (total - done):6.1f} s"
         print(
             f"{self.prefix}phase {self.done + 1}/{self.phases} step {done}/{total} "
-            f"loss {loss:11.5g}   elapsed {now - self.start:7.1f} s   "
-            f"phase left ~{per_step * (total - done):6.1f} s",
+            f"loss {loss:11.5g}   elapsed {now - self.start:7.1f} s   phase left {left}",
             file=self.stream,
             flush=True,
         )
