@@ -65,5 +65,6 @@
   at_least: 0.95
 - claim: "Planar swing-up: every trajectory swung up to (±pi, 0)"
   seed: "every trajectory (phase portraits)"
-  kind: pending
-  reason: "planar-swingup, 5 seeds"
+  kind: success
+  folder: evidence/planar-swingup
+  at_least: 0.95
