@@ -34,7 +34,7 @@ from benchmarks.common import (
     provenance,
     write_results,
 )
-from phbench.colearn.paradigms import SEED_PERTURBATION
+from phbench.policy.paradigms import SEED_PERTURBATION
 from phbench.registry import default_registry
 from phbench.sweep.policy_kind import PolicyOptions
 

@@ -23,7 +23,7 @@ changes (docs/reports.md, "What a seed changes"):
 | ``minibatches`` | the minibatch order of a model fit |
 
 The test states of the true-plant evaluation (``phbench.policy.evaluation.TEST_SEED``) and
-of the model records (``phbench.colearn.records.RECORD_SEED``) are fixed constants, never
+of the model records (``phbench.policy.records.RECORD_SEED``) are fixed constants, never
 derived from the run's seed: every seed and every controller is scored on the same states,
 so comparisons across them are paired. A run's plant parameters drawn from the system's
 distribution (``parameters: sample``) come from their own stream of the sweep

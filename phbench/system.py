@@ -182,6 +182,11 @@ def standard_tasks(swingup_q: tuple[float, ...]) -> dict[str, Task]:
     }
 
 
+#: The kinds of model error a perturbed design plant makes (the seed's sensitivity study):
+#: spring stiffness, damping, inertia and the scale of the gravitational potential.
+PERTURBATION_ROLES: tuple[str, ...] = ("stiffness", "damping", "inertia", "potential")
+
+
 class System(ABC):
     """Base class of every system plugin.
 
@@ -202,6 +207,9 @@ class System(ABC):
         tasks: name -> Task.
         units: per coordinate, the unit of q_i (``rad`` or ``m``; default: ``rad`` for the
             angles, ``m`` for the others), used by figures and tables (``coordinate_units``).
+        perturbation_roles: role -> the parameters that a relative error of that role
+            scales in the perturbed paradigm (roles: ``PERTURBATION_ROLES``); a role the
+            system leaves out has no parameter here and is skipped (default: none).
     """
 
     name: ClassVar[str]
@@ -212,6 +220,7 @@ class System(ABC):
     parameters: ClassVar[dict[str, Parameter]]
     tasks: ClassVar[dict[str, Task]]
     units: ClassVar[tuple[str, ...] | None] = None
+    perturbation_roles: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     @classmethod
     def coordinate_units(cls) -> tuple[str, ...]:

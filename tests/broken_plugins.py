@@ -102,6 +102,13 @@ class PeriodicSpring(Spring):
         return 9.81 * (1.0 - xp.cos(q[:, 0])) + 0.5 * self.stiffness * q[:, 0] ** 2
 
 
+class MisnamedRole(Spring):
+    """A perturbation role that scales a parameter the spring does not have."""
+
+    name = "misnamed_role"
+    perturbation_roles = {"stiffness": ("spring_constant",)}
+
+
 class ShortTarget(AsymmetricMass):
     """Two coordinates, but the swing-up target lists one angle."""
 
@@ -158,6 +165,10 @@ EXPECTED = {
     "kinked_spring": ("finite_gradient", "grad H is not finite at q = (0), p = (0)"),
     "stepped_spring": ("energy_conservation", "energy is not conserved"),
     "periodic_spring": ("periodicity", "q1 is declared periodic, but potential changes"),
+    "misnamed_role": (
+        "declaration",
+        "perturbation role 'stiffness' names unknown parameters ['spring_constant']",
+    ),
     "short_target": ("tasks", "task 'swingup': target q* = (3.141592653589793,) has 1 entries"),
     "energy_pump": ("closed_loop", "the closed loop is not passive: dH_d/dt ="),
     "flat_output": ("controller_shapes", "u(t, z) has shape (50,)"),
@@ -175,6 +186,7 @@ def phbench_systems() -> list[type[System]]:
         KinkedSpring,
         SteppedSpring,
         PeriodicSpring,
+        MisnamedRole,
         ShortTarget,
     ]
 

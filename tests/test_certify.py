@@ -16,8 +16,8 @@ from phbench.certify import CertifySettings, DomainSettings, certify
 from phbench.certify.domain import Domain, component_lattice
 from phbench.certify.sublevel import component, largest_inside_level, members
 from phbench.cli.main import main
-from phbench.colearn.paradigms import SEED_PERTURBATION, perturbed_system
 from phbench.controller import ControllerSettings
+from phbench.policy.paradigms import SEED_PERTURBATION, perturbed_system
 from phbench.sweep.certificates import certify_folder
 
 REGISTRY = default_registry()

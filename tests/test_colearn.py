@@ -15,10 +15,7 @@ import pytest
 
 import phbench.colearn.loop as loop_module
 from phbench import PortHamiltonian, default_registry
-from phbench.colearn.loop import ColearnSettings, colearn, train_on_plant
-from phbench.colearn.paradigms import SEED_PERTURBATION, parameter_errors, perturbed_system
-from phbench.colearn.progress import PhaseProgress
-from phbench.colearn.records import RecordSettings, policy_of
+from phbench.colearn.loop import ColearnSettings, colearn
 from phbench.colearn.steps import mixture, windows
 from phbench.controller import ControllerSettings
 from phbench.errors import PhbenchError
@@ -26,6 +23,11 @@ from phbench.models import NeuralPHSettings, TrainSettings, collect, step_excita
 from phbench.nn import flatten_tree
 from phbench.optim import OptimizerSettings
 from phbench.policy.evaluation import evaluate_controller
+from phbench.policy.known_plant import train_on_plant
+from phbench.policy.paradigms import SEED_PERTURBATION, parameter_errors, perturbed_system
+from phbench.policy.progress import PhaseProgress
+from phbench.policy.recorder import Recorder
+from phbench.policy.records import RecordSettings, policy_of
 from phbench.policy.training import PolicySettings
 from phbench.simulate import sample_initial_states
 
@@ -175,7 +177,7 @@ def test_loop_bookkeeping(backend_name: str, monkeypatch: pytest.MonkeyPatch) ->
     backend = REGISTRY.backend(backend_name)
     seen: list[tuple[str, dict[str, np.ndarray], dict[str, np.ndarray]]] = []
     pools: list[int] = []
-    original_call, original_mixture = loop_module._Recorder.__call__, loop_module.mixture
+    original_call, original_mixture = Recorder.__call__, loop_module.mixture
 
     def recording(self, iteration, phase, design, params, curve):  # type: ignore[no-untyped-def]
         seen.append((phase, flat_copy(design.system.params), flat_copy(params)))
@@ -185,7 +187,7 @@ def test_loop_bookkeeping(backend_name: str, monkeypatch: pytest.MonkeyPatch) ->
         pools.append(len(pool))
         return original_mixture(step, pool, mix, seed)
 
-    monkeypatch.setattr(loop_module._Recorder, "__call__", recording)
+    monkeypatch.setattr(Recorder, "__call__", recording)
     monkeypatch.setattr(loop_module, "mixture", counting)
     system = REGISTRY.system("torsional")
     result = colearn(system, controller(), system.task("swingup"), backend, TINY)

@@ -1,23 +1,12 @@
-"""Co-learning of a port-Hamiltonian model and an energy-shaping controller (issue 5).
+"""Co-learning of a port-Hamiltonian model and an energy-shaping controller.
 
-- ``paradigms``: exact / perturbed / learned design models, the perturbation mapping;
-- ``steps``: data mixing, theta-step, phi-step and the naive joint step;
-- ``loop``: Phase 0 and Phase 1 of the paper's Fig. 1, and fixed-plant training;
-- ``records``: model errors and policy metrics on the true plant per phase;
-- ``progress``: the per-phase progress line.
+- ``steps``: data mixing, the bound learned model and the naive joint step;
+- ``loop``: Phase 0 and Phase 1 of the paper's Fig. 1.
+
+Training on a known plant (the exact and perturbed paradigms), the per-phase records and
+the progress lines live in ``phbench.policy``, which the loop uses for its phi-steps.
 """
 
-from phbench.colearn.loop import ColearnResult, ColearnSettings, colearn, train_on_plant
-from phbench.colearn.paradigms import PARADIGMS, SEED_PERTURBATION, perturbed_system
-from phbench.colearn.records import RecordSettings
+from phbench.colearn.loop import ColearnSettings, colearn
 
-__all__ = [
-    "PARADIGMS",
-    "SEED_PERTURBATION",
-    "ColearnResult",
-    "ColearnSettings",
-    "RecordSettings",
-    "colearn",
-    "perturbed_system",
-    "train_on_plant",
-]
+__all__ = ["ColearnSettings", "colearn"]

@@ -3,7 +3,7 @@
 Phase 0 (warm-up): ``warmup_states`` initial states from the task, each rolled out on the
 TRUE plant under every constant input of ``input_levels`` for ``step_horizon`` s
 (``step_excitation``); the ``NeuralPH`` model is fitted to it (``warmup_fit``) and the
-initial policy phi_0 is made on the warm-up model (``steps.initial_policy``).
+initial policy phi_0 is made on the warm-up model (``phbench.policy.known_plant``).
 
 Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
 
@@ -15,48 +15,33 @@ Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
 
 ``mode = "joint"`` replaces (a) + (b) by one ``joint`` phase on the same data
 (``steps.joint_step``). After Phase 0 and after every phase the records of
-``phbench.colearn.records`` are taken; the policy is always evaluated on the true plant.
+``phbench.policy.recorder`` are taken; the policy is always evaluated on the true plant.
 At the end (phase ``final``), the warm-up model and the final model are scored on the same
 closed-loop data of the final policy: what policy-aware data bought the model.
 
-Exact and perturbed paradigms (``train_on_plant``) train the policy once on a known plant
-(phase ``phi``, iteration 0) and record the same tables, so every paradigm is compared on
-the same footing.
+The exact and perturbed paradigms train the policy once on a known plant
+(``phbench.policy.known_plant.train_on_plant``) and record the same tables, so every
+paradigm is compared on the same footing.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
-from typing import Any, Literal
-
-import pandas as pd
+from typing import Literal
 
 from phbench.backend import Backend
-from phbench.colearn.progress import Reporter
-from phbench.colearn.records import (
-    RecordSettings,
-    evaluate_policy,
-    model_error_rows,
-    policy_of,
-)
-from phbench.colearn.steps import (
-    bind,
-    concatenate,
-    curve_rows,
-    initial_policy,
-    joint_step,
-    mixture,
-    phi_step,
-    windows,
-)
+from phbench.colearn.steps import bind, concatenate, joint_step, mixture, windows
 from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.models.data import collect, step_excitation
 from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 from phbench.models.training import TrainSettings, fit
-from phbench.policy.training import Checkpoint, PolicySettings
+from phbench.policy.known_plant import initial_policy, phi_step
+from phbench.policy.progress import Reporter
+from phbench.policy.recorder import Recorder, RunResult
+from phbench.policy.records import RecordSettings, policy_of
+from phbench.policy.training import PolicySettings
 from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import System, Task
@@ -114,127 +99,6 @@ class ColearnSettings:
         return 1 + self.iters * (1 if self.mode == "joint" else 2)
 
 
-@dataclass
-class ColearnResult:
-    """What a co-learning (or fixed-paradigm) run produced.
-
-    Attributes:
-        policy_params: the final controller parameters (numpy tree).
-        model_params: the final NeuralPH parameters (None for exact / perturbed).
-        episodes: the final policy's test episodes on the true plant.
-        iterations: one row per record: ``iteration``, ``phase``, ``loss`` (the phase's
-            last training loss), ``seconds`` (cumulative wall time) and the policy summary
-            on the true plant (``summarize``: effort_u2, ..., success_rate).
-        model_error: one row per record, model and distribution (``step``, ``policy``):
-            ``iteration``, ``phase``, ``model`` (``current``: the model of that phase; in
-            phase ``final``: ``warmup`` and ``final``), ``distribution`` and
-            ``records.MODEL_ERROR_COLUMNS``.
-        curves: loss per step of every phase (``steps.curve_rows``).
-        convergence: the policy on the true plant at the checkpoints of every policy
-            optimization (``PolicySettings.checkpoints``): ``iteration``, ``phase``,
-            ``step`` and the ``summarize`` columns; empty without checkpoints.
-        status: ``ok``, or ``diverged`` when a model fit diverged.
-        message: why it diverged.
-    """
-
-    policy_params: Any
-    model_params: Any
-    episodes: pd.DataFrame
-    iterations: pd.DataFrame
-    model_error: pd.DataFrame
-    curves: pd.DataFrame
-    convergence: pd.DataFrame = field(default_factory=pd.DataFrame)
-    status: str = "ok"
-    message: str = ""
-
-
-class _Recorder:
-    """Collects the records of a run, one call per finished phase."""
-
-    def __init__(
-        self,
-        controller: Controller,
-        plant: PortHamiltonian,
-        task: Task,
-        settings: RecordSettings,
-        report: Reporter | None,
-    ) -> None:
-        self.controller, self.plant, self.task = controller, plant, task
-        self.settings, self.report = settings, report
-        self.start = time.perf_counter()
-        self.iterations: list[dict[str, Any]] = []
-        self.errors: list[dict[str, Any]] = []
-        self.curves: list[pd.DataFrame] = []
-        self.convergence: list[dict[str, Any]] = []
-        self.episodes = pd.DataFrame()
-
-    def __call__(
-        self,
-        iteration: int,
-        phase: str,
-        design: PortHamiltonian,
-        params: Any,
-        curve: pd.DataFrame | list[float],
-    ) -> None:
-        frame = curve_rows(iteration, phase, curve)
-        self.curves.append(frame)
-        loss = float(frame["loss"].iloc[-1]) if len(frame) else float("nan")
-        policy = policy_of(self.controller, params, design, self.task)
-        key = {"iteration": iteration, "phase": phase}
-        for row in model_error_rows(
-            self.plant, {"current": design}, policy, self.task, self.settings
-        ):
-            self.errors.append(key | row)
-        self.episodes, summary = evaluate_policy(
-            self.controller, params, self.plant, design, self.task, self.settings
-        )
-        seconds = time.perf_counter() - self.start
-        self.iterations.append(key | {"loss": loss, "seconds": seconds} | summary)
-        if self.report is not None:
-            self.report(phase, iteration, loss)
-
-    def checkpoint(self, iteration: int, phase: str, design: PortHamiltonian) -> Checkpoint:
-        """The ``train_policy`` callback that scores the policy designed on ``design`` on
-        the true plant at each checkpoint step (rows of ``convergence``)."""
-
-        def score(step: int, params: Any) -> None:
-            _, summary = evaluate_policy(
-                self.controller, params, self.plant, design, self.task, self.settings
-            )
-            self.convergence.append(
-                {"iteration": iteration, "phase": phase, "step": step} | summary
-            )
-
-        return score
-
-    def compare_models(
-        self,
-        iteration: int,
-        models: dict[str, PortHamiltonian],
-        design: PortHamiltonian,
-        params: Any,
-    ) -> None:
-        """Rows of phase ``final``: each of ``models`` on the closed loop of the final policy
-        (designed on ``design``), on the same record data."""
-        policy = policy_of(self.controller, params, design, self.task)
-        key = {"iteration": iteration, "phase": "final"}
-        for row in model_error_rows(self.plant, models, policy, self.task, self.settings):
-            self.errors.append(key | row)
-
-    def result(self, policy: Any, model: Any, status: str = "ok", message: str = "") -> Any:
-        return ColearnResult(
-            policy,
-            model,
-            self.episodes,
-            pd.DataFrame(self.iterations),
-            pd.DataFrame(self.errors),
-            pd.concat(self.curves, ignore_index=True),
-            pd.DataFrame(self.convergence),
-            status,
-            message,
-        )
-
-
 def colearn(
     system: System,
     controller: Controller,
@@ -242,11 +106,11 @@ def colearn(
     backend: Backend,
     settings: ColearnSettings | None = None,
     report: Reporter | None = None,
-) -> ColearnResult:
+) -> RunResult:
     """Run Phase 0 and K iterations of Phase 1 (see the module) against the plant ``system``."""
     settings = settings or ColearnSettings()
     plant = PortHamiltonian(system, backend)
-    record = _Recorder(controller, plant, task, settings.records, report)
+    record = Recorder(controller, plant, task, settings.records, report)
     data_options = {"horizon": settings.step_horizon, "dt": settings.data_dt}
     with backend.no_graph():
         step = step_excitation(
@@ -319,29 +183,3 @@ def colearn(
         models = {"warmup": warmup_design, "final": design}
         record.compare_models(settings.iters, models, design, phi)
     return record.result(phi, theta)
-
-
-def train_on_plant(
-    system: System,
-    design_system: System,
-    controller: Controller,
-    task: Task,
-    backend: Backend,
-    policy: PolicySettings,
-    records: RecordSettings,
-    *,
-    seed: int = 0,
-    gain_grid: bool = True,
-    report: Reporter | None = None,
-) -> ColearnResult:
-    """The exact (``design_system`` = ``system``) or perturbed paradigm: train the policy
-    on the known ``design_system``, evaluate it on the true ``system`` (phase ``phi``)."""
-    plant = PortHamiltonian(system, backend)
-    design = PortHamiltonian(design_system, backend)
-    record = _Recorder(controller, plant, task, records, report)
-    phi = initial_policy(controller, design, task, policy, seed, gain_grid)
-    trained = phi_step(
-        controller, design, task, policy, phi, 0, record.checkpoint(0, "phi", design)
-    )
-    record(0, "phi", design, trained.params, trained.losses)
-    return record.result(trained.params, None)

@@ -1,4 +1,4 @@
-"""The steps of co-learning (paper Section 3, Fig. 1): data, theta-step, phi-step, joint.
+"""The steps of co-learning (paper Section 3, Fig. 1): data, model binding, joint step.
 
 Data of the theta-step. The step-excited pool (Phase 0, ``step_excitation``: trajectories
 of ``step_horizon`` s under constant inputs) is fixed; after each phi-step the TRUE plant
@@ -10,9 +10,9 @@ without replacement, so a fraction ``mix`` of the trajectories is policy-excited
 step data only; mix = 1: policy data only).
 
 theta-step: ``phbench.models.training.fit`` warm-started from the current parameters,
-policy frozen. phi-step: ``phbench.policy.training.train_policy`` warm-started on the
-updated model PortHamiltonian(NeuralPH(theta), backend), model frozen; passive controllers
-get the dissipation regularizer of ``PolicySettings.cost``.
+policy frozen. phi-step: ``phbench.policy.known_plant.phi_step`` warm-started on the
+updated model PortHamiltonian(NeuralPH(theta), backend) (``bind``), model frozen; passive
+controllers get the dissipation regularizer of ``PolicySettings.cost``.
 
 Joint (the naive end-to-end ablation): one optimizer over (theta, phi) minimising
 
@@ -24,11 +24,9 @@ initial states; the policy gradient reaches theta through the model rollout.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from phbench.backend import Backend
 from phbench.controller import Controller, split_constants
@@ -39,15 +37,8 @@ from phbench.models.losses import derivative_loss
 from phbench.models.neural_ph import NeuralPH
 from phbench.models.training import TrainSettings, examples, minibatches
 from phbench.nn import tree_map
-from phbench.policy.baselines import grid_search
-from phbench.policy.training import (
-    Checkpoint,
-    PolicyObjective,
-    PolicySettings,
-    TrainingResult,
-    train_policy,
-)
-from phbench.seeds import stream
+from phbench.policy.known_plant import iteration_settings
+from phbench.policy.training import PolicyObjective, PolicySettings
 from phbench.system import Task
 
 
@@ -92,40 +83,6 @@ def mixture(step: Dataset, policy: Dataset | None, mix: float, seed: int) -> Dat
     return concatenate([step.subset(chosen), policy]) if wanted else policy
 
 
-def initial_policy(
-    controller: Controller,
-    design: PortHamiltonian,
-    task: Task,
-    settings: PolicySettings,
-    seed: int,
-    gain_grid: bool,
-) -> Any:
-    """phi_0: ``init_params`` from ``seed``; controllers with ``gain_parameters`` then take
-    the best point of the coarse gain grid on ``design`` (``phbench.policy.baselines``) when
-    ``gain_grid``."""
-    rng = np.random.default_rng(stream(seed, "controller_init"))
-    params = controller.init_params(rng, design, task)
-    if gain_grid and controller.gain_parameters:
-        params, _ = grid_search(PolicyObjective(controller, design, task, settings), params)
-    return params
-
-
-def phi_step(
-    controller: Controller,
-    design: PortHamiltonian,
-    task: Task,
-    settings: PolicySettings,
-    params: Any,
-    iteration: int,
-    checkpoint: Checkpoint | None = None,
-) -> TrainingResult:
-    """Re-optimize the policy on ``design`` from ``params``; iteration k draws its batches
-    from the run seed's stream ``phi_step`` at index k, so no two iterations (and no two
-    seeds) train on the same states. ``checkpoint`` goes to ``train_policy``."""
-    shifted = replace(settings, seed=stream(settings.seed, "phi_step", iteration))
-    return train_policy(PolicyObjective(controller, design, task, shifted), params, checkpoint)
-
-
 def joint_step(
     model: NeuralPH,
     controller: Controller,
@@ -142,7 +99,7 @@ def joint_step(
     Returns the numpy parameters and the joint loss before each step.
     """
     z, zdot, u = examples(data, TrainSettings(loss="derivative"))
-    shifted = replace(settings, seed=stream(settings.seed, "phi_step", iteration))
+    shifted = iteration_settings(settings, iteration)
     states = PolicyObjective(controller, bind(model, params["model"], backend), task, shifted)
     policy, constants = split_constants(controller, params["policy"])
     fixed = tree_map(backend.asarray, constants)
@@ -169,30 +126,3 @@ def joint_step(
             losses.append(value)
     trained = backend.parameters_to_numpy(optimizer.params)
     return {"model": trained["model"], "policy": {**trained["policy"], **constants}}, losses
-
-
-def curve_rows(iteration: int, phase: str, history: pd.DataFrame | list[float]) -> pd.DataFrame:
-    """Curve rows: ``iteration``, ``phase``, ``step``, ``loss``, ``val_loss``.
-
-    A fit's history gives one row per epoch (train and validation loss); a list of policy
-    or joint losses one row per optimizer step (no validation loss).
-    """
-    if isinstance(history, pd.DataFrame):
-        frame = pd.DataFrame(
-            {
-                "step": history["epoch"].to_numpy(int),
-                "loss": history["train_loss"].to_numpy(float),
-                "val_loss": history["val_loss"].to_numpy(float),
-            }
-        )
-    else:
-        frame = pd.DataFrame(
-            {
-                "step": np.arange(1, len(history) + 1),
-                "loss": np.asarray(history, dtype=float),
-                "val_loss": np.nan,
-            }
-        )
-    frame.insert(0, "phase", phase)
-    frame.insert(0, "iteration", iteration)
-    return frame

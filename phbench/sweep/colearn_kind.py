@@ -94,7 +94,7 @@ class ColearnOptions(PolicyOptions):
 def run_options(
     options: ColearnOptions, system: Any, task: Any, backend: Any, seed: int, report: Any = None
 ) -> Any:
-    """The ``ColearnResult`` of one run of any paradigm."""
+    """The ``RunResult`` of one run of any paradigm."""
     from phbench.colearn.loop import colearn
 
     controller = options.make_controller()

@@ -2,7 +2,7 @@
 
 The design model is the exact plant (``paradigm: exact``) or the plant with relative
 parameter errors (``perturbed``, ``perturbation`` by role or parameter name, default the
-seed's sensitivity study; ``phbench.colearn.paradigms``). The policy is trained on it
+seed's sensitivity study; ``phbench.policy.paradigms``). The policy is trained on it
 (``phbench.policy.training``, gain controllers from the best point of the gain grid) and
 evaluated on the TRUE plant of the run (``phbench.policy.evaluation``; the controller
 computes u from its design model).
@@ -103,10 +103,12 @@ class PolicyOptions(ExperimentOptions):
 
     @model_validator(mode="after")
     def _whole_steps(self) -> PolicyOptions:
+        from phbench.policy.records import RecordSettings
+
         for key, horizon, dt in (
             ("horizon", self.horizon, self.dt),
             ("eval_horizon", self.eval_horizon, self.eval_dt),
-            ("record_horizon", self.record_horizon, 0.01),
+            ("record_horizon", self.record_horizon, RecordSettings.dt),
         ):
             try:
                 time_grid(horizon, dt)
@@ -149,7 +151,7 @@ class PolicyOptions(ExperimentOptions):
         )
 
     def record_settings(self) -> Any:
-        from phbench.colearn.records import RecordSettings
+        from phbench.policy.records import RecordSettings
 
         return RecordSettings(
             states=self.record_states,
@@ -190,7 +192,7 @@ class PolicyOptions(ExperimentOptions):
 
     def design_system(self, system: Any) -> Any:
         """The plant the policy is trained on: ``system`` itself or its perturbed copy."""
-        from phbench.colearn.paradigms import SEED_PERTURBATION, perturbed_system
+        from phbench.policy.paradigms import SEED_PERTURBATION, perturbed_system
 
         if self.paradigm == "exact":
             return system
@@ -200,9 +202,9 @@ class PolicyOptions(ExperimentOptions):
     def train_on_known_plant(
         self, system: Any, task: Any, backend: Any, seed: int, report: Any = None
     ) -> Any:
-        """The ``ColearnResult`` of training on ``design_system`` (exact or perturbed),
-        evaluated on the true ``system`` (``phbench.colearn.loop.train_on_plant``)."""
-        from phbench.colearn.loop import train_on_plant
+        """The ``RunResult`` of training on ``design_system`` (exact or perturbed),
+        evaluated on the true ``system`` (``phbench.policy.known_plant.train_on_plant``)."""
+        from phbench.policy.known_plant import train_on_plant
 
         return train_on_plant(
             system,
@@ -287,7 +289,7 @@ def resolve(spec: dict[str, Any]) -> tuple[Any, Any, Any]:
 
 
 def result_tables(result: Any, figures: dict[str, Any]) -> ExperimentResult:
-    """The tables and metrics of a ``ColearnResult`` (summary of its last record), plus the
+    """The tables and metrics of a ``RunResult`` (summary of its last record), plus the
     figure tables ``figures``."""
     last = result.iterations.iloc[-1]
     metrics = {

@@ -25,7 +25,7 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from typing import TextIO
 
-from phbench.colearn.progress import PhaseProgress
+from phbench.policy.progress import PhaseProgress
 from phbench.progress import reporting
 
 TERMINAL_INTERVAL_S = 5.0

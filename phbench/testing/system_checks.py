@@ -30,7 +30,7 @@ from phbench.backend import Backend, time_grid
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.simulate import constant_input_rollout, sample_initial_states
-from phbench.system import ADMISSIBLE, Parameter, System, Task
+from phbench.system import ADMISSIBLE, PERTURBATION_ROLES, Parameter, System, Task
 from phbench.testing.failures import ContractError, state, vector
 from phbench.testing.sampling import Plant, Undamped, ordered_tasks
 
@@ -78,6 +78,14 @@ def check_declaration(factory: type) -> None:
             raise ContractError(f"{key} must be a dict of str -> {kind.__name__}")
     if not factory.tasks:
         raise ContractError("no task declared (tasks is empty)")
+    for role, names in factory.perturbation_roles.items():
+        if role not in PERTURBATION_ROLES:
+            raise ContractError(
+                f"perturbation role {role!r} is not one of {', '.join(PERTURBATION_ROLES)}"
+            )
+        unknown = [name for name in names if name not in factory.parameters]
+        if unknown:
+            raise ContractError(f"perturbation role {role!r} names unknown parameters {unknown}")
     factory()
 
 

@@ -21,6 +21,7 @@ class PlanarPendulum(System):
     m = 1
     angles = (True,)
     periodic = (True,)
+    perturbation_roles = {"potential": ("gravity",)}  # no spring, D = 0, m l^2 also scales V
     parameters = {
         "mass": Parameter(
             1.0, "kg", "point mass at the tip", low=0.0, high=2.0, admissible="positive"

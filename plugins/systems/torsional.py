@@ -23,6 +23,12 @@ class TorsionalPendulum(System):
     m = 1
     angles = (True,)
     periodic = (False,)
+    perturbation_roles = {
+        "stiffness": ("stiffness",),
+        "damping": ("friction",),
+        "inertia": ("inertia",),
+        "potential": ("gravity",),
+    }
     parameters = {
         "inertia": Parameter(
             1.0, "kg m^2", "moment of inertia J", low=0.8, high=1.2, admissible="positive"

@@ -30,6 +30,12 @@ class TwoLinkPendulum(System):
     m = 2
     angles = (True, True)
     periodic = (False, False)
+    perturbation_roles = {
+        "stiffness": ("stiffness1", "stiffness2"),
+        "damping": ("friction1", "friction2"),
+        "inertia": ("inertia1", "inertia2"),
+        "potential": ("gravity",),
+    }
     parameters = {
         "mass1": Parameter(1.0, "kg", "mass of link 1", low=0.8, high=1.2, admissible="positive"),
         "mass2": Parameter(1.0, "kg", "mass of link 2", low=0.8, high=1.2, admissible="positive"),
