@@ -284,3 +284,16 @@ def test_soak_kills_and_restarts_the_sweep_and_checks_the_store(tmp_path: Path) 
         [row] = list(csv.DictReader(handle))
     assert (row["runs"], row["stored"]) == ("12", "12") and int(row["kills"]) >= 1
     assert row["lost"] == row["duplicated"] == row["damaged"] == row["orphans_left"] == "0"
+
+
+def test_store_scale_times_every_store_size_both_ways(tmp_path: Path) -> None:
+    run_module("benchmarks.store_scale", "--sizes", "4,8", "--seed-runs", "2",
+               "--out", str(tmp_path))  # fmt: skip
+    [path] = tmp_path.glob("store-scale-*.csv")
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [row["runs"] for row in rows] == ["4", "8"]
+    for row in rows:
+        for column in ("summary_s", "compact_s", "summary_compacted_s", "command_s"):
+            assert float(row[column]) > 0, column
+        assert float(row["speedup"]) > 0

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from phbench.sweep.compaction import FOLDER as COMPACTED
 from phbench.sweep.store import MANIFEST, Store
 
 COMMIT = "provenance.git_commit"
@@ -21,8 +22,14 @@ DIRTY = "provenance.git_dirty"
 
 
 def folder_size(folder: Path) -> int:
-    """Bytes of every file below ``folder``."""
-    return sum(path.stat().st_size for path in folder.rglob("*") if path.is_file())
+    """Bytes of every file below ``folder`` but its compacted copy (a second copy of the
+    same rows, rebuilt by ``phbench sweep`` and not archived)."""
+    copy = folder / COMPACTED
+    return sum(
+        path.stat().st_size
+        for path in folder.rglob("*")
+        if path.is_file() and copy not in path.parents
+    )
 
 
 def _commits(runs: pd.DataFrame) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, TextIO
@@ -62,7 +63,9 @@ def run_sweep(
     A run whose tables cannot be written is lost (left unfinished) and stops the sweep: the
     runs not started are not started, those in flight are not stored (the executor's
     exit), the finished ones stay. A full disk or a failing one would fail every next
-    write, each after its run was computed for nothing."""
+    write, each after its run was computed for nothing. When runs were stored, the store
+    is compacted at the end (``Store.compact``; a failure to do so is a warning: the runs
+    stay readable one by one)."""
     runs = expand(config, source)
     store = Store(config.output_folder(source, results))
     store.write_manifest(manifest(config, runs))
@@ -76,6 +79,7 @@ def run_sweep(
     clear_stale(store.runs)  # claims that a killed sweep of this host left on any worker
     progress = Progress(len(runs), len(runs) - len(todo), stream)
     stopped = None
+    stored = 0
     with executor:
         progress.start(executor.description)
         for run, outcome in executor.run(todo, this_sweep(store.runs.resolve())):
@@ -93,6 +97,19 @@ def run_sweep(
                 progress.finished(run, "lost", outcome.wall_time_s, f"{stopped}; sweep stopped")
                 break
             progress.finished(run, outcome.status, outcome.wall_time_s, outcome.message)
+            stored += 1
     progress.close()
+    if stored:
+        compact(store)
     counts = dict(progress.counts)
     return SweepReport(store.root, progress.total, progress.cached, counts, stopped)
+
+
+def compact(store: Store) -> None:
+    """``store.compact()``, or a one-line warning when its files cannot be written."""
+    try:
+        store.compact()
+    except (WriteError, OSError) as error:
+        warnings.warn(
+            f"{store.root}: not compacted ({error}); runs are read one by one", stacklevel=2
+        )

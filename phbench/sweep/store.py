@@ -20,13 +20,19 @@ loading skips it with a one-line warning naming the run and the file (and a coun
 ``finished`` leaves it out, so the next ``phbench sweep`` runs it again. Each file is
 verified once per load. (Markers written before checksums were recorded are checked by
 size, those before sizes by presence; a run's Parquet is parsed only by ``load``.)
+
+``<out>/compacted/`` holds the compacted copy (``phbench.sweep.compaction``): each table
+over the runs finished when it was written, one file per table, so a store of thousands
+of runs loads in seconds. ``phbench sweep`` writes it at its end; reads take a run from it
+only while the run is the one compacted, and a compacted run whose files have kept their
+size and modification time is not hashed again.
 """
 
 from __future__ import annotations
 
 import shutil
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,6 +41,7 @@ import pandas as pd
 
 from phbench.errors import PhbenchError
 from phbench.sweep.claims import CLAIM
+from phbench.sweep.compaction import CompactedCopy, read_copy, run_entry, write_copy
 from phbench.sweep.files import WriteError, read_json, write_atomically, write_json, writing
 from phbench.sweep.integrity import Damage, damage, file_records, table_path
 from phbench.sweep.worker import RunOutcome
@@ -70,11 +77,9 @@ class Store:
 
     def finished(self) -> dict[str, str]:
         """run_id -> status of every finished run that is not damaged."""
-        return {
-            run_id: marker["status"]
-            for run_id, marker in self.markers().items()
-            if self.damage(run_id, marker) is None
-        }
+        markers = self.markers()
+        sound, _ = self._sound(markers, read_copy(self.root))
+        return {run_id: markers[run_id]["status"] for run_id in sound}
 
     def is_finished(self, run_id: str) -> bool:
         """Whether one run is finished and not damaged (reads only its own marker)."""
@@ -149,30 +154,116 @@ class Store:
 
     def read(self, names: Sequence[str] | None = None) -> Loaded:
         """Every table (or only the tables ``names``), concatenated over the sound finished
-        runs (in run_id order), and the damaged runs; each damaged run is warned about in
-        one line naming it and the file, then their count."""
-        parts: dict[str, list[pd.DataFrame]] = {}
+        runs (in run_id order, rows of the compacted copy where it is current:
+        ``phbench.sweep.compaction``), and the damaged runs; each damaged run is warned
+        about in one line naming it and the file, then their count."""
         markers = self.markers()
-        damaged = {}
-        for run_id, marker in markers.items():
-            frames, reason = self._read_run(run_id, marker, names)
-            if reason is not None:
-                damaged[run_id] = reason
-                warnings.warn(
-                    f"damaged run {run_id} skipped ({reason}); `phbench sweep` runs it again",
-                    stacklevel=2,
-                )
-                continue
-            for name, frame in frames.items():
-                parts.setdefault(name, []).append(frame)
+        copy = read_copy(self.root)
+        sound, damaged = self._sound(markers, copy)
+        tables, unreadable = self._tables(markers, sound, names, copy)
+        damaged |= unreadable
+        for run_id, reason in sorted(damaged.items()):
+            warnings.warn(
+                f"damaged run {run_id} skipped ({reason}); `phbench sweep` runs it again",
+                stacklevel=2,
+            )
         if damaged:
             warnings.warn(
                 f"{len(damaged)} of {len(markers)} finished runs damaged and skipped "
                 f"(`phbench store check {self.root}` lists them)",
                 stacklevel=2,
             )
-        tables = {name: pd.concat(frames, ignore_index=True) for name, frames in parts.items()}
         return Loaded(tables, damaged)
+
+    def compact(self) -> None:
+        """Write the compacted copy of every sound finished run, one table at a time
+        (``phbench.sweep.compaction``); runs found damaged are left out of it."""
+        markers = self.markers()
+        copy = read_copy(self.root)
+        sound, _ = self._sound(markers, copy)
+        names = sorted({name for run_id in sound for name in markers[run_id]["tables"]})
+        unreadable: dict[str, Damage] = {}
+
+        def tables() -> Iterator[tuple[str, pd.DataFrame]]:
+            for name in names:
+                read, found = self._tables(markers, sound, [name], copy)
+                unreadable.update(found)
+                if name in read:
+                    yield name, read[name]
+
+        def compacted() -> dict[str, Any]:
+            return {
+                run_id: run_entry(self.run_folder(run_id), markers[run_id])
+                for run_id in sound
+                if run_id not in unreadable
+            }
+
+        write_copy(self.root, tables(), compacted)
+
+    def _sound(
+        self, markers: dict[str, Any], copy: CompactedCopy | None
+    ) -> tuple[list[str], dict[str, Damage]]:
+        """The sound finished runs (in run_id order) and the damaged ones; a current
+        compacted run whose files are unchanged since is sound without hashing them."""
+        current = copy.current_runs(markers) if copy is not None else set()
+        sound, damaged = [], {}
+        for run_id, marker in markers.items():
+            if (
+                run_id in current
+                and copy is not None
+                and copy.unchanged(run_id, self.run_folder(run_id))
+            ):
+                sound.append(run_id)
+                continue
+            reason = self.damage(run_id, marker)
+            if reason is None:
+                sound.append(run_id)
+            else:
+                damaged[run_id] = reason
+        return sound, damaged
+
+    def _tables(
+        self,
+        markers: dict[str, Any],
+        sound: Sequence[str],
+        names: Sequence[str] | None,
+        copy: CompactedCopy | None,
+    ) -> tuple[dict[str, pd.DataFrame], dict[str, Damage]]:
+        """The tables (all, or ``names``) over the ``sound`` runs: the compacted copy's rows
+        of the runs it holds current, each other run's own files; and the runs whose
+        Parquet cannot be parsed."""
+        from_copy = copy.current_runs(markers) & set(sound) if copy is not None else set()
+        parts: dict[str, list[pd.DataFrame]] = {}
+        if copy is not None and from_copy:
+            wanted = set(copy.files) if names is None else set(names) & set(copy.files)
+            try:
+                for name in sorted(wanted):
+                    parts[name] = [copy.table(name, from_copy)]
+            except PhbenchError as error:
+                warnings.warn(
+                    f"compacted copy ignored ({error}); runs read one by one", stacklevel=3
+                )
+                parts, from_copy = {}, set()
+        unreadable = {}
+        mixed: set[str] = set()
+        for run_id in sound:
+            if run_id in from_copy:
+                continue
+            frames, reason = self._parse(run_id, markers[run_id], names)
+            if reason is not None:
+                unreadable[run_id] = reason
+                continue
+            for name, frame in frames.items():
+                if name in parts and from_copy:
+                    mixed.add(name)
+                parts.setdefault(name, []).append(frame)
+        tables = {}
+        for name, frames in parts.items():
+            table = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
+            if name in mixed:
+                table = table.sort_values("run_id", kind="stable", ignore_index=True)
+            tables[name] = table
+        return tables, unreadable
 
     def load(self) -> dict[str, pd.DataFrame]:
         """Every table over the sound finished runs (``read``, which warns of damaged ones)."""
@@ -190,6 +281,12 @@ class Store:
         reason = self.damage(run_id, marker)
         if reason is not None:
             return {}, reason
+        return self._parse(run_id, marker, names)
+
+    def _parse(
+        self, run_id: str, marker: Any, names: Sequence[str] | None = None
+    ) -> tuple[dict[str, pd.DataFrame], Damage | None]:
+        """The Parquet tables of a run whose files are sound, or ({}, the unparsable one)."""
         frames = {}
         for name in (
             marker["tables"] if names is None else sorted(set(names) & set(marker["tables"]))
