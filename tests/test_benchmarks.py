@@ -196,6 +196,7 @@ def test_solver_steps_are_all_counted() -> None:
     assert looped_flops < counts[5]["flops"]  # the solver's loop: its body counted once
 
 
+@pytest.mark.long
 def test_peer_problem_is_the_same_loss_on_both_backends(tmp_path: Path) -> None:
     run_module(
         "benchmarks.peer_problem",

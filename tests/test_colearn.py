@@ -84,6 +84,7 @@ def test_loop_records_every_phase_of_every_iteration(torch_backend) -> None:  # 
     assert "phi" in stream.getvalue() and "left" in stream.getvalue()
 
 
+@pytest.mark.long
 def test_joint_mode_has_one_phase_per_iteration(torch_backend) -> None:  # type: ignore[no-untyped-def]
     system = REGISTRY.system("torsional")
     settings = replace(TINY, iters=1, mode="joint")
@@ -169,7 +170,7 @@ def same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
     return a.keys() == b.keys() and all(np.array_equal(a[key], b[key]) for key in a)
 
 
-@pytest.mark.parametrize("backend_name", ["torch", "jax"])
+@pytest.mark.parametrize("backend_name", ["torch", pytest.param("jax", marks=pytest.mark.long)])
 def test_loop_bookkeeping(backend_name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """Each iteration adds its policy-excited windows to the pool; theta-step: phi frozen;
     phi-step: theta frozen (bit for bit); both steps do move; the final rows score the

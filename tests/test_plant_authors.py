@@ -206,6 +206,7 @@ def config(
     return path
 
 
+@pytest.mark.long
 def test_arm_with_a_fixed_gain_controller_passes_the_kit_and_sweeps(
     site: Path, tmp_path: Path
 ) -> None:

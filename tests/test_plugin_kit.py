@@ -171,6 +171,7 @@ def test_example_package_is_listed() -> None:
     assert expected in rows, "examples/duffing is not installed: run `make setup`"
 
 
+@pytest.mark.long
 def test_check_plugin_passes_on_the_example_package() -> None:
     result = run_phbench(None, "check-plugin", "duffing")
     assert result.returncode == 0, result.stdout + result.stderr

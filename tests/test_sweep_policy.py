@@ -47,6 +47,7 @@ def test_kinds_are_builtin_and_options_are_validated() -> None:
         expand(unknown, "t.yaml")
 
 
+@pytest.mark.long
 def test_policy_sweep_of_two_runs_writes_episodes_and_runs(tmp_path: Path) -> None:
     parsed = parse_config(config("policy"), "t.yaml")
     report = run_sweep(parsed, "t.yaml", InProcess(), tmp_path, stream=io.StringIO())
