@@ -298,3 +298,15 @@ def test_store_scale_times_every_store_size_both_ways(tmp_path: Path) -> None:
         for column in ("summary_s", "compact_s", "summary_compacted_s", "command_s"):
             assert float(row[column]) > 0, column
         assert float(row["speedup"]) > 0
+
+
+def test_run_profile_lists_where_one_run_spends_its_time(tmp_path: Path) -> None:
+    run_module("benchmarks.run_profile", "configs/quick-simulate.yaml", "--where", "mass=0.5",
+               "task=swingup", "seed=0", "--out", str(tmp_path))  # fmt: skip
+    [path] = tmp_path.glob("run-profile-*.csv")
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    functions = [row["function"] for row in rows]
+    assert any("sweep/worker.py" in function and "compute" in function for function in functions)
+    assert all(0 < float(row["share"]) <= 1.01 for row in rows)
+    assert float(rows[0]["cumulative_s"]) == max(float(row["cumulative_s"]) for row in rows)
