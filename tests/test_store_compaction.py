@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from phbench.cli.main import main
 from phbench.sweep.compaction import FOLDER, INDEX
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
@@ -155,3 +156,14 @@ def test_a_sweep_compacts_its_store_at_the_end(tmp_path: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert len(Store(report.folder).load()["runs"]) == 3
+
+
+def test_store_compact_writes_the_copy_of_an_existing_store(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    store = store_of(tmp_path / "old", 3)
+    assert main(["store", "compact", str(store.root)]) == 0
+    assert capsys.readouterr().out.endswith("compacted copy of 3 finished runs (3 in all)\n")
+    assert (store.root / FOLDER / INDEX).is_file()
+    assert main(["store", "compact", str(tmp_path / "missing")]) == 2
+    assert "no such results folder" in capsys.readouterr().err

@@ -1,8 +1,12 @@
-"""``phbench store check FOLDER``: the damaged and unfinished runs of a results folder.
+"""``phbench store check|compact FOLDER``: inspect or compact a sweep's results folder.
 
-Prints one line per run that is damaged or unfinished (run id, status, file, reason), then
-the counts. Exit status 0 when no run is damaged (unfinished runs are resumed by the next
-``phbench sweep``), 1 when one is, 2 when FOLDER is no results folder.
+``check`` prints one line per run that is damaged or unfinished (run id, status, file,
+reason), then the counts. Exit status 0 when no run is damaged (unfinished runs are resumed
+by the next ``phbench sweep``), 1 when one is, 2 when FOLDER is no results folder.
+
+``compact`` writes the folder's compacted copy (``phbench.sweep.compaction``, what a sweep
+does at its end), for a store written before copies existed or by a sweep that was
+stopped; it prints how many runs the copy holds.
 """
 
 from __future__ import annotations
@@ -19,6 +23,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     check.add_argument("folder", type=Path, help="results folder of a sweep")
     check.set_defaults(run=run_check)
+    compact = actions.add_parser(
+        "compact", help="write the compacted copy: each table in one file, fast to load"
+    )
+    compact.add_argument("folder", type=Path, help="results folder of a sweep")
+    compact.set_defaults(run=run_compact)
 
 
 def run_check(args: argparse.Namespace) -> int:
@@ -31,3 +40,15 @@ def run_check(args: argparse.Namespace) -> int:
     counts = f"{checked.finished - checked.damaged} sound, {checked.damaged} damaged"
     print(f"{args.folder}: {counts}, {checked.unfinished} unfinished{tail}")
     return 1 if checked.damaged else 0
+
+
+def run_compact(args: argparse.Namespace) -> int:
+    from phbench.sweep.compaction import read_copy
+    from phbench.sweep.store_check import open_store
+
+    store = open_store(args.folder)
+    store.compact()
+    copy = read_copy(store.root)
+    held = len(copy.runs) if copy is not None else 0
+    print(f"{args.folder}: compacted copy of {held} finished runs ({len(store.markers())} in all)")
+    return 0
