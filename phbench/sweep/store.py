@@ -73,12 +73,13 @@ class Store:
         """run_id -> completion marker of every run that has one (None: unreadable)."""
         if not self.runs.is_dir():
             return {}
-        return {path.parent.name: _marker(path) for path in sorted(self.runs.glob(f"*/{MARKER}"))}
+        paths = sorted(self.runs.glob(f"*/{MARKER}"), key=lambda path: path.parent.name)
+        return {path.parent.name: _marker(path) for path in paths}
 
     def finished(self) -> dict[str, str]:
         """run_id -> status of every finished run that is not damaged."""
         markers = self.markers()
-        sound, _ = self._sound(markers, read_copy(self.root))
+        sound, _, _ = self._sound(markers, read_copy(self.root))
         return {run_id: markers[run_id]["status"] for run_id in sound}
 
     def is_finished(self, run_id: str) -> bool:
@@ -159,8 +160,8 @@ class Store:
         about in one line naming it and the file, then their count."""
         markers = self.markers()
         copy = read_copy(self.root)
-        sound, damaged = self._sound(markers, copy)
-        tables, unreadable = self._tables(markers, sound, names, copy)
+        sound, current, damaged = self._sound(markers, copy)
+        tables, unreadable = self._tables(markers, sound, names, copy, current)
         damaged |= unreadable
         for run_id, reason in sorted(damaged.items()):
             warnings.warn(
@@ -180,13 +181,13 @@ class Store:
         (``phbench.sweep.compaction``); runs found damaged are left out of it."""
         markers = self.markers()
         copy = read_copy(self.root)
-        sound, _ = self._sound(markers, copy)
+        sound, current, _ = self._sound(markers, copy)
         names = sorted({name for run_id in sound for name in markers[run_id]["tables"]})
         unreadable: dict[str, Damage] = {}
 
         def tables() -> Iterator[tuple[str, pd.DataFrame]]:
             for name in names:
-                read, found = self._tables(markers, sound, [name], copy)
+                read, found = self._tables(markers, sound, [name], copy, current)
                 unreadable.update(found)
                 if name in read:
                     yield name, read[name]
@@ -202,9 +203,10 @@ class Store:
 
     def _sound(
         self, markers: dict[str, Any], copy: CompactedCopy | None
-    ) -> tuple[list[str], dict[str, Damage]]:
-        """The sound finished runs (in run_id order) and the damaged ones; a current
-        compacted run whose files are unchanged since is sound without hashing them."""
+    ) -> tuple[list[str], set[str], dict[str, Damage]]:
+        """The sound finished runs (in run_id order), those of them the compacted copy
+        holds current, and the damaged runs; a current compacted run whose files are
+        unchanged since is sound without hashing them."""
         current = copy.current_runs(markers) if copy is not None else set()
         sound, damaged = [], {}
         for run_id, marker in markers.items():
@@ -220,7 +222,7 @@ class Store:
                 sound.append(run_id)
             else:
                 damaged[run_id] = reason
-        return sound, damaged
+        return sound, current - set(damaged), damaged
 
     def _tables(
         self,
@@ -228,11 +230,12 @@ class Store:
         sound: Sequence[str],
         names: Sequence[str] | None,
         copy: CompactedCopy | None,
+        current: set[str],
     ) -> tuple[dict[str, pd.DataFrame], dict[str, Damage]]:
         """The tables (all, or ``names``) over the ``sound`` runs: the compacted copy's rows
-        of the runs it holds current, each other run's own files; and the runs whose
-        Parquet cannot be parsed."""
-        from_copy = copy.current_runs(markers) & set(sound) if copy is not None else set()
+        of the ``current`` ones, each other run's own files; and the runs whose Parquet
+        cannot be parsed."""
+        from_copy = set(current)
         parts: dict[str, list[pd.DataFrame]] = {}
         if copy is not None and from_copy:
             wanted = set(copy.files) if names is None else set(names) & set(copy.files)
