@@ -27,6 +27,7 @@ import argparse
 import io
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -77,6 +78,13 @@ def clone(tables: dict[str, pd.DataFrame], index: int) -> RunOutcome:
     return RunOutcome(run_id, "ok", "", 0.0, parts)
 
 
+def phbench_script() -> str:
+    """The ``phbench`` command of this interpreter's environment (beside ``python``, which
+    need not be on PATH), else the one PATH finds."""
+    beside = Path(sys.executable).parent / "phbench"
+    return str(beside) if beside.is_file() else shutil.which("phbench") or "phbench"
+
+
 def timed(call: Any) -> float:
     start = time.perf_counter()
     call()
@@ -99,7 +107,7 @@ def measure(tables: dict[str, pd.DataFrame], runs: int, root: Path, by_run_limit
     compact_s = timed(store.compact)
     compacted = timed(lambda: summary(root))
     load_s = timed(store.load)
-    command = [shutil.which("phbench") or "phbench", "summary", str(root)]
+    command = [phbench_script(), "summary", str(root)]
     command_s = timed(lambda: subprocess.run(command, check=True, capture_output=True))
     write(runs, runs + max(1, runs // 100))
     recompact_s = timed(store.compact)
