@@ -26,12 +26,18 @@
   expect: worse
 - claim: "Two-link swing-up: OES spends less effort than the gain-optimized EB-PBC"
   seed: "-31 % (later revision), -24 % (LaTeX)"
-  kind: pending
-  reason: "two_link-oes-ebpbc, 3 seeds"
+  kind: compare
+  folder: evidence/two_link-oes-ebpbc
+  compare: controller=oes,eb_pbc
+  metric: effort_u2
+  expect: better
 - claim: "Two-link swing-up: OES has a larger terminal error than EB-PBC"
   seed: "2.83e-2 vs 3.72e-3"
-  kind: pending
-  reason: "two_link-oes-ebpbc, 3 seeds"
+  kind: compare
+  folder: evidence/two_link-oes-ebpbc
+  compare: controller=oes,eb_pbc
+  metric: terminal_error
+  expect: worse
 - claim: "Damping ablation: terminal error and effort K*(t, z) < K*(z) < constant"
   seed: "1.93e-4 / 1178 < 5.67e-4 / 1246 < 1.17e-3 / 1302"
   kind: pending
