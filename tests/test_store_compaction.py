@@ -163,7 +163,7 @@ def test_store_compact_writes_the_copy_of_an_existing_store(
 ) -> None:
     store = store_of(tmp_path / "old", 3)
     assert main(["store", "compact", str(store.root)]) == 0
-    assert capsys.readouterr().out.endswith("compacted copy of 3 finished runs (3 in all)\n")
+    assert capsys.readouterr().out.endswith("compacted copy of 3 sound finished runs\n")
     assert (store.root / FOLDER / INDEX).is_file()
     assert main(["store", "compact", str(tmp_path / "missing")]) == 2
     assert "no such results folder" in capsys.readouterr().err

@@ -43,12 +43,8 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_compact(args: argparse.Namespace) -> int:
-    from phbench.sweep.compaction import read_copy
     from phbench.sweep.store_check import open_store
 
-    store = open_store(args.folder)
-    store.compact()
-    copy = read_copy(store.root)
-    held = len(copy.runs) if copy is not None else 0
-    print(f"{args.folder}: compacted copy of {held} finished runs ({len(store.markers())} in all)")
+    held = open_store(args.folder).compact()
+    print(f"{args.folder}: compacted copy of {held} sound finished runs")
     return 0

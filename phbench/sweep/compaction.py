@@ -136,11 +136,11 @@ def write_copy(
     root: Path,
     tables: Iterable[tuple[str, pd.DataFrame]],
     runs: Callable[[], Mapping[str, Any]],
-) -> None:
+) -> int:
     """Write a new generation of the compacted copy: ``tables`` (name, rows), then the
     index of the runs ``runs()`` (run_id -> ``run_entry``, asked once the tables are
     written; rows of other runs in the files are never read), then remove the older
-    generations."""
+    generations. Returns how many runs the index holds."""
     base = root / FOLDER
     generation = uuid.uuid4().hex[:12]
     folder = base / generation
@@ -164,3 +164,4 @@ def write_copy(
     for old in base.iterdir():
         if old.is_dir() and old.name != generation:
             shutil.rmtree(old, ignore_errors=True)
+    return len(index["runs"])

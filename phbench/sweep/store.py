@@ -176,9 +176,10 @@ class Store:
             )
         return Loaded(tables, damaged)
 
-    def compact(self) -> None:
+    def compact(self) -> int:
         """Write the compacted copy of every sound finished run, one table at a time
-        (``phbench.sweep.compaction``); runs found damaged are left out of it."""
+        (``phbench.sweep.compaction``); runs found damaged are left out of it. Returns
+        how many runs the copy holds."""
         markers = self.markers()
         copy = read_copy(self.root)
         sound, current, _ = self._sound(markers, copy)
@@ -199,7 +200,7 @@ class Store:
                 if run_id not in unreadable
             }
 
-        write_copy(self.root, tables(), compacted)
+        return write_copy(self.root, tables(), compacted)
 
     def _sound(
         self, markers: dict[str, Any], copy: CompactedCopy | None
