@@ -15,10 +15,14 @@ import platform
 import re
 import statistics
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import date
 from pathlib import Path
+
+from phbench.sweep.claims import Sweep
+from phbench.sweep.executors import Executor, Finished
+from phbench.sweep.spec import RunSpec
 
 #: Distributions whose versions are recorded with every measurement.
 PACKAGES: tuple[str, ...] = ("phbench", "numpy", "torch", "torchdiffeq", "jax", "jaxlib", "diffrax")
@@ -181,3 +185,28 @@ def write_results(
     table = markdown_table(columns, [[cell_text(row[c]) for c in columns] for row in rows])
     write_markdown(out / f"{stem}.md", title, [machine_summary(machine), notes, table])
     return table
+
+
+class Timestamped:
+    """A sweep executor that records when each finished run reaches the caller
+    (``finished_at``, ``time.perf_counter`` seconds) and then calls ``after_each()``."""
+
+    def __init__(self, executor: Executor, after_each: Callable[[], None] | None = None) -> None:
+        self.executor = executor
+        self.description = executor.description
+        self.after_each = after_each
+        self.finished_at: list[float] = []
+
+    def __enter__(self) -> Timestamped:
+        self.executor.__enter__()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.executor.__exit__(*exc)
+
+    def run(self, runs: Iterable[RunSpec], sweep: Sweep | None = None) -> Iterator[Finished]:
+        for finished in self.executor.run(runs, sweep):
+            self.finished_at.append(time.perf_counter())
+            if self.after_each is not None:
+                self.after_each()
+            yield finished

@@ -73,6 +73,7 @@ ARGUMENTS: dict[str, tuple[str, str]] = {
         "--test 2 --shards 1",
     ),
     "sweep_throughput": ("", "--runs 3 --horizon 0.1 --repeats 1 --spin 1000"),
+    "parameter_sweep": ("", "--runs 3 --before-runs 2 --plants 8 --alone 2"),
 }
 #: Benchmark module -> the name of the files it writes.
 FILE_NAMES = {module: module.replace("_", "-") for module in ARGUMENTS}
@@ -166,6 +167,23 @@ def sweep_throughput(row: Row) -> dict[str, str]:
     }
 
 
+def parameter_sweep(row: Row) -> dict[str, str]:
+    if row["plant_episodes_per_s"]:
+        note = f"{number(row['plant_episodes_per_s'])} plant-episodes/s"
+    else:
+        note = (
+            f"{number(row['steady_runs_per_min'])} runs/min, {row['compiles']} compiles, "
+            f"RSS growth {number(row['rss_growth'])}"
+        )
+    return {
+        "case": f"{row['case']}, {row['runs']} runs",
+        "backend": "jax",
+        "dtype": "float64",
+        "ratio": row["speedup"],
+        "note": note,
+    }
+
+
 ADAPTERS: dict[str, Callable[[Row], dict[str, str]]] = {
     "roofline": roofline,
     "model_epoch": model_epoch,
@@ -173,6 +191,7 @@ ADAPTERS: dict[str, Callable[[Row], dict[str, str]]] = {
     "peer_problem": peer_problem,
     "end_to_end": end_to_end,
     "sweep_throughput": sweep_throughput,
+    "parameter_sweep": parameter_sweep,
 }
 
 

@@ -38,16 +38,14 @@ import statistics
 import sys
 import tempfile
 import time
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from benchmarks.common import provenance, write_results
-from phbench.sweep.claims import Sweep
+from benchmarks.common import Timestamped, provenance, write_results
 from phbench.sweep.config import parse_config
-from phbench.sweep.executors import Executor, Finished, limit_threads, make_executor
+from phbench.sweep.executors import limit_threads, make_executor
 from phbench.sweep.runner import run_sweep
-from phbench.sweep.spec import RunSpec
 from phbench.sweep.store import Store
 
 BENCHMARK = "sweep-throughput"
@@ -64,27 +62,6 @@ COLUMNS = (
     "total_speedup",
     "machine_scaling",
 )
-
-
-class Timestamped:
-    """An executor that records when each finished run reaches the caller."""
-
-    def __init__(self, executor: Executor) -> None:
-        self.executor = executor
-        self.description = executor.description
-        self.finished_at: list[float] = []
-
-    def __enter__(self) -> Timestamped:
-        self.executor.__enter__()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.executor.__exit__(*exc)
-
-    def run(self, runs: Iterable[RunSpec], sweep: Sweep | None = None) -> Iterator[Finished]:
-        for finished in self.executor.run(runs, sweep):
-            self.finished_at.append(time.perf_counter())
-            yield finished
 
 
 def small_sweep(runs: int, horizon: float) -> dict[str, object]:

@@ -79,6 +79,13 @@ class Backend(ABC):
     def numpy_dtype(self) -> np.dtype:
         return np.dtype(self.dtype)
 
+    def program_key(self) -> tuple[Any, ...]:
+        """What a program compiled by this backend depends on besides its arguments: two
+        backends with equal keys can run each other's compiled programs
+        (``phbench.programs``). By default the class, dtype and device; a backend with
+        more settings that change its programs adds them."""
+        return (type(self), self.dtype, self.device)
+
     @abstractmethod
     def versions(self) -> dict[str, str]:
         """Library name -> version, for provenance."""

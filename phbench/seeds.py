@@ -21,6 +21,7 @@ changes (docs/reports.md, "What a seed changes"):
 | ``mixture`` | which step-excited trajectories join a theta-step's data (index: iteration) |
 | ``validation_split`` | the train/validation split of a model fit |
 | ``minibatches`` | the minibatch order of a model fit |
+| ``plant_batch`` | the plant of each initial state (``plants: sampled``) |
 
 The test states of the true-plant evaluation (``phbench.policy.evaluation.TEST_SEED``) and
 of the model records (``phbench.policy.records.RECORD_SEED``) are fixed constants, never
@@ -50,6 +51,7 @@ PURPOSES: dict[str, int] = {
     "mixture": 9,
     "validation_split": 10,
     "minibatches": 11,
+    "plant_batch": 12,
 }
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from phbench.backend import Method
 from phbench.core import PortHamiltonian
+from phbench.programs import plant_program
 from phbench.system import Task
 
 Array = Any
@@ -35,24 +36,48 @@ def sample_initial_states(ph: PortHamiltonian, task: Task, count: int, seed: int
 
 
 def constant_input_rollout(
-    ph: PortHamiltonian, ts: np.ndarray, method: Method = "rk4", **solver: Any
+    ph: PortHamiltonian,
+    ts: np.ndarray,
+    method: Method = "rk4",
+    **solver: Any,
 ) -> Callable[[Array, Array], Array]:
     """A compiled map (z0 (B, 2n), u (B, m)) -> z(ts) (T, B, 2n) under constant inputs u.
 
-    On JAX the whole rollout is one ``jax.jit`` (compiled once per input shape).
+    On JAX the whole rollout is one ``jax.jit`` with the plant's parameter values traced
+    (``phbench.programs.plant_program``): every plant of a system class, grid and solver
+    shares one compile per batch size. A batch of B plants (``phbench.programs.
+    plant_batch``) runs initial state b on plant b.
     """
+    grid = np.asarray(ts, dtype=float)
 
-    def field(t: Array, z: Array, u: Array) -> Array:
-        return ph.dynamics(z, u)
+    def rollout(plant: PortHamiltonian, z0: Array, u: Array) -> Array:
+        def field(t: Array, z: Array, inputs: Array) -> Array:
+            return plant.dynamics(z, inputs)
 
-    def rollout(z0: Array, u: Array) -> Array:
-        return ph.backend.odeint(field, z0, ts, args=u, method=method, **solver)
+        return plant.backend.odeint(field, z0, grid, args=u, method=method, **solver)
 
-    return ph.backend.jit(rollout)
+    key = (grid.tobytes(), method, tuple(sorted(solver.items())))
+    return plant_program(ph, key, rollout)
 
 
-def trajectory_table(ph: PortHamiltonian, ts: np.ndarray, traj: Array, u: Array) -> Any:
-    """A tidy pandas table: one row per (trajectory, time).
+def energy_and_velocity(ph: PortHamiltonian) -> Callable[[Array], tuple[Array, Array]]:
+    """A compiled map z (B, 2n) -> (H(z) (B,) in J, qdot = M^-1(q) p (B, n)), with the
+    plant's parameter values traced as in ``constant_input_rollout``."""
+
+    def observe(plant: PortHamiltonian, z: Array) -> tuple[Array, Array]:
+        return plant.hamiltonian(z), plant.velocity(z)
+
+    return plant_program(ph, (), observe)
+
+
+def trajectory_table(
+    ph: PortHamiltonian,
+    ts: np.ndarray,
+    traj: Array,
+    u: Array,
+) -> Any:
+    """A tidy pandas table: one row per (trajectory, time), trajectory b on plant b when
+    ``ph`` is a batch of plants (as in ``constant_input_rollout``).
 
     Columns: ``trajectory``, ``t`` [s], ``q1..qn`` [rad or m], ``p1..pn``, ``qdot1..qdotn``
     [rad/s or m/s] (``System.coordinate_units``), ``u1..um`` and ``H`` [J].
@@ -63,8 +88,8 @@ def trajectory_table(ph: PortHamiltonian, ts: np.ndarray, traj: Array, u: Array)
     flat = traj.reshape(steps * batch, 2 * ph.n) if hasattr(traj, "reshape") else traj
     backend = ph.backend
     z = backend.to_numpy(flat)
-    energy = backend.to_numpy(ph.hamiltonian(flat))
-    qdot = backend.to_numpy(ph.velocity(flat))
+    energy, velocity = energy_and_velocity(_per_row(ph, steps))(flat)
+    energy, qdot = backend.to_numpy(energy), backend.to_numpy(velocity)
     inputs = np.broadcast_to(backend.to_numpy(u)[None], (steps, batch, ph.m)).reshape(-1, ph.m)
     columns: dict[str, Any] = {
         "trajectory": np.tile(np.arange(batch), steps),
@@ -81,3 +106,17 @@ def trajectory_table(ph: PortHamiltonian, ts: np.ndarray, traj: Array, u: Array)
     columns["H"] = energy
     table = pd.DataFrame(columns)
     return table.sort_values(["trajectory", "t"], kind="stable").reset_index(drop=True)
+
+
+def _per_row(ph: PortHamiltonian, steps: int) -> PortHamiltonian:
+    """The plant for the T x B rows of a flattened trajectory: one plant as it is, a batch
+    of B plants (parameter values (B,)) repeated T times, as the rows (t, b) cycle b."""
+    values = getattr(ph.system, "values", {})
+    if all(getattr(value, "ndim", 0) == 0 for value in values.values()):
+        return ph
+    backend = ph.backend
+    tiled = {
+        key: backend.asarray(np.tile(backend.to_numpy(value), steps))
+        for key, value in values.items()
+    }
+    return PortHamiltonian(ph.system.with_values(tiled), backend)

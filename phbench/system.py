@@ -16,8 +16,10 @@ name an array library: ``xp`` is the only one they see.
 
 from __future__ import annotations
 
+import copy
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -249,13 +251,37 @@ class System(ABC):
                     f"{ADMISSIBLE[spec.admissible]}, got {value!r}"
                 )
             resolved[key] = float(value)
-        self.values: dict[str, float] = resolved
+        #: name -> value: a float, or a backend array in a system made by ``with_values``
+        self.values: dict[str, Any] = resolved
         for key, value in resolved.items():
             setattr(self, key, value)
 
     def __repr__(self) -> str:
-        args = ", ".join(f"{key}={value:g}" for key, value in self.values.items())
+        args = ", ".join(
+            f"{key}={value:g}" if isinstance(value, float) else f"{key}=<array>"
+            for key, value in self.values.items()
+        )
         return f"{type(self).__name__}({args})"
+
+    def with_values(self, values: Mapping[str, Array]) -> System:
+        """This system with every parameter replaced by its entry in ``values``.
+
+        This is how the core traces parameter values into a compiled program
+        (``phbench.programs``): each value is a backend array, a scalar for one plant or
+        of shape (P,) for a batch of P plants paired with a batch of P states. The four pH
+        functions combine parameters with per-state quantities such as ``q[:, i]`` (P,)
+        elementwise, so a (P,) value meets its own state; ``phbench check-plugin`` checks
+        that a system does. The values are not checked again: they come from constructed
+        systems, whose constructor checked them.
+        """
+        missing = sorted(set(self.parameters) - set(values))
+        if missing:
+            raise PhbenchError(f"system {self.name!r}: no value for parameter {missing[0]!r}")
+        bound = copy.copy(self)
+        bound.values = {key: values[key] for key in self.parameters}
+        for key, value in bound.values.items():
+            setattr(bound, key, value)
+        return bound
 
     @classmethod
     def sample_parameters(cls, rng: np.random.Generator) -> dict[str, float]:

@@ -109,6 +109,16 @@ class MisnamedRole(Spring):
     perturbation_roles = {"stiffness": ("spring_constant",)}
 
 
+class BroadcastFriction(Spring):
+    """Builds D by scaling a (1, 1) identity by the friction, which is right for one
+    plant but multiplies a batch of plants' frictions into every configuration."""
+
+    name = "broadcast_friction"
+
+    def damping(self, xp: Any, q: Any) -> Any:
+        return self.friction * xp.eye(1, dtype=q.dtype)[None] * xp.ones_like(q)[:, :, None]
+
+
 class ShortTarget(AsymmetricMass):
     """Two coordinates, but the swing-up target lists one angle."""
 
@@ -169,6 +179,7 @@ EXPECTED = {
         "declaration",
         "perturbation role 'stiffness' names unknown parameters ['spring_constant']",
     ),
+    "broadcast_friction": ("plant_batch", "a batch of plants: damping returned shape"),
     "short_target": ("tasks", "task 'swingup': target q* = (3.141592653589793,) has 1 entries"),
     "energy_pump": ("closed_loop", "the closed loop is not passive: dH_d/dt ="),
     "flat_output": ("controller_shapes", "u(t, z) has shape (50,)"),
@@ -187,6 +198,7 @@ def phbench_systems() -> list[type[System]]:
         SteppedSpring,
         PeriodicSpring,
         MisnamedRole,
+        BroadcastFriction,
         ShortTarget,
     ]
 

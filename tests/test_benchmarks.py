@@ -253,6 +253,7 @@ def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
         "peer-problem",
         "end-to-end",
         "sweep-throughput",
+        "parameter-sweep",
     }
     assert all(float(row["median_s"]) > 0 and row["host"] and row["torch"] for row in rows)
     bounded = [row for row in rows if row["benchmark"] in ("model-epoch", "policy-step")]
@@ -285,6 +286,20 @@ def test_soak_kills_and_restarts_the_sweep_and_checks_the_store(tmp_path: Path) 
         [row] = list(csv.DictReader(handle))
     assert (row["runs"], row["stored"]) == ("12", "12") and int(row["kills"]) >= 1
     assert row["lost"] == row["duplicated"] == row["damaged"] == row["orphans_left"] == "0"
+
+
+def test_parameter_sweep_compiles_once_for_every_plant(tmp_path: Path) -> None:
+    """Shared programs compile the rollout and its energies once for the whole sweep; per-run
+    programs compile them again for every run."""
+    run_module("benchmarks.parameter_sweep", "--runs", "4", "--before-runs", "3",
+               "--plants", "6", "--alone", "2", "--out", str(tmp_path))  # fmt: skip
+    [path] = tmp_path.glob("parameter-sweep-*.csv")
+    with path.open() as handle:
+        per_run, shared, batch, alone = list(csv.DictReader(handle))
+    assert (per_run["runs"], shared["runs"], batch["runs"], alone["runs"]) == ("3", "4", "6", "2")
+    assert int(per_run["compiles"]) >= 2 * 3 and int(shared["compiles"]) <= 2
+    assert float(shared["rss_growth"]) > 0 and float(shared["steady_runs_per_min"]) > 0
+    assert float(batch["plant_episodes_per_s"]) > 0 and float(alone["speedup"]) == 1.0
 
 
 def test_store_scale_times_every_store_size_both_ways(tmp_path: Path) -> None:

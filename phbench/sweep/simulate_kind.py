@@ -3,7 +3,9 @@
 Each run draws ``batch`` initial states from the task (seeded by the run's seed), rolls the
 system out under the constant input ``u`` and returns an ``episodes`` table (one row per
 initial state: H(0), H(T), the largest relative energy change over the horizon, and the
-final state) and, with ``trajectories: true``, the full trajectory table. A non-finite
+final state) and, with ``trajectories: true``, the full trajectory table. With
+``plants: sampled`` every initial state runs on its own plant drawn from the system's
+distribution, all in one batched call (``phbench.programs.plant_batch``). A non-finite
 state or an energy beyond ``divergence_threshold`` marks the run ``diverged``.
 """
 
@@ -19,6 +21,7 @@ from phbench._hookspecs import hookimpl
 from phbench.backend import time_grid
 from phbench.errors import PhbenchError
 from phbench.registry import default_registry
+from phbench.seeds import stream
 from phbench.sweep.experiments import (
     ExperimentKind,
     ExperimentOptions,
@@ -40,6 +43,17 @@ class SimulateOptions(ExperimentOptions):
     u: float = Field(0.0, allow_inf_nan=False, description="constant input on every channel")
     trajectories: bool = Field(False, description="also return the trajectory table")
     divergence_threshold: float = Field(1e6, gt=0, description="|H| beyond it: diverged")
+    plants: Literal["run", "sampled"] = Field(
+        "run",
+        description=(
+            "run: every initial state on the run's plant; sampled: initial state b on its "
+            "own plant, every parameter with a declared distribution drawn from it (seeded "
+            "by the run's seed), the others at the run's values, all in one batched call; "
+            "the episodes table gets a column plant_NAME per parameter"
+        ),
+    )
+
+    LATER_OPTIONS = frozenset({"plants"})
 
     @model_validator(mode="after")
     def _whole_steps(self) -> SimulateOptions:
@@ -74,10 +88,21 @@ def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
     return table.reset_index()
 
 
+def sampled_plant(system: Any, rng: np.random.Generator) -> dict[str, float]:
+    """One plant: every parameter with a declared distribution drawn from U(low, high), the
+    others at ``system``'s values."""
+    drawn = type(system).sample_parameters(rng)
+    return {
+        key: drawn[key] if spec.has_distribution else system.values[key]
+        for key, spec in system.parameters.items()
+    }
+
+
 @experiment("simulate", options=SimulateOptions, version="1", command="simulate")
 def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     """Constant-input rollouts from the task's initial states; energy drift per episode."""
     from phbench.core import PortHamiltonian
+    from phbench.programs import plant_batch
     from phbench.simulate import constant_input_rollout, sample_initial_states, trajectory_table
 
     options = SimulateOptions.model_validate(spec["experiment"]["options"])
@@ -86,6 +111,10 @@ def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     backend = registry.backend(
         spec["backend"]["name"], dtype=spec["backend"]["dtype"], device=spec["backend"]["device"]
     )
+    if options.plants == "sampled":
+        rng = np.random.default_rng(stream(spec["seed"], "plant_batch"))
+        draws = [sampled_plant(system, rng) for _ in range(options.batch)]
+        system = plant_batch(system, draws, backend)
     ph = PortHamiltonian(system, backend)
     ts = time_grid(options.horizon, options.dt)
     z0 = sample_initial_states(ph, system.task(spec["task"]), options.batch, spec["seed"])
@@ -94,6 +123,9 @@ def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
         traj = constant_input_rollout(ph, ts, method=options.method)(z0, u)
         table = trajectory_table(ph, ts, traj, u)
     episodes = episode_table(table, system.n)
+    if options.plants == "sampled":
+        for key, value in system.values.items():
+            episodes[f"plant_{key}"] = backend.to_numpy(value)
 
     blown = ~episodes["finite"] | (episodes["max_abs_H"] > options.divergence_threshold)
     metrics = {

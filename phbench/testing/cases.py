@@ -114,6 +114,7 @@ CHECKS: dict[str, tuple[Scope, str]] = {
     "power_balance": ("backend", "dH/dt = u^T y - d, by autodiff and finite differences"),
     "periodicity": ("backend", "periodic flags match the 2 pi-periodicity of M^-1, V, g, D"),
     "energy_conservation": ("backend", "H conserved by rk4 with D = 0, u = 0"),
+    "plant_batch": ("backend", "a batch of plants in one call equals each plant alone"),
     "backend_parity": ("parity", "the same rk4 rollout on every backend (float64)"),
     "controller_shapes": ("controller", "finite parameters, u (B, m), H_d (B,)"),
     "controller_determinism": ("controller", "same seed, same parameters; same inputs, same u"),
@@ -158,6 +159,8 @@ def execute(case: Case, registry: Registry) -> None:
         system_checks.check_parameters(factory, plants(factory))
     elif case.check == "energy_conservation":
         system_checks.check_energy_conservation(factory(), backend(registry, case.backend))
+    elif case.check == "plant_batch":
+        system_checks.check_plant_batch(plants(factory), backend(registry, case.backend))
     elif case.check in PLANT_CHECKS:
         for plant in plants(factory):
             PLANT_CHECKS[case.check](

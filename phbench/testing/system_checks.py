@@ -14,6 +14,8 @@ give:
   differences of H along f, independent of autodiff (``check_power_balance``);
 - H conserved along rk4 rollouts with D = 0 and u = 0 (``check_energy_conservation``);
 - ``periodic`` flags that match the functions' 2 pi-periodicity (``check_periodicity``);
+- a batch of plants evaluated in one call, state k on plant k, equal to each plant alone
+  (``check_plant_batch``);
 - the same rollout on every backend (``parity_rollouts``, ``check_backend_parity``).
 
 Each check raises ``ContractError`` naming the property, the plant and the state.
@@ -29,10 +31,11 @@ import numpy as np
 from phbench.backend import Backend, time_grid
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
+from phbench.programs import plant_batch
 from phbench.simulate import constant_input_rollout, sample_initial_states
 from phbench.system import ADMISSIBLE, PERTURBATION_ROLES, Parameter, System, Task
 from phbench.testing.failures import ContractError, state, vector
-from phbench.testing.sampling import Plant, Undamped, ordered_tasks
+from phbench.testing.sampling import Plant, Undamped, configurations, ordered_tasks
 
 Array = Any
 
@@ -42,6 +45,7 @@ RANK_TOLERANCE = 1e-10  # smallest singular value of g > tol max(1, largest)
 IDENTITY_TOLERANCE = 1e-9  # |grad H . f - (u^T y - d)| <= tol (1 + sum of magnitudes)
 POWER_TOLERANCE = 1e-6  # the same for dH/dt by finite differences of H along f
 PERIOD_TOLERANCE = 1e-9  # |F(q + 2 pi e_i) - F(q)| <= tol (1 + |F(q)|)
+BATCH_TOLERANCE = 1e-12  # |F_batch - F_alone| <= tol (1 + |F_alone|)
 #: rk4 with D = 0 and u = 0 over ENERGY_HORIZON s at ENERGY_DT s: max |H(t) - H(0)| / |H|.
 ENERGY_HORIZON, ENERGY_DT, ENERGY_TOLERANCE, ENERGY_STATES = 1.0, 1e-3, 1e-6, 4
 #: rk4 rollouts on every backend over PARITY_HORIZON s at PARITY_DT s: max|a - b| / max|a|.
@@ -365,18 +369,61 @@ def check_backend_parity(system: System, backends: Sequence[Backend]) -> None:
             )
 
 
-# -- periodicity -------------------------------------------------------------------------
-def check_periodicity(ph: PortHamiltonian, q: np.ndarray, label: str) -> None:
-    """A coordinate declared periodic: M^-1, V, g and D are unchanged by q_i -> q_i + 2 pi.
-    An angle declared non-periodic: at least one of them changes somewhere (else the
-    declaration is wrong, and errors in q_i would not be wrapped)."""
-    n, m, batch = ph.n, ph.m, len(q)
-    shapes = {
+def shapes_of(ph: PortHamiltonian, batch: int) -> dict[str, tuple[int, ...]]:
+    """The four pH functions and the shapes they return for ``batch`` configurations."""
+    n, m = ph.n, ph.m
+    return {
         "mass_inv": (batch, n, n),
         "potential": (batch,),
         "input_matrix": (batch, n, m),
         "damping": (batch, n, n),
     }
+
+
+# -- batches of plants -------------------------------------------------------------------
+ELEMENTWISE = (
+    "parameters must combine with per-configuration values elementwise (a parameter may be "
+    "an array with one entry per configuration)"
+)
+
+
+def check_plant_batch(plants: Sequence[Plant], backend: Backend) -> None:
+    """M^-1, V, g and D of a batch of plants (every parameter an array (K,),
+    ``phbench.programs.plant_batch``) at K configurations, configuration k on plant
+    k mod P, equal each plant alone at its configurations to BATCH_TOLERANCE. This is what
+    lets sweeps, simulations and evaluations run many plants in one call: the functions
+    must combine parameters with per-configuration quantities elementwise."""
+    template = plants[0].system
+    q = configurations(template)
+    owner = np.arange(len(q)) % len(plants)
+    draws = [plants[k].system.values for k in owner]
+    batch = PortHamiltonian(plant_batch(template, draws, backend), backend)
+    for name, shape in shapes_of(batch, len(q)).items():
+        try:
+            together = evaluate(batch, name, q, shape)
+        except (ContractError, TypeError, ValueError, RuntimeError) as error:
+            raise ContractError(f"a batch of plants: {error}; {ELEMENTWISE}") from None
+        for index, plant in enumerate(plants):
+            rows = owner == index
+            alone = PortHamiltonian(plant.system, backend)
+            value = evaluate(alone, name, q[rows], (int(rows.sum()), *shape[1:]))
+            gap = np.abs(together[rows] - value).reshape(len(value), -1).max(axis=1)
+            limit = BATCH_TOLERANCE * (1 + np.abs(value).reshape(len(value), -1).max(axis=1))
+            if np.any(gap > limit):
+                worst = int(np.argmax(gap - limit))
+                raise ContractError(
+                    f"{name} of a batch of plants differs from {plant.label} alone by "
+                    f"{gap[worst]:.3g} at q = {vector(q[rows][worst])}; {ELEMENTWISE}"
+                )
+
+
+# -- periodicity -------------------------------------------------------------------------
+def check_periodicity(ph: PortHamiltonian, q: np.ndarray, label: str) -> None:
+    """A coordinate declared periodic: M^-1, V, g and D are unchanged by q_i -> q_i + 2 pi.
+    An angle declared non-periodic: at least one of them changes somewhere (else the
+    declaration is wrong, and errors in q_i would not be wrapped)."""
+    n, batch = ph.n, len(q)
+    shapes = shapes_of(ph, batch)
     values = {name: evaluate(ph, name, q, shape) for name, shape in shapes.items()}
     for i in range(n):
         if not ph.system.angles[i]:

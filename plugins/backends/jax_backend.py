@@ -189,6 +189,10 @@ class JaxBackend(Backend):
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return self._jax.jit(fn)
 
+    def program_key(self) -> tuple[Any, ...]:
+        shards = 1 if self._shard_devices is None else len(self._shard_devices)
+        return (*super().program_key(), shards)
+
     @classmethod
     def limit_threads(cls) -> None:
         # read by XLA when jax starts; a jax already started keeps its threads
