@@ -90,11 +90,12 @@ def plant_program(
     Returns:
         ``f(*args) = body(ph, *args)``, compiled once per structure and argument shape.
         A plant that is not a ``System`` (a learned model, whose weights are its
-        parameters) gets ``backend.jit`` of the closure, compiled per call of this function.
+        parameters) gets the body itself, uncompiled: a caller that trains or evaluates a
+        model compiles its own step around it.
     """
     system, backend = ph.system, ph.backend
     if not isinstance(system, System):
-        return backend.jit(functools.partial(body, ph))
+        return functools.partial(body, ph)
 
     def build() -> Callable[..., Any]:
         def program(traced: Mapping[str, Array], *args: Any) -> Any:

@@ -22,6 +22,7 @@ changes (docs/reports.md, "What a seed changes"):
 | ``validation_split`` | the train/validation split of a model fit |
 | ``minibatches`` | the minibatch order of a model fit |
 | ``plant_batch`` | the plant of each initial state (``plants: sampled``) |
+| ``policy_plants`` | the plants of one randomised optimizer step (index: step) |
 
 The test states of the true-plant evaluation (``phbench.policy.evaluation.TEST_SEED``) and
 of the model records (``phbench.policy.records.RECORD_SEED``) are fixed constants, never
@@ -52,6 +53,7 @@ PURPOSES: dict[str, int] = {
     "validation_split": 10,
     "minibatches": 11,
     "plant_batch": 12,
+    "policy_plants": 13,
 }
 
 

@@ -32,7 +32,11 @@ def sample_initial_states(ph: PortHamiltonian, task: Task, count: int, seed: int
     q = rng.uniform(*task.q_limits(), size=(count, ph.n))
     qdot = rng.uniform(*task.qdot_limits(), size=(count, ph.n))
     backend = ph.backend
-    return ph.state(backend.asarray(q), backend.asarray(qdot))
+    return plant_program(ph, (), _state)(backend.asarray(q), backend.asarray(qdot))
+
+
+def _state(plant: PortHamiltonian, q: Array, qdot: Array) -> Array:
+    return plant.state(q, qdot)
 
 
 def constant_input_rollout(

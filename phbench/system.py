@@ -291,6 +291,15 @@ class System(ABC):
             for key, spec in cls.parameters.items()
         }
 
+    def sample_plant(self, rng: np.random.Generator) -> dict[str, float]:
+        """One plant around this one: every parameter with a distribution drawn from
+        U(low, high) (``sample_parameters``), the others at this instance's values."""
+        drawn = self.sample_parameters(rng)
+        return {
+            key: drawn[key] if spec.has_distribution else self.values[key]
+            for key, spec in self.parameters.items()
+        }
+
     def task(self, name: str) -> Task:
         try:
             return self.tasks[name]

@@ -148,3 +148,45 @@ def test_episodes_that_blow_up_are_counted_as_diverged() -> None:
     summary = summarize(episodes)
     assert summary["diverged_rate"] > 0.5
     assert not (episodes["success"] & episodes["diverged"]).any()
+
+
+def test_randomised_training_runs_each_state_on_its_own_drawn_plant() -> None:
+    """``randomize``: a step's states come with plants drawn from the system's distribution
+    (reproducibly, inside the bounds), their momenta from their own plant's M; the loss of
+    the batch is the mean of each state's loss on its own plant, u computed on the model."""
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus()
+    params = controller.init_params(np.random.default_rng(0), ph, task)
+    settings = PolicySettings(horizon=0.4, batch=4, iters=2, randomize=True, seed=3)
+    objective = PolicyObjective(controller, ph, task, settings)
+    z0, plants = objective.step_batch(5)
+    again, same = objective.step_batch(5)
+    assert all(np.array_equal(same[key], plants[key]) for key in plants)
+    assert np.array_equal(again, z0)
+    backend = ph.backend
+    values = {key: backend.to_numpy(value) for key, value in plants.items()}
+    for key, parameter in ph.system.parameters.items():
+        if parameter.has_distribution:
+            assert np.all((values[key] >= parameter.low) & (values[key] <= parameter.high))
+            assert len(set(values[key])) == 4
+    batch = float(backend.to_numpy(objective.loss(backend.parameters(params), z0, plants)))
+    alone = []
+    for k in range(4):
+        plant = {key: value[k : k + 1] for key, value in plants.items()}
+        one = objective.loss(backend.parameters(params), z0[k : k + 1], plant)
+        alone.append(float(backend.to_numpy(one)))
+        system = default_registry().system(
+            "torsional", **{key: float(values[key][k]) for key in values}
+        )
+        own = PortHamiltonian(system, backend)
+        np.testing.assert_allclose(
+            backend.to_numpy(own.velocity(z0[k : k + 1])),
+            backend.to_numpy(ph.velocity(z0[k : k + 1])) * ph.system.inertia / system.inertia,
+            rtol=1e-12,
+        )
+    np.testing.assert_allclose(batch, np.mean(alone), rtol=1e-10)
+    assert (
+        abs(batch - float(backend.to_numpy(objective.loss(backend.parameters(params), z0)))) > 1e-9
+    )
+    assert len(train_policy(objective, params).losses) == 2

@@ -106,3 +106,28 @@ def test_simulate_runs_every_state_on_its_own_sampled_plant() -> None:
     assert first.equals(again)
     assert "plants" not in SimulateOptions().spec_options()
     assert SimulateOptions(plants="sampled").spec_options()["plants"] == "sampled"
+
+
+def test_parameter_gradients_agree_between_adjoint_and_backprop() -> None:
+    """The traced parameter values are differentiable inputs of a plant program: d/d(mass)
+    of sum z_T^2 by the continuous adjoint matches backpropagation (JAX, rk4)."""
+    import jax
+
+    registry = default_registry()
+    backend = registry.backend("jax", dtype="float64")
+    plant = PortHamiltonian(registry.system("torsional"), backend)
+    z0 = backend.asarray([[0.4, -0.2], [1.0, 0.3]])
+    u = backend.asarray([[0.1], [-0.2]])
+    values = programs.parameter_values(plant.system, backend)
+
+    def mass_gradient(adjoint: bool) -> float:
+        program = constant_input_rollout(plant, TS, adjoint=adjoint).func
+
+        def loss(mass: Any) -> Any:
+            return (program(values | {"mass": mass}, z0, u)[-1] ** 2).sum()
+
+        return float(jax.grad(loss)(values["mass"]))
+
+    direct, adjoint = mass_gradient(False), mass_gradient(True)
+    assert abs(direct) > 1e-3
+    assert abs(adjoint - direct) <= 1e-6 * abs(direct)

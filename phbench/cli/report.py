@@ -61,6 +61,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="also the training-length table: effort and success against optimizer steps "
         "over seeds, with the convergence rule (runs with option checkpoints)",
     )
+    parser.add_argument(
+        "--plants",
+        choices=("run", "drawn"),
+        default="run",
+        help="score the test episodes on each run's own plant (default) or on the plants "
+        "drawn from the system's distribution (robust_episodes, option robust_plants)",
+    )
     parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples")
     parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     parser.set_defaults(run=run)
@@ -74,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     if args.resamples < 1:
         raise PhbenchError(f"--resamples must be >= 1, got {args.resamples}")
     formats = check_formats(args.format)
-    results = load_results(args.folder)
+    results = load_results(args.folder).on_plants(args.plants)
     by = grouping(results, args.by)
     compare = parse_compare(results, args.compare) if args.compare else None
     if compare is not None and compare.column not in by:

@@ -18,6 +18,10 @@ Columns of the episode table (units for torque inputs):
 - ``diverged``: the closed loop blew up (a non-finite final state or effort, or
   |z_T| > 1e3): such episodes are counted (``diverged_rate``), never silently averaged in
   unnoticed.
+
+``evaluate_on_sampled_plants`` scores the same controller over many plants drawn from the
+system's parameter distribution (one plant per test state, one batched call), with
+``plant_NAME`` columns: its robustness to the plants it may meet.
 """
 
 from __future__ import annotations
@@ -31,11 +35,14 @@ from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.nn import tree_map
 from phbench.policy.costs import state_error
+from phbench.programs import plant_batch
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
 Array = Any
 TEST_SEED = 2_000_003
+#: The plant draws of ``evaluate_on_sampled_plants``: fixed, like ``TEST_SEED``.
+PLANTS_SEED = 2_000_029
 BLOW_UP = 1e3
 #: How many compiled episode rollouts ``compiled_rollout`` keeps (oldest dropped first).
 ROLLOUT_CACHE = 8
@@ -128,6 +135,49 @@ def evaluate_controller(
         "diverged": diverged,
     }
     return pd.DataFrame(columns)
+
+
+def evaluate_on_sampled_plants(
+    controller: Controller,
+    params: Any,
+    plant: PortHamiltonian,
+    task: Task,
+    *,
+    model: PortHamiltonian | None = None,
+    count: int = 1000,
+    horizon: float = 5.0,
+    dt: float = 0.02,
+    method: Method = "rk4",
+) -> Any:
+    """The episode table of ``controller`` over ``count`` plants drawn around ``plant``
+    (``System.sample_plant``: every parameter with a distribution from U(low, high), seed
+    ``PLANTS_SEED``), test state k on plant k, all in one batched call
+    (``phbench.programs.plant_batch``).
+
+    The controller computes u from ``model``, the design model it was trained on (default:
+    ``plant`` itself, the nominal plant): this is how robust it is to the plants it may
+    meet. The draws and the test states (``TEST_SEED``) are fixed, so every controller and
+    training seed meets the same plants from the same states. Columns: those of
+    ``evaluate_controller`` plus ``plant_NAME`` per parameter.
+    """
+    rng = np.random.default_rng(PLANTS_SEED)
+    draws = [plant.system.sample_plant(rng) for _ in range(count)]
+    backend = plant.backend
+    plants = PortHamiltonian(plant_batch(plant.system, draws, backend), backend)
+    episodes = evaluate_controller(
+        controller,
+        params,
+        plants,
+        task,
+        model=model if model is not None else plant,
+        count=count,
+        horizon=horizon,
+        dt=dt,
+        method=method,
+    )
+    for key, value in plants.system.values.items():
+        episodes[f"plant_{key}"] = backend.to_numpy(value)
+    return episodes
 
 
 def summarize(episodes: Any) -> dict[str, float]:

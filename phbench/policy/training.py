@@ -45,10 +45,11 @@ from phbench.policy.costs import (
     state_error,
     terminal_cost,
 )
+from phbench.programs import plant_batch
 from phbench.progress import report_step
 from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
-from phbench.system import Task
+from phbench.system import System, Task
 
 Array = Any
 
@@ -68,6 +69,10 @@ class PolicySettings:
     cost: the task cost and regularizer.
     checkpoints: every this many steps (and before the first and after the last), the
         parameters go to ``train_policy``'s ``checkpoint`` callback; 0: never.
+    randomize: domain randomisation: each training state of a step runs on its own plant
+        drawn around the model (``System.sample_plant``, stream ``policy_plants`` of
+        ``seed``, index: step), while the controller still computes u from the model.
+        Needs a model that is a ``phbench.System``.
     """
 
     horizon: float = 3.0
@@ -84,6 +89,7 @@ class PolicySettings:
     )
     cost: CostSettings = field(default_factory=CostSettings)
     checkpoints: int = 0
+    randomize: bool = False
 
     def __post_init__(self) -> None:
         if self.batch < 1 or self.iters < 0:
@@ -119,21 +125,30 @@ class PolicyObjective:
         self.ts = time_grid(settings.horizon, settings.dt)
         self.regularize = settings.cost.dissipation and controller.passive
 
-    def closed_loop(self, t: Array, x: Array, params: Any) -> Array:
-        """The augmented field d/dt (z, c), shape (B, 2n + 1)."""
+    def closed_loop(
+        self, t: Array, x: Array, params: Any, plant: PortHamiltonian | None = None
+    ) -> Array:
+        """The augmented field d/dt (z, c), shape (B, 2n + 1): u from the model, z moving
+        under ``plant`` (default: the model)."""
         ph, xp = self.ph, self.ph.xp
         z = x[:, : 2 * ph.n]
         u = self.controller.control(t, z, params, ph, self.task)
         effort = running_cost(xp, self.task, u)
-        return xp.concat([ph.dynamics(z, u), effort[:, None]], axis=-1)
+        moving = plant if plant is not None else ph
+        return xp.concat([moving.dynamics(z, u), effort[:, None]], axis=-1)
 
-    def rollout(self, params: Any, z0: Array) -> Array:
-        """(z, c) at every time of the grid, shape (T, B, 2n + 1), with c(0) = 0."""
+    def rollout(self, params: Any, z0: Array, plant: PortHamiltonian | None = None) -> Array:
+        """(z, c) at every time of the grid, shape (T, B, 2n + 1), with c(0) = 0, on
+        ``plant`` (default: the model)."""
         xp = self.ph.xp
         x0 = xp.concat([z0, xp.zeros_like(z0[:, :1])], axis=-1)
         solver = self.settings
+
+        def field(t: Array, x: Array, args: Any) -> Array:
+            return self.closed_loop(t, x, args, plant)
+
         return self.ph.backend.odeint(
-            self.closed_loop,
+            field,
             x0,
             self.ts,
             args=params,
@@ -143,10 +158,15 @@ class PolicyObjective:
             adjoint=solver.adjoint,
         )
 
-    def loss(self, params: Any, z0: Array) -> Array:
-        """L_u for the initial states z0 (B, 2n): a scalar array."""
+    def loss(self, params: Any, z0: Array, plants: Any = None) -> Array:
+        """L_u for the initial states z0 (B, 2n): a scalar array. ``plants``: the parameter
+        values (name -> (B,)) of the plants the states run on (``randomize``); None: the
+        model."""
         ph, xp, cost = self.ph, self.ph.xp, self.settings.cost
-        traj = self.rollout(params, z0)
+        plant = (
+            None if plants is None else PortHamiltonian(ph.system.with_values(plants), ph.backend)
+        )
+        traj = self.rollout(params, z0, plant)
         final = traj[-1]
         value = xp.mean(terminal_cost(ph, final[:, : 2 * ph.n], self.task, cost))
         value = value + cost.eta * xp.mean(final[:, -1])
@@ -167,6 +187,25 @@ class PolicyObjective:
             self.settings.batch,
             stream(self.settings.seed, "policy_batch", iteration),
         )
+
+    def step_batch(self, iteration: int) -> tuple[Any, ...]:
+        """What one optimizer step takes after the parameters: ``(z0,)``, or with
+        ``randomize`` ``(z0, plants)``, the states drawn on their own plants."""
+        if not self.settings.randomize:
+            return (self.initial_states(iteration),)
+        system, backend = self.ph.system, self.ph.backend
+        if not isinstance(system, System):
+            raise PhbenchError("randomize needs a model that is a phbench.System")
+        rng = np.random.default_rng(stream(self.settings.seed, "policy_plants", iteration))
+        draws = [system.sample_plant(rng) for _ in range(self.settings.batch)]
+        plants = PortHamiltonian(plant_batch(system, draws, backend), backend)
+        z0 = sample_initial_states(
+            plants,
+            self.task,
+            self.settings.batch,
+            stream(self.settings.seed, "policy_batch", iteration),
+        )
+        return z0, plants.system.values
 
     @cached_property
     def compiled_loss(self) -> Callable[[Any, Array], Array]:
@@ -214,8 +253,8 @@ def train_policy(
         return TrainingResult(params, [], 0.0)
     fixed = tree_map(backend.asarray, constants)
 
-    def loss(tree: Any, z0: Array) -> Array:
-        return objective.loss({**tree, **fixed}, z0)
+    def loss(tree: Any, *batch: Array) -> Array:
+        return objective.loss({**tree, **fixed}, *batch)
 
     optimizer = backend.optimizer(loss, backend.parameters(trainable), settings.optimizer)
 
@@ -235,7 +274,7 @@ def train_policy(
     start = time.perf_counter()
     score(0)
     for iteration in range(settings.iters):
-        loss = optimizer.step(objective.initial_states(iteration))
+        loss = optimizer.step(*objective.step_batch(iteration))
         if not np.isfinite(loss):
             raise PhbenchError(f"policy loss became {loss} at iteration {iteration}")
         losses.append(loss)

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from phbench.errors import PhbenchError
+from phbench.sweep.experiments import get_kind
 from phbench.sweep.store import Store
 
 CONTROLLER = "experiment.options.controller"
@@ -66,6 +67,22 @@ class Results:
         """The ``runs`` row of one run."""
         return self.runs.set_index("run_id").loc[run_id]
 
+    def on_plants(self, plants: str) -> Results:
+        """These results scored on ``plants``: ``run`` (each run's own plant, the
+        ``episodes`` table) or ``drawn`` (the plants drawn from the system's distribution,
+        ``robust_episodes`` of option ``robust_plants``, in place of ``episodes``)."""
+        if plants == "run":
+            return self
+        if plants != "drawn":
+            raise PhbenchError(f"--plants must be run or drawn, got {plants!r}")
+        drawn = self.table("robust_episodes")
+        if drawn is None:
+            raise PhbenchError(
+                f"{self.folder}: no run scored its policy over drawn plants (robust_episodes; "
+                "option robust_plants)"
+            )
+        return Results(self.folder, self.tables | {"episodes": drawn}, self.swept)
+
 
 def load_results(folder: Path) -> Results:
     """The finished runs of the sweep in ``folder``; an error when there are none."""
@@ -76,8 +93,34 @@ def load_results(folder: Path) -> Results:
     if "runs" not in tables or tables["runs"].empty:
         raise PhbenchError(f"{folder}: no finished runs")
     manifest = store.manifest() or {}
+    tables["runs"] = later_defaults(tables["runs"])
     swept = [column for column in manifest.get("swept", []) if column in tables["runs"]]
     return Results(Path(folder), tables, swept)
+
+
+def later_defaults(runs: pd.DataFrame) -> pd.DataFrame:
+    """``runs`` with the options a run's spec left out at their default (its kind's
+    ``LATER_OPTIONS``) filled in with that default, so that a sweep over ``randomize:
+    [false, true]`` reads False and True, not NaN and True. A kind not installed here
+    keeps its columns as they are."""
+    if "experiment.kind" not in runs:
+        return runs
+    runs = runs.copy()
+    for name in runs["experiment.kind"].dropna().unique():
+        rows = runs["experiment.kind"] == name
+        modules = runs.loc[rows, "experiment.module"] if "experiment.module" in runs else []
+        module = next((m for m in modules if isinstance(m, str)), None)
+        try:
+            options = get_kind(name, module).options
+        except PhbenchError:
+            continue
+        for option in options.LATER_OPTIONS:
+            column = f"experiment.options.{option}"
+            if column in runs:
+                default = options.model_fields[option].get_default(call_default_factory=True)
+                filled = runs[column].astype(object).where(runs[column].notna() | ~rows, default)
+                runs[column] = pd.Series(list(filled), index=runs.index).infer_objects()
+    return runs
 
 
 def short_name(column: str) -> str:

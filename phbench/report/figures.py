@@ -24,6 +24,7 @@ from phbench.report import (
     control_figures,
     model_figures,
     result_figures,
+    robustness_figures,
 )
 from phbench.report.context import Context, Drawn
 from phbench.report.data import Results, groups
@@ -49,6 +50,9 @@ KINDS: tuple[FigureKind, ...] = (
     FigureKind("model_fit", "a 1-link design model that is not the plant", model_figures.model_fit),
     FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),
     FigureKind("training", "policy checkpoints (option checkpoints)", result_figures.training),
+    FigureKind(
+        "robustness", "scores over drawn plants (robust_plants)", robustness_figures.robustness
+    ),
     FigureKind("sensitivity", "a swept numeric column", result_figures.sensitivity),
     FigureKind("front", "a swept numeric column", result_figures.front),
     FigureKind("certificate", "a 1-link run's certificate", certificate_figures.certificate_maps),

@@ -16,7 +16,8 @@ docs can drift from the archive that made it. The commands:
 - ``claims FILE``: the paper's claims against the archive (``phbench.report.claims``);
 - ``options KIND``: the options of an experiment kind, from its model
   (``phbench.report.options``);
-- ``report FOLDER [--by COLUMNS] [--compact]``: the comparison table (``phbench.report.tables``);
+- ``report FOLDER [--by COLUMNS] [--compact] [--plants drawn]``: the comparison table
+  (``phbench.report.tables``; ``--plants drawn``: over the drawn plants);
   for runs that evaluate no controller (a ``fit`` sweep), the table of their summary metrics
   (``phbench.report.metrics``), ``--metrics NAMES`` choosing the columns (default all);
 - ``report FOLDER --compare COLUMN=A,B [--by COLUMNS]``: the paired comparison
@@ -56,6 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--metrics", type=lambda text: [p for p in text.split(",") if p])
     parser.add_argument("--resamples", type=int, default=RESAMPLES)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--plants", default="run")
     return parser
 
 
@@ -86,7 +88,7 @@ def render(command: str, root: Path) -> str:
             "'options KIND', 'report ...'"
         )
     args = _parser().parse_args(words[1:])
-    results = load_results(root / args.folder)
+    results = load_results(root / args.folder).on_plants(args.plants)
     by = grouping(results, args.by)
     options = {"resamples": args.resamples, "seed": args.seed}
     if args.compare:

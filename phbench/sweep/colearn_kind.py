@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from phbench._hookspecs import hookimpl
 from phbench.sweep.experiments import (
@@ -49,6 +49,15 @@ class ColearnOptions(PolicyOptions):
     refit_epochs: int = Field(30, ge=1, description="epochs of each theta-step refit")
     model_batch: int = Field(256, ge=1, description="trajectories per model minibatch")
     model_lr: float = Field(1e-3, gt=0, description="learning rate of the model")
+
+    @model_validator(mode="after")
+    def _randomize_on_a_known_plant(self) -> ColearnOptions:
+        if self.randomize and self.paradigm == "learned":
+            raise ValueError(
+                "randomize: draws plants around a known design model; use paradigm exact "
+                "or perturbed"
+            )
+        return self
 
     def colearn_settings(self, seed: int) -> Any:
         from phbench.colearn.loop import ColearnSettings

@@ -17,7 +17,9 @@ not the plant, ``rollout_error`` and ``model_components``) come from
 ``phbench.sweep.figure_data``; a learned model's parameters join ``parameters`` (component
 ``model``). ``certificates`` (option ``certificate``, default on) is the stability
 certificate of the trained controller (``phbench.certify``), computed on the reference
-backend in float64 (``Registry.reference_backend``).
+backend in float64 (``Registry.reference_backend``). ``robust_episodes`` (option
+``robust_plants``) scores the policy over plants drawn from the system's distribution
+(``phbench.policy.evaluation.evaluate_on_sampled_plants``).
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ GAIN_LR = 0.1  # default learning rate of log-gain controllers (``gain_parameter
 class PolicyOptions(ExperimentOptions):
     """Options of ``policy`` (``base.options`` of a sweep config); times in s."""
 
-    LATER_OPTIONS = frozenset({"method", "rtol", "atol", "adjoint"})
+    LATER_OPTIONS = frozenset({"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"})
 
     controller: str = Field(description="controller plugin name")
     paradigm: Literal["exact", "perturbed"] = Field(
@@ -100,6 +102,17 @@ class PolicyOptions(ExperimentOptions):
         16, ge=0, description="test episodes whose closed-loop trajectories are saved"
     )
     certificate: bool = Field(True, description="compute the stability certificate")
+    randomize: bool = Field(
+        False,
+        description="domain randomisation: each training state of a step on its own plant "
+        "drawn from the system's distribution (u still from the design model)",
+    )
+    robust_plants: int = Field(
+        0,
+        ge=0,
+        description="also score the policy over this many plants drawn from the system's "
+        "distribution, one per test state (robust_episodes table; 0: not)",
+    )
 
     @model_validator(mode="after")
     def _whole_steps(self) -> PolicyOptions:
@@ -148,6 +161,7 @@ class PolicyOptions(ExperimentOptions):
                 rho=self.rho,
             ),
             checkpoints=self.checkpoints,
+            randomize=self.randomize,
         )
 
     def record_settings(self) -> Any:
@@ -234,6 +248,7 @@ class PolicyOptions(ExperimentOptions):
         import pandas as pd
 
         from phbench.core import PortHamiltonian
+        from phbench.policy.evaluation import evaluate_on_sampled_plants
         from phbench.sweep.figure_data import FigureSettings, figure_tables, parameter_table
 
         design = self.design_model(system, result, backend, seed) if result.status == "ok" else None
@@ -246,6 +261,17 @@ class PolicyOptions(ExperimentOptions):
             tables["parameters"] = pd.concat([tables["parameters"], model_rows], ignore_index=True)
         if self.certificate and result.status == "ok":
             tables["certificates"] = self.certificate_table(system, task, result, seed)
+        if self.robust_plants and result.status == "ok":
+            tables["robust_episodes"] = evaluate_on_sampled_plants(
+                controller,
+                result.policy_params,
+                plant,
+                task,
+                model=design,
+                count=self.robust_plants,
+                horizon=self.eval_horizon,
+                dt=self.eval_dt,
+            )
         return tables
 
     def certificate_settings(self) -> Any:

@@ -66,36 +66,29 @@ class SimulateOptions(ExperimentOptions):
 
 def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
     """One row per trajectory: H0, HT, max |H(t) - H(0)| (absolute and relative to |H0|),
-    max |H|, whether every H is finite, and the final state."""
-    grouped = trajectories.groupby("trajectory", sort=True)
-    first, last = grouped.first(), grouped.last()
-    start = trajectories["trajectory"].map(first["H"])
-    change = (trajectories["H"] - start).abs().groupby(trajectories["trajectory"]).max()
-    finite = grouped["H"].apply(lambda h: bool(np.isfinite(h).all()))
-    peak = trajectories["H"].abs().groupby(trajectories["trajectory"]).max()
+    max |H|, whether every H is finite, and the final state.
+
+    ``trajectories`` is ``phbench.simulate.trajectory_table``'s: sorted by trajectory, then
+    t, the same times for every trajectory.
+    """
+    ids = trajectories["trajectory"].to_numpy()
+    batch = len(np.unique(ids))
+    energy = trajectories["H"].to_numpy(dtype=float).reshape(batch, -1)
+    change = np.abs(energy - energy[:, :1]).max(axis=1)
     table = pd.DataFrame(
         {
-            "H0": first["H"],
-            "HT": last["H"],
+            "trajectory": ids.reshape(batch, -1)[:, 0],
+            "H0": energy[:, 0],
+            "HT": energy[:, -1],
             "max_abs_energy_change": change,
-            "energy_drift": change / first["H"].abs().clip(lower=1e-12),
-            "max_abs_H": peak,
-            "finite": finite,
+            "energy_drift": change / np.clip(np.abs(energy[:, 0]), 1e-12, None),
+            "max_abs_H": np.abs(energy).max(axis=1),
+            "finite": np.isfinite(energy).all(axis=1),
         }
     )
     for name in [f"q{i + 1}" for i in range(n)] + [f"p{i + 1}" for i in range(n)]:
-        table[f"final_{name}"] = last[name]
-    return table.reset_index()
-
-
-def sampled_plant(system: Any, rng: np.random.Generator) -> dict[str, float]:
-    """One plant: every parameter with a declared distribution drawn from U(low, high), the
-    others at ``system``'s values."""
-    drawn = type(system).sample_parameters(rng)
-    return {
-        key: drawn[key] if spec.has_distribution else system.values[key]
-        for key, spec in system.parameters.items()
-    }
+        table[f"final_{name}"] = trajectories[name].to_numpy().reshape(batch, -1)[:, -1]
+    return table
 
 
 @experiment("simulate", options=SimulateOptions, version="1", command="simulate")
@@ -113,7 +106,7 @@ def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     )
     if options.plants == "sampled":
         rng = np.random.default_rng(stream(spec["seed"], "plant_batch"))
-        draws = [sampled_plant(system, rng) for _ in range(options.batch)]
+        draws = [system.sample_plant(rng) for _ in range(options.batch)]
         system = plant_batch(system, draws, backend)
     ph = PortHamiltonian(system, backend)
     ts = time_grid(options.horizon, options.dt)

@@ -147,6 +147,7 @@ class JaxBackend(Backend):
         adjoint: bool = False,
     ) -> Any:
         import diffrax
+        import equinox
 
         check_method(method)
         t = self.asarray(np.asarray(ts, dtype=float))
@@ -165,6 +166,10 @@ class JaxBackend(Backend):
             controller = diffrax.PIDController(rtol=rtol, atol=atol)
             max_steps = 1_000_000
             backward = {}
+        if adjoint:
+            # the backsolve differentiates through the term's arrays and args only: values
+            # the field closes over (parameters traced by the caller) become the term's
+            f = equinox.filter_closure_convert(f, t[0], z0, args)
         solution = diffrax.diffeqsolve(
             diffrax.ODETerm(f),
             solver,
