@@ -289,15 +289,15 @@ def test_soak_kills_and_restarts_the_sweep_and_checks_the_store(tmp_path: Path) 
 
 
 def test_parameter_sweep_compiles_once_for_every_plant(tmp_path: Path) -> None:
-    """Shared programs compile the rollout and its energies once for the whole sweep; per-run
-    programs compile them again for every run."""
+    """Shared programs compile a run's three plant programs (initial states, rollout,
+    energies) once for the whole sweep; per-run programs compile them again for every run."""
     run_module("benchmarks.parameter_sweep", "--runs", "4", "--before-runs", "3",
                "--plants", "6", "--alone", "2", "--out", str(tmp_path))  # fmt: skip
     [path] = tmp_path.glob("parameter-sweep-*.csv")
     with path.open() as handle:
         per_run, shared, batch, alone = list(csv.DictReader(handle))
     assert (per_run["runs"], shared["runs"], batch["runs"], alone["runs"]) == ("3", "4", "6", "2")
-    assert int(per_run["compiles"]) >= 2 * 3 and int(shared["compiles"]) <= 2
+    assert int(per_run["compiles"]) >= 3 * 3 and int(shared["compiles"]) <= 3
     assert float(shared["rss_growth"]) > 0 and float(shared["steady_runs_per_min"]) > 0
     assert float(batch["plant_episodes_per_s"]) > 0 and float(alone["speedup"]) == 1.0
 

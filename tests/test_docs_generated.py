@@ -22,7 +22,8 @@ def test_docs_tables_equal_what_the_archive_regenerates() -> None:
 
 def test_every_archived_run_is_a_run_of_its_config() -> None:
     """The archive stays valid: each finished run of evidence/NAME is a run that
-    configs/paper/NAME.yaml expands to with today's code (same run id), so a change of an
+    configs/paper/NAME.yaml (or, for a study beyond the paper's tables, configs/NAME.yaml)
+    expands to with today's code (same run id), so a change of an
     options model or a version that would orphan it, and rerun the whole archive, fails
     here (``ExperimentOptions.LATER_OPTIONS``)."""
     from phbench.sweep.config import load_config
@@ -32,7 +33,8 @@ def test_every_archived_run_is_a_run_of_its_config() -> None:
     folders = [path for path in sorted((ROOT / "evidence").iterdir()) if (path / "runs").is_dir()]
     assert folders
     for folder in folders:
-        config = ROOT / "configs" / "paper" / f"{folder.name}.yaml"
+        paper = ROOT / "configs" / "paper" / f"{folder.name}.yaml"
+        config = paper if paper.is_file() else ROOT / "configs" / f"{folder.name}.yaml"
         planned = {run.run_id for run in expand(load_config(config), str(config))}
         archived = set(Store(folder).finished())
         assert archived and archived <= planned, f"{folder.name}: {sorted(archived - planned)}"

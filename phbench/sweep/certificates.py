@@ -10,6 +10,7 @@ written into the run's folder as the ``certificates`` table.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -70,6 +71,7 @@ class StoredRun:
     options: Any
     system: Any
     task: Any
+    backend: Any
     seed: int
     result: StoredResult
 
@@ -99,8 +101,8 @@ def stored_run(store: Store, run_id: str) -> StoredRun:
         raise PhbenchError(f"run {run_id}: its learned model was not stored (rerun the sweep)")
     from phbench.sweep.policy_kind import resolve
 
-    system, task, _ = resolve(spec)
-    return StoredRun(options, system, task, int(spec["seed"]), result)
+    system, task, backend = resolve(spec)
+    return StoredRun(options, system, task, backend, int(spec["seed"]), result)
 
 
 def certify_run(store: Store, run_id: str) -> pd.DataFrame:
@@ -116,6 +118,19 @@ def certify_folder(folder: Path, force: bool = False) -> dict[str, pd.DataFrame 
     """Certificates of every finished run under ``folder`` (a sweep folder or one run's
     folder): run_id -> its table, or the reason it has none. Stored tables are reused
     unless ``force``."""
+    return for_each_run(folder, TABLE, certify_run, force)
+
+
+RunTable = Callable[[Store, str], pd.DataFrame]
+
+
+def for_each_run(
+    folder: Path, table: str, compute: RunTable, force: bool = False
+) -> dict[str, pd.DataFrame | str]:
+    """``table`` of every finished run under ``folder`` (a sweep folder or one run's
+    folder): run_id -> the stored table, or ``compute(store, run_id)`` (which stores it)
+    when the run has none or ``force``, or the reason it has none (not ``ok``, or what
+    ``compute`` raised)."""
     folder = Path(folder)
     one_run = (folder / "runs.parquet").exists() and folder.parent.name == "runs"
     store = Store(folder.parent.parent if one_run else folder)
@@ -127,14 +142,14 @@ def certify_folder(folder: Path, force: bool = False) -> dict[str, pd.DataFrame 
         raise PhbenchError(f"{folder}: no finished runs")
     out: dict[str, pd.DataFrame | str] = {}
     for run_id in run_ids:
-        path = store.run_folder(run_id) / f"{TABLE}.parquet"
+        path = store.run_folder(run_id) / f"{table}.parquet"
         if finished.get(run_id) != "ok":
             out[run_id] = f"status {finished.get(run_id)}"
         elif path.exists() and not force:
             out[run_id] = pd.read_parquet(path)
         else:
             try:
-                out[run_id] = certify_run(store, run_id)
+                out[run_id] = compute(store, run_id)
             except PhbenchError as error:
                 out[run_id] = str(error)
     return out
