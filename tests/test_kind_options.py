@@ -50,12 +50,19 @@ def test_every_option_has_a_description(kind: str) -> None:
 @pytest.mark.parametrize("kind", ["policy", "colearn"])
 def test_later_options_at_their_default_stay_out_of_the_spec(kind: str) -> None:
     later = get_kind(kind).options.LATER_OPTIONS
-    assert later == {"method", "rtol", "atol", "adjoint", "robust_plants"}
+    assert later == {"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"}
     config = with_options()
     config["experiment"]["kind"] = kind
     plain = only_run(config)
     assert later.isdisjoint(plain.spec["experiment"]["options"])
-    defaults = {"method": "rk4", "rtol": 1e-7, "atol": 1e-9, "adjoint": False, "robust_plants": 0}
+    defaults = {
+        "method": "rk4",
+        "rtol": 1e-7,
+        "atol": 1e-9,
+        "adjoint": False,
+        "robust_plants": 0,
+        "randomize": False,
+    }
     config["base"]["options"] |= defaults
     assert only_run(config).run_id == plain.run_id  # the same run, written out or not
     config["base"]["options"]["method"] = "dopri5"

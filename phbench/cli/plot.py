@@ -14,7 +14,7 @@ from phbench.cli.report import add_folder_and_by, split_list
 
 KIND_HELP = (
     "phase, potential, damping, distributions, model_error, model_fit, convergence, training, "
-    "sensitivity, front, certificate"
+    "robustness, sensitivity, front, certificate"
 )
 
 
