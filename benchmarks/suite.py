@@ -168,9 +168,12 @@ def sweep_throughput(row: Row) -> dict[str, str]:
 
 
 def parameter_sweep(row: Row) -> dict[str, str]:
+    """median_s: seconds per plant-episode of the plant batch, per run of the sweeps."""
     if row["plant_episodes_per_s"]:
+        seconds = 1 / float(row["plant_episodes_per_s"])
         note = f"{number(row['plant_episodes_per_s'])} plant-episodes/s"
     else:
+        seconds = 60 / float(row["steady_runs_per_min"])
         note = (
             f"{number(row['steady_runs_per_min'])} runs/min, {row['compiles']} compiles, "
             f"RSS growth {number(row['rss_growth'])}"
@@ -179,6 +182,7 @@ def parameter_sweep(row: Row) -> dict[str, str]:
         "case": f"{row['case']}, {row['runs']} runs",
         "backend": "jax",
         "dtype": "float64",
+        "median_s": str(seconds),
         "ratio": row["speedup"],
         "note": note,
     }

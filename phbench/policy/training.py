@@ -14,6 +14,9 @@ and takes one optimizer step on
 
     L_u = mean_i L(z_T^i) + eta mean_i c_T^i + L_diss     (``phbench.policy.costs``).
 
+With ``randomize`` (domain randomisation) each state of a step runs on its own plant
+drawn around the model (``step_batch``), while u is still computed from the model.
+
 Gradients are by direct backpropagation through the rk4 steps (default) or by the
 continuous adjoint (``adjoint=True``). Defaults of ``PolicySettings``: rk4, dt = 0.02 s,
 T = 3 s, B = 512, Adam, lr 1e-3, weight decay 1e-4 (the paper's). Sweeps and the CLI build
