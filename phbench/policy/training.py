@@ -182,10 +182,11 @@ class PolicyObjective:
             value = value + dissipation_penalty(rate, error, xp, cost)
         return value
 
-    def initial_states(self, iteration: int) -> Array:
-        """The batch of initial states of an iteration, (B, 2n), drawn on the model."""
+    def initial_states(self, iteration: int, plant: PortHamiltonian | None = None) -> Array:
+        """The batch of initial states of an iteration, (B, 2n), drawn on ``plant``
+        (default: the model; p0 = M(q0) qdot0 on the plant each state runs on)."""
         return sample_initial_states(
-            self.ph,
+            plant if plant is not None else self.ph,
             self.task,
             self.settings.batch,
             stream(self.settings.seed, "policy_batch", iteration),
@@ -202,13 +203,7 @@ class PolicyObjective:
         rng = np.random.default_rng(stream(self.settings.seed, "policy_plants", iteration))
         draws = [system.sample_plant(rng) for _ in range(self.settings.batch)]
         plants = PortHamiltonian(plant_batch(system, draws, backend), backend)
-        z0 = sample_initial_states(
-            plants,
-            self.task,
-            self.settings.batch,
-            stream(self.settings.seed, "policy_batch", iteration),
-        )
-        return z0, plants.system.values
+        return self.initial_states(iteration, plants), plants.system.values
 
     @cached_property
     def compiled_loss(self) -> Callable[[Any, Array], Array]:
