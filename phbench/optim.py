@@ -58,11 +58,17 @@ class OptimizerSettings:
 class Optimizer(ABC):
     """Minimises ``loss_fn(params, *batch)`` (a scalar) over ``params`` (a nested tree).
 
+    A step whose loss or gradient has a non-finite entry changes nothing: parameters,
+    moments and learning-rate schedule stay as they were, and ``skipped`` counts it. The
+    caller sees the step in ``skipped`` and decides when to give up.
+
     Attributes:
         params: the current parameters (backend arrays, same structure as given).
+        skipped: the steps so far that changed nothing (loss or gradient not finite).
     """
 
     params: Any
+    skipped: int
 
     @abstractmethod
     def step(self, *batch: Any) -> float:

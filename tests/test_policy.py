@@ -190,3 +190,33 @@ def test_randomised_training_runs_each_state_on_its_own_drawn_plant() -> None:
         abs(batch - float(backend.to_numpy(objective.loss(backend.parameters(params), z0)))) > 1e-9
     )
     assert len(train_policy(objective, params).losses) == 2
+
+
+class NanGradientObjective(PolicyObjective):
+    """The policy cost plus sqrt(|0 * log_kp|): the same loss, a NaN gradient on the steps
+    listed in ``poisoned`` (0-based)."""
+
+    poisoned: frozenset[int] = frozenset()
+
+    def step_batch(self, iteration: int) -> tuple[object, ...]:
+        return (*super().step_batch(iteration), 0.0 if iteration in self.poisoned else 1.0)
+
+    def loss(self, params, z0, scale=1.0):  # type: ignore[no-untyped-def, override]
+        xp = self.ph.xp
+        return super().loss(params, z0) + 1e-3 * xp.sqrt(xp.abs(scale * params["log_kp"][0]))
+
+
+def test_policy_steps_with_a_nan_gradient_are_skipped_and_ten_in_a_row_stop_training() -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus()
+    params = {"log_kp": np.array([0.3]), "log_kd": np.array([0.2])}
+    settings = PolicySettings(horizon=0.2, batch=4, iters=14)
+    objective = NanGradientObjective(controller, ph, task, settings)
+    objective.poisoned = frozenset({1, 4, 5})
+    trained = train_policy(objective, params)
+    assert trained.skipped == [2, 5, 6] and len(trained.losses) == 14
+    assert np.isfinite(trained.losses).all()
+    objective.poisoned = frozenset(range(3, 14))
+    with pytest.raises(PhbenchError, match="not finite in 10 steps in a row \\(steps 4-13"):
+        train_policy(objective, params)

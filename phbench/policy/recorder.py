@@ -12,6 +12,7 @@ optimization its ``checkpoint`` callback scores the policy at the checkpoint ste
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,7 +42,8 @@ class RunResult:
             ``iteration``, ``phase``, ``model`` (``current``: the model of that phase; in
             phase ``final``: ``warmup`` and ``final``), ``distribution`` and
             ``records.MODEL_ERROR_COLUMNS``.
-        curves: loss per step of every phase (``curve_rows``).
+        curves: loss per step of every phase (``curve_rows``; ``skipped``: the policy
+            steps with a non-finite loss or gradient, which changed nothing).
         convergence: the policy on the true plant at the checkpoints of every policy
             optimization (``PolicySettings.checkpoints``): ``iteration``, ``phase``,
             ``step`` and the ``summarize`` columns; empty without checkpoints.
@@ -95,12 +97,15 @@ class Recorder:
         design: PortHamiltonian,
         params: Any,
         curve: pd.DataFrame | list[float],
+        skipped: Sequence[int] = (),
     ) -> None:
         """Record the phase ``phase`` of outer iteration ``iteration``: the policy
-        ``params`` designed on ``design`` and the phase's loss ``curve``."""
-        frame = curve_rows(iteration, phase, curve)
+        ``params`` designed on ``design``, the phase's loss ``curve`` and the steps of it
+        that were ``skipped`` (``TrainingResult.skipped``)."""
+        frame = curve_rows(iteration, phase, curve, skipped)
         self.curves.append(frame)
-        loss = float(frame["loss"].iloc[-1]) if len(frame) else float("nan")
+        taken = frame.loc[~frame["skipped"], "loss"]
+        loss = float(taken.iloc[-1]) if len(taken) else float("nan")
         policy = policy_of(self.controller, params, design, self.task)
         key = {"iteration": iteration, "phase": phase}
         for row in model_error_rows(
@@ -158,11 +163,17 @@ class Recorder:
         )
 
 
-def curve_rows(iteration: int, phase: str, history: pd.DataFrame | list[float]) -> pd.DataFrame:
-    """Curve rows: ``iteration``, ``phase``, ``step``, ``loss``, ``val_loss``.
+def curve_rows(
+    iteration: int,
+    phase: str,
+    history: pd.DataFrame | list[float],
+    skipped: Sequence[int] = (),
+) -> pd.DataFrame:
+    """Curve rows: ``iteration``, ``phase``, ``step``, ``loss``, ``val_loss``, ``skipped``.
 
     A fit's history gives one row per epoch (train and validation loss); a list of policy
-    or joint losses one row per optimizer step (no validation loss).
+    or joint losses one row per optimizer step (no validation loss). ``skipped``: the
+    steps whose loss or gradient was not finite and that changed nothing.
     """
     if isinstance(history, pd.DataFrame):
         frame = pd.DataFrame(
@@ -180,6 +191,7 @@ def curve_rows(iteration: int, phase: str, history: pd.DataFrame | list[float]) 
                 "val_loss": np.nan,
             }
         )
+    frame["skipped"] = frame["step"].isin(list(skipped))
     frame.insert(0, "phase", phase)
     frame.insert(0, "iteration", iteration)
     return frame

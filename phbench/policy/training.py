@@ -17,6 +17,10 @@ and takes one optimizer step on
 With ``randomize`` (domain randomisation) each state of a step runs on its own plant
 drawn around the model (``step_batch``), while u is still computed from the model.
 
+A step whose loss or gradient is not finite changes nothing and is recorded as skipped
+(``Optimizer.skipped``; e.g. a randomised draw too fast for the fixed step, m l^2 -> 0 on
+the planar pendulum); ``MAX_SKIPPED_IN_A_ROW`` skipped steps in a row stop the run.
+
 Gradients are by direct backpropagation through the rk4 steps (default) or by the
 continuous adjoint (``adjoint=True``). Defaults of ``PolicySettings``: rk4, dt = 0.02 s,
 T = 3 s, B = 512, Adam, lr 1e-3, weight decay 1e-4 (the paper's). Sweeps and the CLI build
@@ -55,6 +59,9 @@ from phbench.simulate import sample_initial_states
 from phbench.system import System, Task
 
 Array = Any
+
+#: consecutive optimizer steps with a non-finite loss or gradient after which training stops
+MAX_SKIPPED_IN_A_ROW = 10
 
 
 @dataclass(frozen=True)
@@ -222,11 +229,14 @@ class TrainingResult:
     params: the trained parameters (numpy tree).
     losses: the loss before each step.
     wall_s: wall-clock seconds of the optimization (JAX: including compilation).
+    skipped: the steps (1-based, as in ``losses``) whose loss or gradient was not finite
+        and that changed nothing.
     """
 
     params: Any
     losses: list[float]
     wall_s: float
+    skipped: list[int] = field(default_factory=list)
 
 
 Checkpoint = Callable[[int, Any], None]
@@ -269,14 +279,24 @@ def train_policy(
             paused += time.perf_counter() - mark
 
     losses: list[float] = []
+    skipped: list[int] = []
     start = time.perf_counter()
     score(0)
     for iteration in range(settings.iters):
+        before = optimizer.skipped
         loss = optimizer.step(*objective.step_batch(iteration))
-        if not np.isfinite(loss):
-            raise PhbenchError(f"policy loss became {loss} at iteration {iteration}")
         losses.append(loss)
+        if optimizer.skipped > before:
+            skipped.append(iteration + 1)
+            if skipped[-MAX_SKIPPED_IN_A_ROW:] == list(
+                range(iteration + 2 - MAX_SKIPPED_IN_A_ROW, iteration + 2)
+            ):
+                raise PhbenchError(
+                    f"policy loss or gradient not finite in {MAX_SKIPPED_IN_A_ROW} steps in a "
+                    f"row (steps {skipped[-MAX_SKIPPED_IN_A_ROW]}-{iteration + 1}, last loss "
+                    f"{loss})"
+                )
         report_step(iteration + 1, settings.iters, loss)
         score(iteration + 1)
     wall_s = time.perf_counter() - start - paused
-    return TrainingResult(current(), losses, wall_s)
+    return TrainingResult(current(), losses, wall_s, skipped)

@@ -262,6 +262,10 @@ def _committed_state(jax: Any, state: Any, params: Any) -> Any:
     return jax.device_put(state, leaves[0].sharding) if leaves else state
 
 
+#: ``apply_if_finite``'s count of consecutive rejected steps after which it would apply one
+NEVER_GIVE_UP = 2**30
+
+
 def _transform(settings: OptimizerSettings) -> Any:
     """The optax transformation of the settings (see ``JaxOptimizer``)."""
     import optax
@@ -274,18 +278,26 @@ def _transform(settings: OptimizerSettings) -> Any:
         )
     moments = optax.scale_by_adam() if settings.name == "adam" else optax.scale_by_radam()
     clipping = [] if settings.clip is None else [optax.clip_by_global_norm(settings.clip)]
-    return optax.chain(
+    chain = optax.chain(
         *clipping,
         optax.add_decayed_weights(settings.weight_decay),
         moments,
         optax.scale_by_learning_rate(learning_rate),
     )
+    # a non-finite gradient changes nothing (``Optimizer.skipped``); the caller decides
+    # when to give up, so the wrapper never does
+    return optax.apply_if_finite(chain, max_consecutive_errors=NEVER_GIVE_UP)
+
+
+def _skipped(state: Any) -> int:
+    """Steps the ``apply_if_finite`` state has rejected so far."""
+    return int(state.total_notfinite)
 
 
 class JaxOptimizer(Optimizer):
     """optax: clip_by_global_norm (optional) -> add_decayed_weights (coupled L2) ->
-    scale_by_adam / scale_by_radam -> learning rate (constant or cosine_decay_schedule); the
-    whole step is one jax.jit."""
+    scale_by_adam / scale_by_radam -> learning rate (constant or cosine_decay_schedule),
+    inside ``apply_if_finite``; the whole step is one jax.jit."""
 
     def __init__(
         self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
@@ -307,6 +319,10 @@ class JaxOptimizer(Optimizer):
     def step(self, *batch: Any) -> float:
         self.params, self._state, loss = self._update(self.params, self._state, *batch)
         return float(loss)
+
+    @property
+    def skipped(self) -> int:
+        return _skipped(self._state)
 
 
 class ShardedJaxOptimizer(Optimizer):
@@ -374,6 +390,10 @@ class ShardedJaxOptimizer(Optimizer):
             self.params, self._state, weights, list(losses), list(grads)
         )
         return float(loss)
+
+    @property
+    def skipped(self) -> int:
+        return _skipped(self._state)
 
 
 @hookimpl

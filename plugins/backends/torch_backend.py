@@ -174,7 +174,8 @@ class TorchBackend(Backend):
 
 class TorchOptimizer(Optimizer):
     """torch.optim.Adam / RAdam (coupled weight decay) with optional CosineAnnealingLR and
-    ``clip_grad_norm_`` of the loss gradient."""
+    ``clip_grad_norm_`` of the loss gradient; a step whose loss or gradient is not finite
+    changes nothing (no update, no schedule step)."""
 
     def __init__(
         self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
@@ -182,6 +183,7 @@ class TorchOptimizer(Optimizer):
         import torch
 
         self.params = params
+        self.skipped = 0
         self._loss_fn = loss_fn
         self._clip = settings.clip
         leaves = tree_leaves(params)
@@ -202,6 +204,10 @@ class TorchOptimizer(Optimizer):
         self._optimizer.zero_grad(set_to_none=True)
         loss = self._loss_fn(self.params, *batch)
         loss.backward()
+        grads = [leaf.grad for leaf in self._leaves if leaf.grad is not None]
+        if not all(bool(torch.isfinite(value).all()) for value in [loss, *grads]):
+            self.skipped += 1
+            return float(loss.detach())
         if self._clip is not None:
             torch.nn.utils.clip_grad_norm_(self._leaves, self._clip)
         self._optimizer.step()
