@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from test_report import SIZES, sweep
 
@@ -62,8 +63,9 @@ def test_report_and_plot_read_the_drawn_plants(robust: Path, tmp_path: Path) -> 
     out = tmp_path / "report"
     arguments = ["report", str(robust), "--plants", "drawn", "--out", str(out)]
     assert main([*arguments, "--compare", "randomize=True,False", "--format", "csv"]) == 0
-    compared = (out / "compare.csv").read_text()
-    assert "effort" in compared and ",2," in compared  # 2 paired seeds
+    compared = pd.read_csv(out / "compare.csv")
+    assert compared["metric"].str.contains("effort").any()
+    assert (compared["seeds"] == 2).all()  # both paired seeds, every metric
     assert main(["plot", str(robust), "--kind", "robustness", "--out", str(tmp_path)]) == 0
     [entry] = json.loads((tmp_path / "figures.json").read_text())
     assert entry["kind"] == "robustness" and (tmp_path / entry["png"]).is_file()

@@ -1,6 +1,8 @@
 """``phbench sweep CONFIG``: run every run of a sweep file, resuming finished ones.
 
-``--dry-run`` lists the runs (run id and swept values) without running them. Runs execute
+``--dry-run`` lists the runs (run id and swept values) without running them; with
+``--estimate`` it also times a few steps of each shape of run and prints the calibrated
+time per run, in all, and at ``--workers`` (``phbench.sweep.estimate``). Runs execute
 in this process (``--workers 1``), in a local pool of processes (default: one per core)
 or on Dask (``--executor dask`` for a local cluster, ``--scheduler tcp://HOST:PORT`` to
 join one). ``--shards N`` splits every JAX optimizer step of a run over N CPU cores (for a
@@ -15,11 +17,15 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from phbench.backend import SHARDS_ENV
 from phbench.cli.validate import add_results_option
 from phbench.errors import PhbenchError
 from phbench.sweep.config import load_config
+
+if TYPE_CHECKING:
+    from phbench.sweep.spec import RunSpec
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -27,6 +33,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("config", type=Path, help="sweep config (YAML)")
     add_results_option(parser)
     parser.add_argument("--dry-run", action="store_true", help="list the runs, run nothing")
+    parser.add_argument(
+        "--estimate",
+        action="store_true",
+        help="with --dry-run: time a few steps of each shape of run (the runs without their "
+        "seed) and print the calibrated time of the sweep",
+    )
     parser.add_argument("--executor", choices=("local", "dask"), default="local")
     parser.add_argument(
         "--workers",
@@ -60,10 +72,50 @@ def _dry_run(args: argparse.Namespace) -> int:
         values = " ".join(f"{key}={value}" for key, value in run.swept.items())
         print(f"{run.run_id}  {values}")
     print(f"{len(runs)} runs -> {folder}")
+    if args.estimate:
+        return _estimate(runs, folder, args.workers)
     return 0
 
 
+def _estimate(runs: list[RunSpec], folder: Path, workers: int) -> int:
+    from phbench.sweep.estimate import calibrate, schedule, shapes
+    from phbench.sweep.executors import limit_threads
+    from phbench.sweep.progress import swept_text
+    from phbench.sweep.store import Store
+
+    finished = Store(folder).finished() if folder.is_dir() else {}
+    todo = [run for run in runs if run.run_id not in finished]
+    if workers > 1:
+        limit_threads()  # calibrate as a pool worker runs
+    grouped = shapes(todo)
+    print(f"calibrating {len(grouped)} shapes of the {len(todo)} runs to do", file=sys.stderr)
+    durations: list[float] = []
+    failed = 0
+    for members in grouped.values():
+        shape = calibrate(members[0], len(members))
+        values = swept_text(shape.run).rsplit(" seed=", 1)[0]
+        if shape.status == "failed":
+            failed += 1
+            print(f"{values}: calibration run failed: {shape.message}")
+            continue
+        durations += [shape.per_run_s] * shape.runs
+        print(
+            f"{values}: {shape.runs} runs x {shape.per_run_s / 60:.1f} min "
+            f"(calibration {shape.calibration_s:.1f} s, {len(shape.loops)} loops)"
+        )
+    if durations:
+        wall = schedule(durations, workers)
+        print(
+            f"{len(durations)} runs: {sum(durations) / 3600:.2f} h of run time, longest run "
+            f"{max(durations) / 60:.1f} min; at {workers} workers about {wall / 3600:.2f} h "
+            f"(longest first; workers assumed not to slow each other)"
+        )
+    return 1 if failed else 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.estimate and not args.dry_run:
+        raise PhbenchError("--estimate goes with --dry-run (it times the runs, runs nothing)")
     if args.dry_run:
         return _dry_run(args)
     from phbench.results import summary

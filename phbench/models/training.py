@@ -45,7 +45,7 @@ from phbench.progress import report_step
 from phbench.seeds import stream
 
 LOSSES: tuple[str, ...] = ("derivative", "rollout")
-STATUSES: tuple[str, ...] = ("completed", "early_stopped", "diverged")
+STATUSES: tuple[str, ...] = ("completed", "early_stopped", "diverged", "stopped")
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,8 @@ class TrainSettings:
 @dataclass
 class FitResult:
     """Attributes:
-    status: ``completed``, ``early_stopped`` or ``diverged``.
+    status: ``completed``, ``early_stopped``, ``diverged`` or ``stopped`` (asked to by a
+        progress sink, ``phbench.progress``: a timing calibration).
     message: one line saying why the fit ended.
     params: numpy parameter tree with the lowest validation loss seen.
     history: one row per epoch: ``epoch``, ``train_loss``, ``val_loss``, ``lr``,
@@ -245,7 +246,7 @@ def fit(
                 "seconds": time.perf_counter() - start,
             }
         )
-        report_step(epoch, settings.epochs, val_loss)
+        stop = report_step(epoch, settings.epochs, val_loss)
         if not math.isfinite(val_loss):
             status, message = "diverged", f"diverged at epoch {epoch}: validation loss {val_loss}"
             break
@@ -257,6 +258,9 @@ def fit(
             message = (
                 f"no better validation loss for {settings.patience} epochs (best {best_epoch})"
             )
+            break
+        if stop:
+            status, message = "stopped", f"stopped after epoch {epoch} by its progress sink"
             break
 
     history = pd.DataFrame(rows, columns=["epoch", "train_loss", "val_loss", "lr", "seconds"])

@@ -296,7 +296,9 @@ def train_policy(
                     f"row (steps {skipped[-MAX_SKIPPED_IN_A_ROW]}-{iteration + 1}, last loss "
                     f"{loss})"
                 )
-        report_step(iteration + 1, settings.iters, loss)
+        stop = report_step(iteration + 1, settings.iters, loss)
         score(iteration + 1)
+        if stop:  # a timing calibration (phbench.progress) has what it needs
+            break
     wall_s = time.perf_counter() - start - paused
     return TrainingResult(current(), losses, wall_s, skipped)

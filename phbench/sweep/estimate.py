@@ -1,0 +1,127 @@
+"""A calibrated estimate of a sweep's time: a few timed steps of every shape of run.
+
+Runs that differ only in their seed do the same computation at the same cost, so the runs
+of a sweep fall into *shapes*: the spec without its seed. ``calibrate`` runs the first run
+of a shape once, in this process, with a progress sink (``phbench.progress``) that times
+the steps of every training loop (policy optimizer steps, model-fit epochs) and asks each
+loop to stop after ``TIMED_STEPS`` steps beyond its first, whose time holds the
+compilation. The run goes on after each cut-short loop, so what is not a loop step (data
+collection, the records and evaluations on the true plant, compilations) is measured
+whole. With W the wall time of the calibration run and, for each loop l, N_l its full step
+count, n_l the steps it ran and s_l its mean seconds per step after the first,
+
+    estimate (s) = W + sum_l (N_l - n_l) s_l.
+
+What it does not see: a model fit that would stop early by its patience (the estimate is
+then high), the policy checkpoints' evaluations between the steps it skipped
+(``checkpoints``), and a step time that changes during training (dopri5's adaptive steps).
+``schedule`` spreads the runs over the workers longest first; workers are assumed not to
+slow each other, so it holds for at most one worker per core. With more than one worker,
+the calibration runs under the pool workers' one-thread limits (``limit_threads``).
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass, field
+
+from phbench.progress import reporting
+from phbench.sweep.spec import RunSpec, canonical_json
+from phbench.sweep.worker import compute
+
+#: steps of each loop timed after its first one
+TIMED_STEPS = 3
+
+
+@dataclass
+class Loop:
+    """One training loop seen by the sink: its full step count, the steps it ran, and the
+    time from the end of its first step to the end of its last one (s)."""
+
+    total: int
+    done: int = 1
+    after_first_s: float = 0.0
+
+    @property
+    def per_step_s(self) -> float:
+        """Mean seconds per step after the first (0 when only the first ran)."""
+        return self.after_first_s / (self.done - 1) if self.done > 1 else 0.0
+
+    @property
+    def skipped_s(self) -> float:
+        """Seconds the steps that did not run would have taken."""
+        return (self.total - self.done) * self.per_step_s
+
+
+@dataclass
+class LoopTimer:
+    """The calibration's step sink: one ``Loop`` per loop, each stopped after
+    ``timed_steps`` steps beyond its first."""
+
+    timed_steps: int = TIMED_STEPS
+    loops: list[Loop] = field(default_factory=list)
+    _first_end: float = 0.0
+
+    def __call__(self, done: int, total: int, loss: float) -> bool:
+        now = time.perf_counter()
+        if done == 1 or not self.loops:
+            self.loops.append(Loop(total, done))
+            self._first_end = now
+        loop = self.loops[-1]
+        loop.done, loop.after_first_s = done, now - self._first_end
+        return done >= 1 + self.timed_steps
+
+
+@dataclass(frozen=True)
+class ShapeEstimate:
+    """The calibrated time of one shape of run.
+
+    Attributes:
+        run: the run that was calibrated (its swept values name the shape).
+        runs: the sweep's runs of this shape.
+        status: the calibration run's status (``ok``, ``diverged``, ``failed``).
+        message: its message (why it failed).
+        calibration_s: W, the calibration run's wall time (s).
+        loops: the loops it timed.
+    """
+
+    run: RunSpec
+    runs: int
+    status: str
+    message: str
+    calibration_s: float
+    loops: tuple[Loop, ...]
+
+    @property
+    def per_run_s(self) -> float:
+        """W + sum_l (N_l - n_l) s_l: the estimated seconds of one run of this shape."""
+        return self.calibration_s + sum(loop.skipped_s for loop in self.loops)
+
+
+def shapes(runs: list[RunSpec]) -> dict[str, list[RunSpec]]:
+    """The runs grouped by shape (their spec without the seed), in the sweep's order."""
+    grouped: dict[str, list[RunSpec]] = {}
+    for run in runs:
+        shape = canonical_json({key: value for key, value in run.spec.items() if key != "seed"})
+        grouped.setdefault(shape, []).append(run)
+    return grouped
+
+
+def calibrate(run: RunSpec, runs: int) -> ShapeEstimate:
+    """Run ``run`` with every training loop cut to a few timed steps (see the module)."""
+    timer = LoopTimer()
+    with reporting(timer):
+        outcome = compute(run)
+    return ShapeEstimate(
+        run, runs, outcome.status, outcome.message, outcome.wall_time_s, tuple(timer.loops)
+    )
+
+
+def schedule(durations: list[float], workers: int) -> float:
+    """The wall time (s) of runs of these durations on ``workers`` workers, each run given
+    to the first free worker, longest first."""
+    finish = [0.0] * max(1, workers)
+    for duration in sorted(durations, reverse=True):
+        heapq.heapreplace(finish, finish[0] + duration)
+    return max(finish)
