@@ -280,22 +280,21 @@ def train_policy(
 
     losses: list[float] = []
     skipped: list[int] = []
+    in_a_row = 0
     start = time.perf_counter()
     score(0)
     for iteration in range(settings.iters):
         before = optimizer.skipped
         loss = optimizer.step(*objective.step_batch(iteration))
         losses.append(loss)
-        if optimizer.skipped > before:
+        in_a_row = in_a_row + 1 if optimizer.skipped > before else 0
+        if in_a_row:
             skipped.append(iteration + 1)
-            if skipped[-MAX_SKIPPED_IN_A_ROW:] == list(
-                range(iteration + 2 - MAX_SKIPPED_IN_A_ROW, iteration + 2)
-            ):
-                raise PhbenchError(
-                    f"policy loss or gradient not finite in {MAX_SKIPPED_IN_A_ROW} steps in a "
-                    f"row (steps {skipped[-MAX_SKIPPED_IN_A_ROW]}-{iteration + 1}, last loss "
-                    f"{loss})"
-                )
+        if in_a_row == MAX_SKIPPED_IN_A_ROW:
+            raise PhbenchError(
+                f"policy loss or gradient not finite in {MAX_SKIPPED_IN_A_ROW} steps in a "
+                f"row (steps {iteration + 2 - in_a_row}-{iteration + 1}, last loss {loss})"
+            )
         stop = report_step(iteration + 1, settings.iters, loss)
         score(iteration + 1)
         if stop:  # a timing calibration (phbench.progress) has what it needs
