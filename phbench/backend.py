@@ -167,9 +167,17 @@ class Backend(ABC):
 
     @abstractmethod
     def optimizer(
-        self, loss_fn: Callable[..., Array], params: Any, settings: OptimizerSettings
+        self,
+        loss_fn: Callable[..., Array],
+        params: Any,
+        settings: OptimizerSettings,
+        drop_rows: bool = False,
     ) -> Optimizer:
-        """An optimizer of ``loss_fn(params, *batch)``; compiled once per batch shape on JAX."""
+        """An optimizer of ``loss_fn(params, *batch)``; compiled once per batch shape on JAX.
+
+        ``drop_rows``: ``loss_fn`` is a mean over the rows of its batch (the leading axis of
+        every batch array), and a step whose gradient is not finite is taken again row by
+        row, leaving out the rows whose loss or gradient is not finite (``Optimizer``)."""
 
     # -- randomness ---------------------------------------------------------------------
     @abstractmethod

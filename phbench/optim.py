@@ -62,13 +62,22 @@ class Optimizer(ABC):
     moments and learning-rate schedule stay as they were, and ``skipped`` counts it. The
     caller sees the step in ``skipped`` and decides when to give up.
 
+    Built with ``drop_rows`` (a loss that is the mean over the B rows of its batch,
+    L = (1/B) sum_b l_b), such a step is first taken again row by row: the rows b whose
+    l_b or gradient of l_b is not finite are left out, and the step uses the mean over the
+    K kept rows, (1/K) sum_kept l_b and its gradient; ``dropped`` counts the rows left out.
+    Only a step with no finite row (K = 0) is skipped. Rows are only recomputed on a step
+    whose batch gradient is not finite, so a finite step costs what it did.
+
     Attributes:
         params: the current parameters (backend arrays, same structure as given).
         skipped: the steps so far that changed nothing (loss or gradient not finite).
+        dropped: the rows left out so far (``drop_rows``; 0 without it).
     """
 
     params: Any
     skipped: int
+    dropped: int
 
     @abstractmethod
     def step(self, *batch: Any) -> float:

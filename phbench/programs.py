@@ -12,6 +12,11 @@ only saves rebuilding it.
 
 Parameter values are scalars for one plant or arrays of shape (P,) for a batch of P plants
 paired with a batch of P states (``plant_batch``).
+
+A learned model is data the same way: any model with ``values`` (a tree of arrays),
+``with_values(tree)`` and ``program_key()`` (what its programs close over besides the
+values) is traced like a system (``phbench.models.neural_ph.NeuralPH``: its weights). A
+co-learning run's models of every phase then share the compiles of their records.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import numpy as np
 
 from phbench.backend import Backend
 from phbench.core import PortHamiltonian
+from phbench.nn import tree_map
 from phbench.system import System
 
 Array = Any
@@ -56,10 +62,10 @@ def shared_program(
     return program
 
 
-def parameter_values(system: System, backend: Backend) -> dict[str, Array]:
+def parameter_values(system: Any, backend: Backend) -> Any:
     """The system's parameter values as backend arrays: name -> array of shape () for one
-    plant, (P,) for a batch of plants (``plant_batch``)."""
-    return {key: backend.asarray(value) for key, value in system.values.items()}
+    plant, (P,) for a batch of plants (``plant_batch``); a learned model's weight tree."""
+    return tree_map(backend.asarray, system.values)
 
 
 def plant_batch(system: System, draws: Sequence[Mapping[str, float]], backend: Backend) -> System:
@@ -80,8 +86,8 @@ def plant_program(
     """``body(ph, *args)`` compiled with the plant's parameter values as traced arguments.
 
     Arguments:
-        ph: the plant, a ``System`` (one plant, or a batch from ``plant_batch``) bound to
-            a backend.
+        ph: the plant, a ``System`` (one plant, or a batch from ``plant_batch``) or a
+            learned model with ``program_key`` (see the module), bound to a backend.
         key: everything ``body`` closes over (a time grid, a solver name, ...); the
             body's own name is added.
         body: ``body(traced_ph, *args)``, where ``traced_ph`` is the plant with its
@@ -89,12 +95,10 @@ def plant_program(
 
     Returns:
         ``f(*args) = body(ph, *args)``, compiled once per structure and argument shape.
-        A plant that is not a ``System`` (a learned model, whose weights are its
-        parameters) gets the body itself, uncompiled: a caller that trains or evaluates a
-        model compiles its own step around it.
+        A model without ``program_key`` gets the body itself, uncompiled.
     """
     system, backend = ph.system, ph.backend
-    if not isinstance(system, System):
+    if not hasattr(system, "program_key"):
         return functools.partial(body, ph)
 
     def build() -> Callable[..., Any]:
@@ -104,7 +108,7 @@ def plant_program(
         return program
 
     name = (body.__module__, body.__qualname__)
-    program = shared_program(backend, (type(system), *name, *key), build)
+    program = shared_program(backend, (*system.program_key(), *name, *key), build)
     return functools.partial(program, parameter_values(system, backend))
 
 

@@ -64,6 +64,26 @@ def constant_input_rollout(
     return plant_program(ph, key, rollout)
 
 
+def held_input_step(ph: PortHamiltonian, dt: float, method: Method = "rk4") -> Callable[..., Array]:
+    """A compiled map (z (B, 2n), u (B, m)) -> z(dt) (B, 2n): one ``method`` step of
+    dz/dt = f(z, u) with u held, the model's values traced (``plant_program``): every
+    plant of a class, and every learned model of an architecture, shares one compile."""
+
+    def step(plant: PortHamiltonian, z: Array, u: Array) -> Array:
+        return held_step(plant, z, u, dt, method)
+
+    return plant_program(ph, (dt, method), step)
+
+
+def held_step(ph: PortHamiltonian, z: Array, u: Array, dt: float, method: Method) -> Array:
+    """z(dt) (B, 2n) from z (B, 2n) under u (B, m) held: one ``method`` step, uncompiled."""
+
+    def field(t: Array, x: Array, inputs: Array) -> Array:
+        return ph.dynamics(x, inputs)
+
+    return ph.backend.odeint(field, z, [0.0, dt], args=u, method=method)[-1]
+
+
 def energy_and_velocity(ph: PortHamiltonian) -> Callable[[Array], tuple[Array, Array]]:
     """A compiled map z (B, 2n) -> (H(z) (B,) in J, qdot = M^-1(q) p (B, n)), with the
     plant's parameter values traced as in ``constant_input_rollout``."""

@@ -263,6 +263,11 @@ class System(ABC):
         )
         return f"{type(self).__name__}({args})"
 
+    def program_key(self) -> tuple[Any, ...]:
+        """What a compiled program of this system closes over besides its ``values``
+        (``phbench.programs``): its class; the parameter values are traced."""
+        return (type(self),)
+
     def with_values(self, values: Mapping[str, Array]) -> System:
         """This system with every parameter replaced by its entry in ``values``.
 

@@ -325,3 +325,20 @@ def test_run_profile_lists_where_one_run_spends_its_time(tmp_path: Path) -> None
     assert any("sweep/worker.py" in function and "compute" in function for function in functions)
     assert all(0 < float(row["share"]) <= 1.01 for row in rows)
     assert float(rows[0]["cumulative_s"]) == max(float(row["cumulative_s"]) for row in rows)
+
+
+@pytest.mark.long
+def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> None:
+    config = tmp_path / "tiny-colearn.yaml"
+    text = Path("configs/quick-colearn.yaml").read_text().replace("name: torch", "name: jax")
+    config.write_text(text.replace("dtype: float64", "dtype: float32"))
+    run_module("benchmarks.run_phases", str(config), "--where", "controller=pd_plus", "seed=0",
+               "--out", str(tmp_path))  # fmt: skip
+    [path] = tmp_path.glob("run-phases-*.csv")
+    with path.open() as handle:
+        rows = {row["loop"]: row for row in csv.DictReader(handle)}
+    loops = [row for name, row in rows.items() if name.isdigit()]
+    assert [int(row["steps"]) for row in loops] == [10, 5, 10]  # warm-up fit, theta, phi
+    assert all(float(row["per_step_s"]) > 0 for row in loops)
+    assert int(rows["compile"]["steps"]) > 0 and float(rows["compile"]["full_s"]) > 0
+    assert float(rows["estimate"]["full_s"]) >= float(rows["calibration"]["full_s"])

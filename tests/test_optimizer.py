@@ -50,3 +50,45 @@ def test_both_backends_skip_the_same_steps() -> None:
     torch_run, jax_run = run("torch", scales), run("jax", scales)
     assert torch_run[2] == jax_run[2] == 3
     np.testing.assert_allclose(torch_run[1], jax_run[1], rtol=1e-10)
+
+
+def run_rows(
+    backend_name: str, rows: list[list[float]], dtype: str = "float64"
+) -> tuple[list[float], np.ndarray, int, int]:
+    """Steps of the row-mean loss sum((w - 1)^2) + mean_b sqrt(|s_b w_0|) with
+    ``drop_rows``, one batch of scales s_b per step."""
+    backend = default_registry().backend(backend_name, dtype=dtype)
+    xp = backend.xp
+
+    def loss(params, scales):  # type: ignore[no-untyped-def]
+        w = params["w"]
+        return xp.sum((w - 1.0) ** 2) + xp.mean(xp.sqrt(xp.abs(scales * w[0])))
+
+    start = backend.parameters({"w": np.array([3.0, -2.0])})
+    optimizer = backend.optimizer(loss, start, SETTINGS, drop_rows=True)
+    losses = [optimizer.step(backend.asarray(np.array(scales))) for scales in rows]
+    final = backend.parameters_to_numpy(optimizer.params)["w"]
+    return losses, final, optimizer.skipped, optimizer.dropped
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+@pytest.mark.parametrize("backend_name", BACKENDS)
+def test_drop_rows_leaves_out_the_rows_with_a_nan_gradient(backend_name: str, dtype: str) -> None:
+    """A batch with a NaN row steps as the batch without it; only an all-NaN batch skips."""
+    rtol = 1e-12 if dtype == "float64" else 1e-6
+    losses, final, skipped, dropped = run_rows(backend_name, [[1.0, 0.0, 2.0], [0.0, 0.0]], dtype)
+    kept_losses, expected, _, none = run_rows(backend_name, [[1.0, 2.0]], dtype)
+    assert (skipped, dropped, none) == (1, 3, 0)
+    np.testing.assert_allclose(final, expected, rtol=rtol)
+    np.testing.assert_allclose(losses[0], kept_losses[0], rtol=rtol)
+    # the skipped step reports the batch loss at the parameters it left unchanged
+    np.testing.assert_allclose(losses[1], np.sum((final - 1.0) ** 2), rtol=rtol)
+    assert not np.allclose(expected, [3.0, -2.0])
+
+
+def test_both_backends_drop_the_same_rows() -> None:
+    rows = [[1.0, 0.0, 2.0], [0.5, 0.5, 0.0], [0.0, 3.0, 1.0]]
+    torch_run, jax_run = run_rows("torch", rows), run_rows("jax", rows)
+    assert torch_run[3] == jax_run[3] == 3
+    np.testing.assert_allclose(torch_run[1], jax_run[1], rtol=1e-10)
+    np.testing.assert_allclose(torch_run[0], jax_run[0], rtol=1e-10)

@@ -15,6 +15,7 @@ from phbench.optim import OptimizerSettings
 from phbench.policy.baselines import grid_search
 from phbench.policy.costs import CostSettings, state_error, terminal_cost
 from phbench.policy.evaluation import evaluate_controller, summarize
+from phbench.policy.recorder import curve_rows
 from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
 
 
@@ -206,6 +207,23 @@ class NanGradientObjective(PolicyObjective):
         return super().loss(params, z0) + 1e-3 * xp.sqrt(xp.abs(scale * params["log_kp"][0]))
 
 
+class NanRowObjective(PolicyObjective):
+    """Domain-randomised policy cost plus mean_b sqrt(|s_b log_kp|), s_b = 0 (a NaN
+    gradient) for the first ``poisoned[step]`` states of a step."""
+
+    poisoned: dict[int, int] = {}
+
+    def step_batch(self, iteration: int) -> tuple[object, ...]:
+        scales = np.ones(self.settings.batch)
+        scales[: self.poisoned.get(iteration, 0)] = 0.0
+        return (*super().step_batch(iteration), self.ph.backend.asarray(scales))
+
+    def loss(self, params, z0, plants=None, scales=None):  # type: ignore[no-untyped-def, override]
+        xp = self.ph.xp
+        penalty = xp.mean(xp.sqrt(xp.abs(scales * params["log_kp"][0])))
+        return super().loss(params, z0, plants) + 1e-3 * penalty
+
+
 def test_policy_steps_with_a_nan_gradient_are_skipped_and_ten_in_a_row_stop_training() -> None:
     ph = bound("torsional")
     task = ph.system.task("swingup")
@@ -220,3 +238,21 @@ def test_policy_steps_with_a_nan_gradient_are_skipped_and_ten_in_a_row_stop_trai
     objective.poisoned = frozenset(range(3, 14))
     with pytest.raises(PhbenchError, match="not finite in 10 steps in a row \\(steps 4-13"):
         train_policy(objective, params)
+
+
+@pytest.mark.parametrize("backend_name", ["torch", "jax"])
+def test_randomised_training_drops_the_states_with_a_nan_gradient(backend_name: str) -> None:
+    """A step with NaN rows steps on the others; only an all-NaN step is skipped."""
+    registry = default_registry()
+    ph = PortHamiltonian(registry.system("torsional"), registry.backend(backend_name))
+    task = ph.system.task("swingup")
+    params = {"log_kp": np.array([0.3]), "log_kd": np.array([0.2])}
+    settings = PolicySettings(horizon=0.2, batch=4, iters=4, randomize=True)
+    objective = NanRowObjective(pd_plus(), ph, task, settings)
+    objective.poisoned = {1: 1, 2: 3, 3: 4}
+    trained = train_policy(objective, params)
+    assert trained.dropped == [0, 1, 3, 4] and trained.skipped == [4]
+    assert np.isfinite(trained.losses).all()
+    curve = curve_rows(1, "phi", trained.losses, trained.skipped, trained.dropped)
+    assert curve["dropped_rows"].tolist() == [0, 1, 3, 4]
+    assert curve["skipped"].tolist() == [False, False, False, True]

@@ -22,6 +22,20 @@ from phbench.sweep.simulate_kind import SimulateOptions, run_simulate
 TS = time_grid(0.5, 0.01)
 
 
+def compile_events() -> list[str]:
+    """The XLA compiles from now on: a list that a JAX event listener appends to."""
+    import jax
+
+    compiles: list[str] = []
+
+    def heard(event: str, duration: float, **kwargs: Any) -> None:
+        if event == "/jax/core/compile/backend_compile_duration":
+            compiles.append(event)
+
+    jax.monitoring.register_event_duration_secs_listener(heard)
+    return compiles
+
+
 def _rollout(ph: PortHamiltonian, z0: Any, u: Any) -> np.ndarray:
     with ph.backend.no_graph():
         return ph.backend.to_numpy(constant_input_rollout(ph, TS)(z0, u))
@@ -30,14 +44,6 @@ def _rollout(ph: PortHamiltonian, z0: Any, u: Any) -> np.ndarray:
 def test_plants_of_one_class_share_one_compiled_rollout() -> None:
     """Two masses: the same program object, one XLA compile, and each plant's own rollout
     (equal to a program built afresh for it)."""
-    import jax
-
-    compiles = []
-
-    def heard(event: str, duration: float, **kwargs: Any) -> None:
-        if event == "/jax/core/compile/backend_compile_duration":
-            compiles.append(event)
-
     registry = default_registry()
     backend = registry.backend("jax", dtype="float64")
     light = PortHamiltonian(registry.system("planar", mass=0.5), backend)
@@ -46,7 +52,7 @@ def test_plants_of_one_class_share_one_compiled_rollout() -> None:
     u = backend.asarray([[0.2], [-0.5]])
     programs.clear()
     _rollout(light, z0, u)  # compiles the program (and any eager operation's kernels)
-    jax.monitoring.register_event_duration_secs_listener(heard)
+    compiles = compile_events()
     shared = _rollout(heavy, z0, u)
     assert compiles == []
     assert constant_input_rollout(light, TS).func is constant_input_rollout(heavy, TS).func
@@ -131,3 +137,34 @@ def test_parameter_gradients_agree_between_adjoint_and_backprop() -> None:
     direct, adjoint = mass_gradient(False), mass_gradient(True)
     assert abs(direct) > 1e-3
     assert abs(adjoint - direct) <= 1e-6 * abs(direct)
+
+
+def test_learned_models_of_one_architecture_share_their_record_programs() -> None:
+    """Two NeuralPH models with different weights: one compiled replay step and one
+    compiled derivative loss (the weights are traced), each model's own numbers."""
+
+    from phbench.models.data import step_excitation
+    from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
+    from phbench.policy.records import model_errors
+
+    registry = default_registry()
+    backend = registry.backend("jax", dtype="float64")
+    system = registry.system("torsional")
+    plant = PortHamiltonian(system, backend)
+    data = step_excitation(plant, system.task("swingup"), 2, horizon=0.05)
+    settings = NeuralPHSettings(
+        mass_hidden=(8,), potential_hidden=(8,), input_hidden=(8,), damping_hidden=(8,)
+    )
+    first, second = (
+        PortHamiltonian(NeuralPH(system, settings, init_params(system, settings, seed)), backend)
+        for seed in (0, 1)
+    )
+    programs.clear()
+    before = model_errors(first, data)
+    compiles = compile_events()
+    errors = model_errors(second, data)
+    assert compiles == []
+    assert errors["derivative_error"] != before["derivative_error"]
+    programs.clear()
+    assert model_errors(second, data) == pytest.approx(errors, rel=1e-12)
+    assert len(compiles) >= 2  # built afresh: the replay step and the loss compile again

@@ -178,7 +178,7 @@ def colearn(
         checkpoint = record.checkpoint(k, "phi", design)
         trained = phi_step(controller, design, task, settings.policy, phi, k, checkpoint)
         phi = trained.params
-        record(k, "phi", design, phi, trained.losses, trained.skipped)
+        record(k, "phi", design, phi, trained.losses, trained.skipped, trained.dropped)
     if settings.iters:
         models = {"warmup": warmup_design, "final": design}
         record.compare_models(settings.iters, models, design, phi)

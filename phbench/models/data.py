@@ -39,8 +39,9 @@ from phbench.backend import Method, time_grid
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.inputs import array_of, read_npz, text_of
+from phbench.programs import plant_program
 from phbench.seeds import stream
-from phbench.simulate import sample_initial_states
+from phbench.simulate import held_step, sample_initial_states
 from phbench.system import Task
 
 Array = Any
@@ -115,7 +116,7 @@ def observe(ph: PortHamiltonian, z: Array, zdot: Array, observation: str) -> tup
 
 def collect(
     plant: PortHamiltonian,
-    policy: Policy,
+    policy: Policy | Array,
     z0: Array,
     horizon: float,
     dt: float,
@@ -129,8 +130,10 @@ def collect(
 
     The input is sampled at each t_k = k dt and held over [t_k, t_k+1) (zero-order hold);
     each interval is one ``method`` step of the plant's vector field. ``policy(t, z)``
-    takes a scalar time and the batch (B, 2n) and returns (B, m). A constant step input is
-    ``lambda t, z: u``.
+    takes a scalar time and the batch (B, 2n) and returns (B, m); its step is compiled for
+    this call. ``policy`` may instead be an array u (B, m), held over the whole rollout:
+    that step is a shared program (``phbench.programs``, the plant's values traced), one
+    compile for every plant of a class (and every learned model of an architecture).
     """
     if noise_std < 0:
         raise PhbenchError(f"noise_std must be >= 0, got {noise_std!r}")
@@ -141,17 +144,17 @@ def collect(
     backend = plant.backend
     ts = time_grid(horizon, dt)
 
-    def field(t: Array, z: Array, u: Array) -> Array:
-        return plant.dynamics(z, u)
+    def sample(ph: PortHamiltonian, z: Array, u: Array) -> tuple[Array, Array, Array, Array]:
+        """(observed z, observed zdot, u) at z and the state one held-input step later."""
+        z_obs, zdot_obs = observe(ph, z, ph.dynamics(z, u), observation)
+        return z_obs, zdot_obs, u, held_step(ph, z, u, dt, method)
 
-    def advance(t: Array, z: Array) -> tuple[Array, Array, Array, Array]:
-        """(observed z, observed zdot, u) at t and the state one held-input step later."""
-        u = policy(t, z)
-        z_obs, zdot_obs = observe(plant, z, plant.dynamics(z, u), observation)
-        return z_obs, zdot_obs, u, backend.odeint(field, z, [0.0, dt], args=u, method=method)[-1]
-
-    # one compiled step (jax: traced once per call, fixed shapes), looped on the host
-    step = backend.jit(advance)
+    # one compiled step (jax: fixed shapes), looped on the host
+    if callable(policy):
+        step = backend.jit(lambda t, z: sample(plant, z, policy(t, z)))
+    else:
+        shared = plant_program(plant, (dt, method, observation), sample)
+        step = lambda t, z: shared(z, policy)  # noqa: E731
     states, rates, inputs = [], [], []
     z = z0
     for t in ts:
@@ -205,7 +208,7 @@ def step_excitation(
     u = plant.backend.asarray(np.tile(grid, (count, 1)))
     return collect(
         plant,
-        lambda t, z: u,
+        u,
         plant.backend.asarray(z0),
         horizon,
         dt,

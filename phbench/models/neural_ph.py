@@ -241,6 +241,22 @@ class NeuralPH:
         """The same model with other parameters (e.g. the traced ones inside a loss)."""
         return NeuralPH(self.system, self.settings, params)
 
+    # -- the model as data of a compiled program (phbench.programs) ----------------------
+    @property
+    def values(self) -> dict[str, Any]:
+        """The network weights: what a compiled program of this model traces."""
+        return self.params
+
+    def with_values(self, values: dict[str, Any]) -> NeuralPH:
+        """The same model with traced weights (``phbench.programs.plant_program``)."""
+        return self.with_params(values)
+
+    def program_key(self) -> tuple[Any, ...]:
+        """What a compiled program of this model closes over besides its weights: the
+        architecture and the true system it wraps (class and parameter values)."""
+        system = self.system
+        return (type(self), self.settings, *system.program_key(), tuple(system.values.items()))
+
     def with_settings(self, **changes: Any) -> NeuralPH:
         """The same parameters under changed settings (e.g. ``damping='none'``)."""
         return NeuralPH(self.system, replace(self.settings, **changes), self.params)

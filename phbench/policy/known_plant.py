@@ -93,5 +93,5 @@ def train_on_plant(
     trained = phi_step(
         controller, design, task, policy, phi, 0, record.checkpoint(0, "phi", design)
     )
-    record(0, "phi", design, trained.params, trained.losses, trained.skipped)
+    record(0, "phi", design, trained.params, trained.losses, trained.skipped, trained.dropped)
     return record.result(trained.params, None)

@@ -98,11 +98,12 @@ class Recorder:
         params: Any,
         curve: pd.DataFrame | list[float],
         skipped: Sequence[int] = (),
+        dropped: Sequence[int] = (),
     ) -> None:
         """Record the phase ``phase`` of outer iteration ``iteration``: the policy
-        ``params`` designed on ``design``, the phase's loss ``curve`` and the steps of it
-        that were ``skipped`` (``TrainingResult.skipped``)."""
-        frame = curve_rows(iteration, phase, curve, skipped)
+        ``params`` designed on ``design``, the phase's loss ``curve``, the steps of it
+        that were ``skipped`` and the rows each step ``dropped`` (``TrainingResult``)."""
+        frame = curve_rows(iteration, phase, curve, skipped, dropped)
         self.curves.append(frame)
         taken = frame.loc[~frame["skipped"], "loss"]
         loss = float(taken.iloc[-1]) if len(taken) else float("nan")
@@ -168,12 +169,16 @@ def curve_rows(
     phase: str,
     history: pd.DataFrame | list[float],
     skipped: Sequence[int] = (),
+    dropped: Sequence[int] = (),
 ) -> pd.DataFrame:
-    """Curve rows: ``iteration``, ``phase``, ``step``, ``loss``, ``val_loss``, ``skipped``.
+    """Curve rows: ``iteration``, ``phase``, ``step``, ``loss``, ``val_loss``, ``skipped``,
+    ``dropped_rows``.
 
     A fit's history gives one row per epoch (train and validation loss); a list of policy
     or joint losses one row per optimizer step (no validation loss). ``skipped``: the
-    steps whose loss or gradient was not finite and that changed nothing.
+    steps whose loss or gradient was not finite and that changed nothing; ``dropped``:
+    per step, the training states left out for a non-finite gradient (``drop_rows`` of
+    ``phbench.Optimizer``; none: 0).
     """
     if isinstance(history, pd.DataFrame):
         frame = pd.DataFrame(
@@ -192,6 +197,7 @@ def curve_rows(
             }
         )
     frame["skipped"] = frame["step"].isin(list(skipped))
+    frame["dropped_rows"] = np.asarray(dropped, dtype=int) if len(dropped) else 0
     frame.insert(0, "phase", phase)
     frame.insert(0, "iteration", iteration)
     return frame

@@ -40,7 +40,8 @@ from phbench.models.evaluation import relative_errors
 from phbench.models.losses import derivative_loss
 from phbench.nn import tree_map
 from phbench.policy.evaluation import evaluate_controller, summarize
-from phbench.simulate import sample_initial_states
+from phbench.programs import plant_program
+from phbench.simulate import held_input_step, sample_initial_states
 from phbench.system import Task
 
 Array = Any
@@ -94,14 +95,9 @@ def policy_of(controller: Controller, params: Any, design: PortHamiltonian, task
 def replay(model: PortHamiltonian, data: Dataset, method: Method = "rk4") -> np.ndarray:
     """The model rolled out from data.z[:, 0] under the recorded inputs: (N, T, 2n)."""
     backend = model.backend
-
-    def field(t: Array, z: Array, u: Array) -> Array:
-        return model.dynamics(z, u)
-
-    # one compiled step (jax: traced once per call), looped on the host
-    step = backend.jit(
-        lambda z, u: backend.odeint(field, z, [0.0, data.dt], args=u, method=method)[-1]
-    )
+    # one compiled held-input step (the model's weights traced: one compile per structure
+    # and shape for every model of a run), looped on the host
+    step = held_input_step(model, data.dt, method)
     z = backend.asarray(data.z[:, 0])
     states = [data.z[:, 0]]
     with backend.no_graph():
@@ -116,7 +112,7 @@ def model_errors(model: PortHamiltonian, data: Dataset, method: Method = "rk4") 
     if data.observation != "momentum":
         raise PhbenchError("co-learning records need momentum observations")
     backend, width = model.backend, data.z.shape[-1]
-    loss = backend.jit(lambda z, zdot, u: derivative_loss(model, z, zdot, u, "momentum"))
+    loss = plant_program(model, (), _momentum_derivative_loss)
     with backend.no_graph():
         derivative = loss(
             backend.asarray(data.z.reshape(-1, width)),
@@ -134,6 +130,10 @@ def model_errors(model: PortHamiltonian, data: Dataset, method: Method = "rk4") 
         "plain_mean": float(plain.mean()),
         "plain_final": float(plain[:, -1].mean()),
     }
+
+
+def _momentum_derivative_loss(model: PortHamiltonian, z: Array, zdot: Array, u: Array) -> Array:
+    return derivative_loss(model, z, zdot, u, "momentum")
 
 
 def record_data(

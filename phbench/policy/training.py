@@ -18,8 +18,12 @@ With ``randomize`` (domain randomisation) each state of a step runs on its own p
 drawn around the model (``step_batch``), while u is still computed from the model.
 
 A step whose loss or gradient is not finite changes nothing and is recorded as skipped
-(``Optimizer.skipped``; e.g. a randomised draw too fast for the fixed step, m l^2 -> 0 on
-the planar pendulum); ``MAX_SKIPPED_IN_A_ROW`` skipped steps in a row stop the run.
+(``Optimizer.skipped``); ``MAX_SKIPPED_IN_A_ROW`` skipped steps in a row stop the run.
+With ``randomize`` the optimizer first takes such a step again without the states whose
+own gradient is not finite (``drop_rows`` of ``phbench.Optimizer``, counted per step in
+``TrainingResult.dropped``): a drawn plant too fast for the fixed step (m l^2 -> 0 on the
+planar pendulum) has a finite rollout whose gradient through the rk4 steps overflows, and
+it would otherwise make every step of its batch useless.
 
 Gradients are by direct backpropagation through the rk4 steps (default) or by the
 continuous adjoint (``adjoint=True``). Defaults of ``PolicySettings``: rk4, dt = 0.02 s,
@@ -231,12 +235,15 @@ class TrainingResult:
     wall_s: wall-clock seconds of the optimization (JAX: including compilation).
     skipped: the steps (1-based, as in ``losses``) whose loss or gradient was not finite
         and that changed nothing.
+    dropped: per step (as ``losses``), the training states left out of it for a
+        non-finite loss or gradient (``randomize``; see ``phbench.Optimizer``).
     """
 
     params: Any
     losses: list[float]
     wall_s: float
     skipped: list[int] = field(default_factory=list)
+    dropped: list[int] = field(default_factory=list)
 
 
 Checkpoint = Callable[[int, Any], None]
@@ -264,7 +271,9 @@ def train_policy(
     def loss(tree: Any, *batch: Array) -> Array:
         return objective.loss({**tree, **fixed}, *batch)
 
-    optimizer = backend.optimizer(loss, backend.parameters(trainable), settings.optimizer)
+    optimizer = backend.optimizer(
+        loss, backend.parameters(trainable), settings.optimizer, drop_rows=settings.randomize
+    )
 
     def current() -> Any:
         return {**backend.parameters_to_numpy(optimizer.params), **constants}
@@ -280,13 +289,15 @@ def train_policy(
 
     losses: list[float] = []
     skipped: list[int] = []
+    dropped: list[int] = []
     in_a_row = 0
     start = time.perf_counter()
     score(0)
     for iteration in range(settings.iters):
-        before = optimizer.skipped
+        before, rows_before = optimizer.skipped, optimizer.dropped
         loss = optimizer.step(*objective.step_batch(iteration))
         losses.append(loss)
+        dropped.append(optimizer.dropped - rows_before)
         in_a_row = in_a_row + 1 if optimizer.skipped > before else 0
         if in_a_row:
             skipped.append(iteration + 1)
@@ -300,4 +311,4 @@ def train_policy(
         if stop:  # a timing calibration (phbench.progress) has what it needs
             break
     wall_s = time.perf_counter() - start - paused
-    return TrainingResult(current(), losses, wall_s, skipped)
+    return TrainingResult(current(), losses, wall_s, skipped, dropped)

@@ -105,7 +105,8 @@ class PolicyOptions(ExperimentOptions):
     randomize: bool = Field(
         False,
         description="domain randomisation: each training state of a step on its own plant "
-        "drawn from the system's distribution (u still from the design model)",
+        "drawn from the system's distribution (u still from the design model); a state "
+        "whose gradient is not finite is left out of its step (curves.dropped_rows)",
     )
     robust_plants: int = Field(
         0,

@@ -207,11 +207,15 @@ class JaxBackend(Backend):
         return tree_map(self.asarray, tree)
 
     def optimizer(
-        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+        self,
+        loss_fn: Callable[..., Any],
+        params: Any,
+        settings: OptimizerSettings,
+        drop_rows: bool = False,
     ) -> Optimizer:
         if self._shard_devices is None:
-            return JaxOptimizer(loss_fn, params, settings)
-        return ShardedJaxOptimizer(loss_fn, params, settings, self._shard_devices)
+            return JaxOptimizer(loss_fn, params, settings, drop_rows)
+        return ShardedJaxOptimizer(loss_fn, params, settings, self._shard_devices, drop_rows)
 
     def key(self, seed: int) -> Any:
         return self._jax.random.PRNGKey(int(seed))
@@ -294,30 +298,96 @@ def _skipped(state: Any) -> int:
     return int(state.total_notfinite)
 
 
+def _rows(batch: Sequence[Any]) -> int:
+    """B, the rows of a batch: the leading axis of its arrays (1 for scalars or no batch)."""
+    import jax
+
+    leaves = jax.tree.leaves(batch)
+    return int(leaves[0].shape[0]) if leaves and leaves[0].ndim else 1
+
+
+def _value_and_grad(loss_fn: Callable[..., Any], drop_rows: bool) -> Callable[..., Any]:
+    """``f(params, *batch) -> (loss, grads, kept)``: the loss, its gradient and K, the rows
+    they are the mean over, in the loss's dtype (B; with ``drop_rows``, fewer on a step
+    whose batch gradient is not finite: see ``phbench.Optimizer``). Traceable: the
+    row-by-row pass is a ``lax.cond`` branch, computed only when the batch gradient is not
+    finite."""
+    import jax
+    import jax.numpy as jnp
+
+    value_and_grad = jax.value_and_grad(loss_fn)
+
+    def whole(params: Any, *batch: Any) -> tuple[Any, Any, Any]:
+        loss, grads = value_and_grad(params, *batch)
+        return loss, grads, jnp.asarray(_rows(batch), loss.dtype)
+
+    if not drop_rows:
+        return whole
+
+    def by_rows(params: Any, *batch: Any) -> tuple[Any, Any, Any]:
+        # each row as a batch of one: l_b and its gradient, for b = 1..B
+        singles = jax.tree.map(lambda array: array[:, None], batch)
+        in_axes = (None, *(0 for _ in batch))
+        losses, grads = jax.vmap(value_and_grad, in_axes=in_axes)(params, *singles)
+        kept = jnp.isfinite(losses)
+        for leaf in jax.tree.leaves(grads):
+            kept = kept & jnp.all(jnp.isfinite(leaf.reshape(leaf.shape[0], -1)), axis=1)
+        count = jnp.sum(kept)
+        # no finite row: NaN weights make a NaN gradient, and the step is skipped
+        weights = jnp.where(count > 0, kept / jnp.maximum(count, 1), jnp.nan).astype(losses.dtype)
+
+        def mean(values: Any) -> Any:
+            mask = kept.reshape(kept.shape + (1,) * (values.ndim - 1))
+            return jnp.tensordot(weights, jnp.where(mask, values, 0.0), axes=1)
+
+        return mean(losses), jax.tree.map(mean, grads), count.astype(losses.dtype)
+
+    def guarded(params: Any, *batch: Any) -> tuple[Any, Any, Any]:
+        loss, grads, rows = whole(params, *batch)
+        leaves = jax.tree.leaves((loss, grads))
+        finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(leaf)) for leaf in leaves]))
+
+        def again() -> tuple[Any, Any, Any]:
+            kept_loss, kept_grads, count = by_rows(params, *batch)
+            # with no row kept the step reports the batch loss, as an all-skipped step does
+            return jnp.where(count > 0, kept_loss, loss).astype(loss.dtype), kept_grads, count
+
+        return jax.lax.cond(finite, lambda: (loss, grads, rows), again)
+
+    return guarded
+
+
 class JaxOptimizer(Optimizer):
     """optax: clip_by_global_norm (optional) -> add_decayed_weights (coupled L2) ->
     scale_by_adam / scale_by_radam -> learning rate (constant or cosine_decay_schedule),
     inside ``apply_if_finite``; the whole step is one jax.jit."""
 
     def __init__(
-        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+        self,
+        loss_fn: Callable[..., Any],
+        params: Any,
+        settings: OptimizerSettings,
+        drop_rows: bool = False,
     ) -> None:
         import jax
         import optax
 
         transform = _transform(settings)
         self.params = params
+        self.dropped = 0
         self._state = _committed_state(jax, transform.init(params), params)
+        value_and_grad = _value_and_grad(loss_fn, drop_rows)
 
-        def update(params: Any, state: Any, *batch: Any) -> tuple[Any, Any, Any]:
-            loss, grads = jax.value_and_grad(loss_fn)(params, *batch)
+        def update(params: Any, state: Any, *batch: Any) -> tuple[Any, Any, Any, Any]:
+            loss, grads, kept = value_and_grad(params, *batch)
             updates, state = transform.update(grads, state, params)
-            return optax.apply_updates(params, updates), state, loss
+            return optax.apply_updates(params, updates), state, loss, kept
 
         self._update = jax.jit(update)
 
     def step(self, *batch: Any) -> float:
-        self.params, self._state, loss = self._update(self.params, self._state, *batch)
+        self.params, self._state, loss, kept = self._update(self.params, self._state, *batch)
+        self.dropped += _rows(batch) - round(float(kept))
         return float(loss)
 
     @property
@@ -336,8 +406,9 @@ class ShardedJaxOptimizer(Optimizer):
         L = sum_k (B_k / B) L_k,   g = sum_k (B_k / B) g_k,
 
     which is the loss and gradient of the whole batch when the loss is a mean over the rows,
-    and one update of the same optax transformation is applied. ``params`` stay on the first
-    device; the other devices get a copy at every step.
+    and one update of the same optax transformation is applied. With ``drop_rows`` B_k is
+    the rows part k kept. ``params`` stay on the first device; the other devices get a copy
+    at every step.
     """
 
     def __init__(
@@ -346,49 +417,68 @@ class ShardedJaxOptimizer(Optimizer):
         params: Any,
         settings: OptimizerSettings,
         devices: Sequence[Any],
+        drop_rows: bool = False,
     ) -> None:
         import jax
+        import jax.numpy as jnp
         import optax
 
         transform = _transform(settings)
         self.params = params
+        self.dropped = 0
         self._state = _committed_state(jax, transform.init(params), params)
         self._devices = list(devices)
         self._jax = jax
         self._threads = _thread_pool(len(self._devices))
-        self._loss_and_grad = jax.jit(jax.value_and_grad(loss_fn))
+        self._loss_and_grad = jax.jit(_value_and_grad(loss_fn, drop_rows))
 
-        def update(params: Any, state: Any, weights: Any, losses: Any, grads: Any) -> Any:
-            loss = sum(w * value for w, value in zip(weights, losses, strict=True))
-            grad = jax.tree.map(
-                lambda *parts: sum(w * g for w, g in zip(weights, parts, strict=True)), *grads
+        def update(params: Any, state: Any, sizes: Any, kept: Any, losses: Any, grads: Any) -> Any:
+            total = sum(kept)  # 0: every weight 0 / 0 = NaN, and the step is skipped
+
+            def mean(parts: Sequence[Any]) -> Any:
+                # a part that kept no row has a NaN gradient: its weight 0 must not meet it
+                return sum(
+                    jnp.where(rows > 0, part, 0.0) * rows / total
+                    for rows, part in zip(kept, parts, strict=True)
+                )
+
+            loss = jnp.where(
+                total > 0,
+                mean(losses),
+                sum(s * value for s, value in zip(sizes, losses, strict=True)),
             )
-            updates, state = transform.update(grad, state, params)
-            return optax.apply_updates(params, updates), state, loss
+            updates, state = transform.update(
+                jax.tree.map(lambda *g: mean(g), *grads), state, params
+            )
+            return optax.apply_updates(params, updates), state, loss, total
 
         self._update = jax.jit(update)
 
-    def _part(self, device: Any, params: Any, arrays: Sequence[Any]) -> tuple[Any, Any]:
+    def _part(self, device: Any, params: Any, arrays: Sequence[Any]) -> tuple[Any, Any, Any]:
         jax = self._jax
         local = jax.device_put((params, tuple(arrays)), device)
         return jax.block_until_ready(self._loss_and_grad(local[0], *local[1]))
 
     def step(self, *batch: Any) -> float:
         jax = self._jax
-        rows = batch[0].shape[0]
+        rows = _rows(batch)
         bounds = list(itertools.pairwise(np.linspace(0, rows, len(self._devices) + 1).round()))
         futures = [
             self._threads.submit(
-                self._part, device, self.params, [a[int(start) : int(stop)] for a in batch]
+                self._part,
+                device,
+                self.params,
+                jax.tree.map(lambda array, a=int(start), b=int(stop): array[a:b], batch),
             )
             for device, (start, stop) in zip(self._devices, bounds, strict=True)
         ]
         results = jax.device_put([future.result() for future in futures], self._devices[0])
-        losses, grads = zip(*results, strict=True)
-        weights = tuple(float(stop - start) / rows for start, stop in bounds)
-        self.params, self._state, loss = self._update(
-            self.params, self._state, weights, list(losses), list(grads)
+        losses, grads, kept = zip(*results, strict=True)
+        sizes = [float(stop - start) / rows for start, stop in bounds]
+        self.params, self._state, loss, total = self._update(
+            self.params, self._state, sizes, list(kept), list(losses), list(grads)
         )
+        self.dropped += rows - round(float(total))
         return float(loss)
 
     @property

@@ -156,9 +156,13 @@ class TorchBackend(Backend):
         return tree_map(lambda leaf: self.asarray(leaf).clone().requires_grad_(True), tree)
 
     def optimizer(
-        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+        self,
+        loss_fn: Callable[..., Any],
+        params: Any,
+        settings: OptimizerSettings,
+        drop_rows: bool = False,
     ) -> Optimizer:
-        return TorchOptimizer(loss_fn, params, settings)
+        return TorchOptimizer(loss_fn, params, settings, drop_rows)
 
     def key(self, seed: int) -> Any:
         generator = self._torch.Generator(device=self._device)
@@ -175,15 +179,22 @@ class TorchBackend(Backend):
 class TorchOptimizer(Optimizer):
     """torch.optim.Adam / RAdam (coupled weight decay) with optional CosineAnnealingLR and
     ``clip_grad_norm_`` of the loss gradient; a step whose loss or gradient is not finite
-    changes nothing (no update, no schedule step)."""
+    changes nothing (no update, no schedule step). With ``drop_rows`` such a step is first
+    taken again one row at a time (B backward passes; see ``phbench.Optimizer``)."""
 
     def __init__(
-        self, loss_fn: Callable[..., Any], params: Any, settings: OptimizerSettings
+        self,
+        loss_fn: Callable[..., Any],
+        params: Any,
+        settings: OptimizerSettings,
+        drop_rows: bool = False,
     ) -> None:
         import torch
 
         self.params = params
         self.skipped = 0
+        self.dropped = 0
+        self._drop_rows = drop_rows
         self._loss_fn = loss_fn
         self._clip = settings.clip
         leaves = tree_leaves(params)
@@ -198,22 +209,57 @@ class TorchOptimizer(Optimizer):
             else None
         )
 
-    def step(self, *batch: Any) -> float:
+    def _loss_and_grads(self, *batch: Any) -> tuple[Any, list[Any], bool]:
+        """The loss, the parameters' gradients and whether all of them are finite."""
         import torch
 
         self._optimizer.zero_grad(set_to_none=True)
         loss = self._loss_fn(self.params, *batch)
         loss.backward()
         grads = [leaf.grad for leaf in self._leaves if leaf.grad is not None]
-        if not all(bool(torch.isfinite(value).all()) for value in [loss, *grads]):
+        finite = all(bool(torch.isfinite(value).all()) for value in [loss, *grads])
+        return loss.detach(), grads, finite
+
+    def _mean_of_finite_rows(self, *batch: Any) -> tuple[Any, bool]:
+        """The loss and gradient (left in ``leaf.grad``) averaged over the rows whose own
+        loss and gradient are finite, and whether there was one."""
+        import torch
+
+        total = torch.zeros((), dtype=self._leaves[0].dtype)
+        sums = [torch.zeros_like(leaf) for leaf in self._leaves]
+        kept = 0
+        rows = tree_leaves(batch)[0].shape[0]
+        for row in range(rows):
+            single = tree_map(lambda array, r=row: array[r : r + 1], batch)
+            loss, _, finite = self._loss_and_grads(*single)
+            if not finite:
+                continue
+            kept += 1
+            total = total + loss
+            for accumulated, leaf in zip(sums, self._leaves, strict=True):
+                if leaf.grad is not None:
+                    accumulated += leaf.grad
+        self.dropped += rows - kept
+        for leaf, accumulated in zip(self._leaves, sums, strict=True):
+            leaf.grad = accumulated / max(kept, 1)
+        return total / max(kept, 1), kept > 0
+
+    def step(self, *batch: Any) -> float:
+        import torch
+
+        loss, _, finite = self._loss_and_grads(*batch)
+        if not finite and self._drop_rows:
+            kept_loss, finite = self._mean_of_finite_rows(*batch)
+            loss = kept_loss if finite else loss
+        if not finite:
             self.skipped += 1
-            return float(loss.detach())
+            return float(loss)
         if self._clip is not None:
             torch.nn.utils.clip_grad_norm_(self._leaves, self._clip)
         self._optimizer.step()
         if self._schedule is not None:
             self._schedule.step()
-        return float(loss.detach())
+        return float(loss)
 
 
 def _tensor_leaves(tree: Any) -> list[Any]:

@@ -87,8 +87,11 @@ class $cls(Backend):
     def parameters(self, tree: Any) -> Any:
         return self._base.parameters(tree)  # trainable arrays from a tree of numpy arrays
 
-    def optimizer(self, loss_fn: Any, params: Any, settings: OptimizerSettings) -> Optimizer:
-        return self._base.optimizer(loss_fn, params, settings)  # step(*batch) -> loss
+    def optimizer(
+        self, loss_fn: Any, params: Any, settings: OptimizerSettings, drop_rows: bool = False
+    ) -> Optimizer:
+        # step(*batch) -> loss; drop_rows: retake a non-finite step without its bad rows
+        return self._base.optimizer(loss_fn, params, settings, drop_rows)
 
     def key(self, seed: int) -> Any:
         return self._base.key(seed)
