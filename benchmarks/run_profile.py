@@ -72,13 +72,19 @@ def phbench_rows(stats: pstats.Stats, wall: float, min_share: float) -> list[dic
     return sorted(rows, key=lambda row: -row["cumulative_s"])
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def run_arguments(description: str) -> argparse.ArgumentParser:
+    """The arguments of a benchmark of one run of a config: CONFIG, --where, --label, --out."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("config", type=Path)
     parser.add_argument("--where", nargs="*", default=[], metavar="COLUMN=VALUE")
-    parser.add_argument("--min-share", type=float, default=0.01)
     parser.add_argument("--label", default="", help="text added to the result file names")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = run_arguments(__doc__.splitlines()[0])
+    parser.add_argument("--min-share", type=float, default=0.01)
     args = parser.parse_args(argv)
     where = dict(item.split("=", 1) for item in args.where)
     run = select(args.config, where)
