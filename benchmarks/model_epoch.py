@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 
 from benchmarks.common import (
     provenance,
@@ -47,7 +48,6 @@ from benchmarks.common import (
 from benchmarks.roofline import machine_peak, xla_flops
 from phbench import PortHamiltonian, default_registry
 from phbench.models.data import collect
-from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 from phbench.models.training import TrainSettings, examples, minibatches, per_example_loss
 from phbench.simulate import sample_initial_states
 

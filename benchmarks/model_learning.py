@@ -44,10 +44,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import torch
+from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 
 from benchmarks.common import machine_summary, markdown_table, provenance, result_stem, write_csv
 from phbench import PortHamiltonian, default_registry
-from phbench.models import NeuralPH, NeuralPHSettings, TrainSettings, fit, init_params
+from phbench.models import TrainSettings, fit
 from phbench.models.data import step_excitation
 from phbench.models.evaluation import (
     component_error_table,

@@ -14,6 +14,9 @@ never an array library: a backend plugin imports its own (torch, jax) when const
   of their laws and networks (``input_scales``, ``state_features``, ``target_error``,
   ``left_pseudo_inverse_apply``, ``potential_gradient``, ...); networks ``mlp_init``,
   ``mlp_apply``, ``mlp_apply_with_tangents``, ``activation``, ``softplus``;
+- learned models: ``LearnedModel`` (the base of model plugins), the bound model classes
+  ``Hamiltonian`` and ``VectorField``, ``bind``, ``STRUCTURES``, ``carries``, and the
+  helpers ``coordinate_features``, ``coordinate_feature_count``, ``check_widths``;
 - backends: ``Backend``, ``Method``, ``METHODS``, ``DTYPES``, ``RK4_TABLEAU``,
   ``check_method``, ``SHARDS_ENV``, the parameter trees ``tree_map``, ``tree_leaves``, and
   the optimizers ``Optimizer``, ``OptimizerSettings``;
@@ -55,8 +58,14 @@ from phbench.controller import (
     target_error,
     wrap_error,
 )
-from phbench.core import PortHamiltonian
+from phbench.core import STRUCTURES, Hamiltonian, PortHamiltonian, VectorField, bind, carries
 from phbench.errors import PhbenchError, PluginError
+from phbench.model import (
+    LearnedModel,
+    check_widths,
+    coordinate_feature_count,
+    coordinate_features,
+)
 from phbench.nn import (
     ACTIVATIONS,
     activation,
@@ -83,10 +92,13 @@ __all__ = [
     "OPTIMIZERS",
     "RK4_TABLEAU",
     "SHARDS_ENV",
+    "STRUCTURES",
     "Backend",
     "Controller",
     "ControllerSettings",
     "GainController",
+    "Hamiltonian",
+    "LearnedModel",
     "Method",
     "Optimizer",
     "OptimizerSettings",
@@ -98,13 +110,19 @@ __all__ = [
     "Registry",
     "System",
     "Task",
+    "VectorField",
     "__version__",
     "activation",
+    "bind",
+    "carries",
     "check_method",
+    "check_widths",
     "configuration_features",
     "configuration_width",
     "constant_input_rollout",
     "constant_matrix",
+    "coordinate_feature_count",
+    "coordinate_features",
     "default_registry",
     "diagonal_matrices",
     "diagonal_matrix",

@@ -49,6 +49,17 @@ def phbench_backends() -> list[type[Any]]:
 
 
 @hookspec
+def phbench_models() -> list[type[Any]]:
+    """Return learned-model classes (subclasses of ``phbench.LearnedModel``): a model of a
+    plant with trainable parameters, its settings and its ``structure`` trait (pH
+    functions, a Hamiltonian, or only a vector field f(z, u)).
+
+    Called once when the registry loads. Co-learning and the ``fit`` kind learn the model
+    a run names (``model:``).
+    """
+
+
+@hookspec
 def phbench_experiments() -> list[Any]:
     """Return experiment kinds (``phbench.sweep.experiments.ExperimentKind``: a name, an
     options model and ``run(spec) -> ExperimentResult``; declared with

@@ -1,8 +1,10 @@
 """What a controller plugin provides: trainable parameters and a feedback law u(t, z).
 
 A controller is written once against the array namespace ``xp`` of the backend and works
-on ANY port-Hamiltonian model bound in a ``PortHamiltonian`` ``ph``: the true plant, a
-perturbed plant or a learned model (it only uses ``ph``'s F, G, H, V, g and M^-1). Its
+on ANY model bound to a backend in ``ph`` that carries the structure it needs
+(``needs_structure``, ``phbench.core.STRUCTURES``): the passivity-based laws use the pH
+functions (F, G, H, V, g and M^-1) of the true plant, a perturbed plant or a learned pH
+model; a law that needs only the vector field f(z, u) applies to any learned model. Its
 parameters are a nested dict/list tree created in numpy (the same numbers on every backend
 for a seed) and converted by ``Backend.parameters``.
 
@@ -28,7 +30,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from phbench.core import PortHamiltonian
+from phbench.core import PortHamiltonian, Structure, carries
 from phbench.errors import PhbenchError
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
@@ -96,6 +98,9 @@ class Controller(ABC):
             larger default learning rate).
         needs_full_actuation: whether the law or its guarantee needs m = n (it inverts g,
             or an arbitrary added potential must satisfy the matching condition).
+        needs_structure: the least structure a design model must carry for the law
+            (``port_hamiltonian``: M^-1, V, g, D; ``hamiltonian``: H and g;
+            ``vector_field``: only f(z, u), any model).
         constants: top-level keys of the parameter tree that hold fixed constants (set by
             ``init_params``, never trained).
     """
@@ -105,16 +110,22 @@ class Controller(ABC):
     injects_damping: ClassVar[bool] = False
     gain_parameters: ClassVar[bool] = False
     needs_full_actuation: ClassVar[bool] = False
+    needs_structure: ClassVar[Structure] = "port_hamiltonian"
     constants: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
-    def refusal(cls, n: int, m: int) -> str | None:
-        """Why this controller does not apply to a plant with n degrees of freedom and m
-        inputs, or None when it does."""
+    def refusal(cls, n: int, m: int, structure: Structure = "port_hamiltonian") -> str | None:
+        """Why this controller does not apply to a design model with n degrees of freedom,
+        m inputs and the given structure, or None when it does."""
         if cls.needs_full_actuation and m != n:
             return (
                 f"controller {cls.name!r} needs a fully actuated plant (m = n), "
                 f"got n = {n}, m = {m}"
+            )
+        if not carries(structure, cls.needs_structure):
+            return (
+                f"controller {cls.name!r} needs a {cls.needs_structure} design model, "
+                f"got a {structure} one"
             )
         return None
 
@@ -171,26 +182,41 @@ def input_scales(ph: PortHamiltonian, task: Task) -> dict[str, np.ndarray]:
     - ``q`` (n,): standard deviation of q_i (rad); a non-periodic q_i enters a network as
       q_i / s_q,i (periodic ones as cos q_i, sin q_i);
     - ``p`` (n,): standard deviation of p_i; p enters as p / s_p;
-    - ``energy`` (): max H - min H over the samples (J), the unit of an added potential;
+    - ``energy`` (): max H - min H over the samples (J), the unit of an added potential
+      (only for a model with an energy);
     - ``torque`` (m,): standard deviation of (g^+ dH/dq)_i (the model's input units, N m
-      for torques), the unit of a policy network's output.
+      for torques), the unit of a policy network's output. A model with only a vector
+      field has no g or H: there the torque is the input that cancels the momentum rate
+      of the unforced model, B^+ (-f_p(z, 0)) with B = [f_p(z, e_j) - f_p(z, 0)]_j (the
+      input matrix of a control-affine model; for a pH model it would give g^+ (dH/dq +
+      D dH/dp)).
 
     Zero spreads (a coordinate that the task never varies) are replaced by 1.
     """
     backend = ph.backend
     z0 = sample_initial_states(ph, task, SCALE_SAMPLES, SCALE_SEED)
     q, p = ph.split(z0)
-    energy = backend.to_numpy(ph.hamiltonian(z0))
-    dh_dq = ph.split(ph.grad_hamiltonian(z0))[0]
-    g = ph.system.input_matrix(ph.xp, q)
-    torque = backend.to_numpy(left_pseudo_inverse_apply(ph.xp, g, dh_dq))
-    scales = {
-        "q": backend.to_numpy(q).std(axis=0),
-        "p": backend.to_numpy(p).std(axis=0),
-        "energy": np.asarray(energy.max() - energy.min()),
-        "torque": torque.std(axis=0),
-    }
+    scales = {"q": backend.to_numpy(q).std(axis=0), "p": backend.to_numpy(p).std(axis=0)}
+    if ph.structure == "vector_field":
+        torque = backend.to_numpy(_drift_cancelling_input(ph, z0))
+    else:
+        energy = backend.to_numpy(ph.hamiltonian(z0))
+        dh_dq = ph.split(ph.grad_hamiltonian(z0))[0]
+        g = ph.system.input_matrix(ph.xp, q)
+        torque = backend.to_numpy(left_pseudo_inverse_apply(ph.xp, g, dh_dq))
+        scales["energy"] = np.asarray(energy.max() - energy.min())
+    scales["torque"] = torque.std(axis=0)
     return {key: np.where(value > 0, value, 1.0) for key, value in scales.items()}
+
+
+def _drift_cancelling_input(ph: Any, z: Array) -> Array:
+    """B^+ (-f_p(z, 0)) (B, m) of a vector-field model (see ``input_scales``)."""
+    xp, n, m = ph.xp, ph.n, ph.m
+    zero = xp.zeros_like(z[:, :1]) * xp.zeros((1, m), dtype=z.dtype)
+    drift = ph.dynamics(z, zero)[:, n:]
+    eye = xp.eye(m, dtype=z.dtype)
+    columns = [ph.dynamics(z, zero + eye[j][None, :])[:, n:] - drift for j in range(m)]
+    return left_pseudo_inverse_apply(xp, xp.stack(columns, axis=-1), -drift)
 
 
 def periodic_flags(ph: PortHamiltonian) -> tuple[bool, ...]:
@@ -354,6 +380,6 @@ class GainController(Controller):
 
 def require_applicable(controller: Controller, ph: PortHamiltonian) -> None:
     """Raise the controller's ``refusal`` of the model ``ph``, if any."""
-    reason = controller.refusal(ph.n, ph.m)
+    reason = controller.refusal(ph.n, ph.m, ph.structure)
     if reason is not None:
         raise PhbenchError(reason)

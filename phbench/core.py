@@ -11,16 +11,32 @@ hamiltonian and ph-dynamics):
 and the power balance dH/dt = grad H . f(z, u) = u^T y - d holds for every z, u.
 
 All functions are batched: z (B, 2n), u (B, m).
+
+Learned models come with less structure (their plugin's ``structure`` trait, ``STRUCTURES``
+from most to least): ``port_hamiltonian`` (M^-1, V, g, D: ``PortHamiltonian``),
+``hamiltonian`` (a learned H(q, p) and g(q), D = 0: ``Hamiltonian``, the same f with
+F = J) and ``vector_field`` (only f(z, u): ``VectorField``, no energy). ``bind`` gives
+each its class; a controller asks ``structure`` whether the model carries what its law
+uses.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar, Literal
 
 from phbench.backend import Backend
+from phbench.errors import PhbenchError
 from phbench.system import System, diagonal_matrix
 
 Array = Any
+Structure = Literal["port_hamiltonian", "hamiltonian", "vector_field"]
+#: The structures from most to least: a model of one carries everything of the later ones.
+STRUCTURES: tuple[Structure, ...] = ("port_hamiltonian", "hamiltonian", "vector_field")
+
+
+def carries(structure: str, needed: str) -> bool:
+    """Whether a model of ``structure`` carries what ``needed`` asks (at least as much)."""
+    return STRUCTURES.index(structure) <= STRUCTURES.index(needed)  # type: ignore[arg-type]
 
 
 class PortHamiltonian:
@@ -31,6 +47,8 @@ class PortHamiltonian:
             ``phbench.System``, or a learned model with the same methods).
         backend: the backend that owns arrays and autodiff.
     """
+
+    structure: ClassVar[Structure] = "port_hamiltonian"
 
     def __init__(self, system: System, backend: Backend) -> None:
         self.system = system
@@ -118,3 +136,81 @@ class PortHamiltonian:
     def state(self, q: Array, qdot: Array) -> Array:
         """z = (q, M(q) qdot), shape (B, 2n)."""
         return self.xp.concat([q, self.momentum(q, qdot)], axis=-1)
+
+
+class Hamiltonian(PortHamiltonian):
+    """A model known by a Hamiltonian H(q, p) of any form and an input matrix g(q).
+
+    ``system`` provides ``hamiltonian(xp, z)`` (B,), ``input_matrix(xp, q)`` (B, n, m),
+    ``damping(xp, q)`` (B, n, n; zero for a conservative model) and ``momentum(xp, q,
+    qdot)`` (B, n), the map from the task's velocities to momenta (``VectorField``). The
+    vector field, passive output, dissipation and power balance are the pH ones
+    (F = J - R), but there is no kinetic/potential split: qdot = dH/dp.
+    """
+
+    structure: ClassVar[Structure] = "hamiltonian"
+
+    def kinetic_energy(self, z: Array) -> Array:
+        raise PhbenchError("a Hamiltonian model has no kinetic/potential split")
+
+    def hamiltonian(self, z: Array) -> Array:
+        """H(z), shape (B,), the model's own."""
+        return self.system.hamiltonian(self.xp, z)
+
+    def velocity(self, z: Array) -> Array:
+        """qdot = dH/dp, shape (B, n)."""
+        return self.split(self.grad_hamiltonian(z))[1]
+
+    def momentum(self, q: Array, qdot: Array) -> Array:
+        """p (B, n) of the velocities qdot (B, n): the model's ``momentum`` map."""
+        return self.system.momentum(self.xp, q, qdot)
+
+
+class VectorField:
+    """A model known only by its vector field f(z, u) = ``system.vector_field(xp, z, u)``:
+    no energy, no passive output. z (B, 2n) = (q, p) in the plant's coordinates.
+
+    Such a model has no mass map of its own; ``system.momentum(xp, q, qdot)`` maps the
+    task's velocities to the momenta of its states (for a learned model, the true plant's:
+    the task's initial states are set in velocities on the plant and observed in momenta,
+    as the training data was; ``phbench.LearnedModel.momentum``).
+    """
+
+    structure: ClassVar[Structure] = "vector_field"
+
+    def __init__(self, system: Any, backend: Backend) -> None:
+        self.system = system
+        self.backend = backend
+        self.xp = backend.xp
+        self.n = system.n
+        self.m = system.m
+
+    def split(self, z: Array) -> tuple[Array, Array]:
+        """z (B, 2n) -> q (B, n), p (B, n)."""
+        return z[:, : self.n], z[:, self.n :]
+
+    def dynamics(self, z: Array, u: Array) -> Array:
+        """f(z, u), shape (B, 2n)."""
+        return self.system.vector_field(self.xp, z, u)
+
+    def momentum(self, q: Array, qdot: Array) -> Array:
+        """p (B, n) of the velocities qdot (B, n) (see the class)."""
+        return self.system.momentum(self.xp, q, qdot)
+
+    def state(self, q: Array, qdot: Array) -> Array:
+        """z = (q, p(q, qdot)), shape (B, 2n)."""
+        return self.xp.concat([q, self.momentum(q, qdot)], axis=-1)
+
+
+Bound = PortHamiltonian | VectorField
+_BOUND: dict[str, type[Any]] = {
+    "port_hamiltonian": PortHamiltonian,
+    "hamiltonian": Hamiltonian,
+    "vector_field": VectorField,
+}
+
+
+def bind(system: Any, backend: Backend) -> Any:
+    """A system or learned model bound to a backend, by its ``structure`` (a system
+    without the attribute is port-Hamiltonian)."""
+    return _BOUND[getattr(system, "structure", "port_hamiltonian")](system, backend)

@@ -15,7 +15,8 @@ paired with a batch of P states (``plant_batch``).
 
 A learned model is data the same way: any model with ``values`` (a tree of arrays),
 ``with_values(tree)`` and ``program_key()`` (what its programs close over besides the
-values) is traced like a system (``phbench.models.neural_ph.NeuralPH``: its weights). A
+values) is traced like a system (``phbench.LearnedModel``: its weights), bound by the class of
+its structure (``phbench.core.bind``). A
 co-learning run's models of every phase then share the compiles of their records.
 """
 
@@ -103,7 +104,7 @@ def plant_program(
 
     def build() -> Callable[..., Any]:
         def program(traced: Mapping[str, Array], *args: Any) -> Any:
-            return body(PortHamiltonian(system.with_values(traced), backend), *args)
+            return body(type(ph)(system.with_values(traced), backend), *args)
 
         return program
 

@@ -32,12 +32,13 @@ import pluggy
 from phbench import _hookspecs
 from phbench.errors import PluginError
 
-Kind = Literal["system", "controller", "backend", "experiment"]
-KINDS: tuple[Kind, ...] = ("system", "controller", "backend", "experiment")
+Kind = Literal["system", "controller", "backend", "model", "experiment"]
+KINDS: tuple[Kind, ...] = ("system", "controller", "backend", "model", "experiment")
 _HOOK_OF_KIND: dict[Kind, str] = {
     "system": "phbench_systems",
     "controller": "phbench_controllers",
     "backend": "phbench_backends",
+    "model": "phbench_models",
     "experiment": "phbench_experiments",
 }
 DISABLE_AUTOLOAD_ENV = "PHBENCH_DISABLE_PLUGIN_AUTOLOAD"
@@ -45,6 +46,9 @@ ONLY_PLUGINS_ENV = "PHBENCH_PLUGINS"
 #: The backend plugin that certificates and figures recompute on (``Registry.reference_backend``),
 #: whatever backend a run used; the one place that names it.
 REFERENCE_BACKEND = "torch"
+#: The model plugin that a run learns unless it names one (``model:``); the one place that
+#: names it.
+DEFAULT_MODEL = "neural_ph"
 
 
 class PluginLoadWarning(UserWarning):
@@ -61,7 +65,7 @@ class PluginInfo:
     """One factory a plugin provides.
 
     Attributes:
-        kind: ``system``, ``controller``, ``backend`` or ``experiment``.
+        kind: ``system``, ``controller``, ``backend``, ``model`` or ``experiment``.
         name: the factory's unique name within its kind.
         factory: the class to instantiate.
         source: the entry point (or registration name) that provided it.
@@ -136,7 +140,8 @@ class Registry:
             self._problem(
                 source,
                 f"{_origin(source, distribution, version)} provides no system, controller, "
-                f"backend or experiment kind: {_why_empty(plugin, source, marked=bool(hooks))}",
+                f"backend, model or experiment kind: "
+                f"{_why_empty(plugin, source, marked=bool(hooks))}",
             )
 
     def register_module(self, path: str) -> None:
@@ -205,6 +210,10 @@ class Registry:
     def backend(self, name: str, **options: Any) -> Any:
         """Instantiate the backend ``name`` (e.g. ``dtype="float64"``)."""
         return self.info("backend", name).factory(**options)
+
+    def model(self, name: str) -> Any:
+        """The model plugin class ``name`` (a ``phbench.LearnedModel`` subclass)."""
+        return self.info("model", name).factory
 
     def reference_backend(self) -> Any:
         """The reference backend ``REFERENCE_BACKEND`` in float64 on the CPU, where results that

@@ -12,11 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings
 from tiny_stores import build
 
 from phbench.cli.main import main
 from phbench.errors import PhbenchError
-from phbench.models import NeuralPHSettings, load_dataset, load_model, save_model
+from phbench.model import ModelChoice
+from phbench.models import load_dataset, load_model, save_model
 
 Make = Callable[[Path], None]
 GARBAGE = bytes(range(256)) * 8
@@ -49,7 +51,8 @@ def npy_bytes(array: np.ndarray) -> bytes:
 
 
 def model_file(path: Path) -> None:
-    save_model(path, "torsional", NeuralPHSettings(mass_hidden=(2,)), {"mass_inv": []})
+    choice = ModelChoice(NeuralPH, NeuralPHSettings(mass_hidden=(2,)))
+    save_model(path, "torsional", choice, {"mass_inv": []})
 
 
 DATASET = {

@@ -19,7 +19,8 @@ from phbench.colearn.loop import ColearnSettings, colearn
 from phbench.colearn.steps import mixture, windows
 from phbench.controller import ControllerSettings
 from phbench.errors import PhbenchError
-from phbench.models import NeuralPHSettings, TrainSettings, collect, step_excitation
+from phbench.model import ModelChoice
+from phbench.models import TrainSettings, collect, step_excitation
 from phbench.nn import flatten_tree
 from phbench.optim import OptimizerSettings
 from phbench.policy.evaluation import evaluate_controller
@@ -32,7 +33,7 @@ from phbench.policy.training import PolicySettings
 from phbench.simulate import sample_initial_states
 
 REGISTRY = default_registry()
-TINY_MODEL = NeuralPHSettings(mass_hidden=(8,), potential_hidden=(8,), input_hidden=(8,))
+TINY_MODEL = ModelChoice.named(hidden=(8,))
 TINY_RECORDS = RecordSettings(states=2, horizon=0.1, test=4, eval_horizon=0.4)
 TINY_POLICY = PolicySettings(horizon=0.2, batch=4, iters=2, optimizer=OptimizerSettings(lr=0.01))
 TINY = ColearnSettings(

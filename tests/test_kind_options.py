@@ -50,7 +50,8 @@ def test_every_option_has_a_description(kind: str) -> None:
 @pytest.mark.parametrize("kind", ["policy", "colearn"])
 def test_later_options_at_their_default_stay_out_of_the_spec(kind: str) -> None:
     later = get_kind(kind).options.LATER_OPTIONS
-    assert later == {"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"}
+    models = {"model", "model_options"} if kind == "colearn" else set()
+    assert later == {"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"} | models
     config = with_options()
     config["experiment"]["kind"] = kind
     plain = only_run(config)
@@ -62,7 +63,7 @@ def test_later_options_at_their_default_stay_out_of_the_spec(kind: str) -> None:
         "adjoint": False,
         "robust_plants": 0,
         "randomize": False,
-    }
+    } | ({"model": "neural_ph", "model_options": {}} if models else {})
     config["base"]["options"] |= defaults
     assert only_run(config).run_id == plain.run_id  # the same run, written out or not
     config["base"]["options"]["method"] = "dopri5"

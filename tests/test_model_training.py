@@ -5,15 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 
 from phbench import PhbenchError, PortHamiltonian, default_registry
 from phbench.models import (
-    NeuralPH,
-    NeuralPHSettings,
     TrainSettings,
     collect,
     fit,
-    init_params,
     input_levels,
     load_dataset,
     save_dataset,

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 
 from phbench import PhbenchError, PortHamiltonian, default_registry
-from phbench.models import NeuralPH, NeuralPHSettings, init_params, load_model, save_model
+from phbench.model import ModelChoice
+from phbench.models import load_model, save_model
 from phbench.models.data import Dataset
 from phbench.models.training import TrainSettings, per_example_loss
 from phbench.nn import flatten_tree, tree_leaves, tree_map
@@ -145,9 +147,9 @@ def test_model_file_round_trip(registry, tmp_path) -> None:  # type: ignore[no-u
     system = registry.system("two_link")
     settings = NeuralPHSettings(mass_hidden=(8, 8), damping="state", known=("input_matrix",))
     params = init_params(system, settings, seed=9)
-    save_model(tmp_path / "model.npz", system.name, settings, params)
-    name, loaded_settings, loaded = load_model(tmp_path / "model.npz")
-    assert (name, loaded_settings) == (system.name, settings)
+    save_model(tmp_path / "model.npz", system.name, ModelChoice(NeuralPH, settings), params)
+    name, choice, loaded = load_model(tmp_path / "model.npz")
+    assert (name, choice) == (system.name, ModelChoice(NeuralPH, settings))
     for a, b in zip(tree_leaves(params), tree_leaves(loaded), strict=True):
         np.testing.assert_array_equal(a, b)
     with pytest.raises(PhbenchError, match=r"missing\.npz"):
@@ -211,8 +213,9 @@ def test_model_file_without_spring_settings_loads_as_the_earlier_model(registry,
         "__system__": np.asarray(system.name),
     }
     np.savez(tmp_path / "old.npz", **arrays)
-    _, settings, loaded = load_model(tmp_path / "old.npz")
-    assert settings == legacy
+    _, choice, loaded = load_model(tmp_path / "old.npz")
+    settings = choice.settings
+    assert choice == ModelChoice(NeuralPH, legacy)
     q = np.linspace(-7.0, 7.0, 5)[:, None]
     np.testing.assert_array_equal(
         NeuralPH(system, settings, loaded).potential(np, q),

@@ -143,8 +143,9 @@ def test_learned_models_of_one_architecture_share_their_record_programs() -> Non
     """Two NeuralPH models with different weights: one compiled replay step and one
     compiled derivative loss (the weights are traced), each model's own numbers."""
 
+    from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
+
     from phbench.models.data import step_excitation
-    from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
     from phbench.policy.records import model_errors
 
     registry = default_registry()

@@ -153,7 +153,7 @@ def test_an_entry_point_of_the_wrong_object_warns_why(
         registry.load_entry_points([name])
     expected = (
         f"entry point {name!r} of wrong-objects 0.1 provides no system, controller, "
-        f"backend or experiment kind: {WRONG_OBJECTS[name][1]}"
+        f"backend, model or experiment kind: {WRONG_OBJECTS[name][1]}"
     )
     assert [str(w.message) for w in caught] == [f"phbench: {expected}"]
     assert [w.category for w in caught] == [PluginLoadWarning]
@@ -183,7 +183,7 @@ def test_check_plugin_says_why_an_entry_point_provides_no_plugin(wrong_site: Pat
     lines = result.stderr.splitlines()
     assert lines[-1] == (
         "error: no plugin named 'unmarked_hook': the entry point 'unmarked_hook' of "
-        "wrong-objects 0.1 provides no system, controller, backend or experiment kind: "
+        "wrong-objects 0.1 provides no system, controller, backend, model or experiment kind: "
         "phbench_systems lacks the @phbench.hookimpl marker"
     )
     assert [line for line in lines if line.startswith("warning:")] == [

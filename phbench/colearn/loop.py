@@ -2,7 +2,8 @@
 
 Phase 0 (warm-up): ``warmup_states`` initial states from the task, each rolled out on the
 TRUE plant under every constant input of ``input_levels`` for ``step_horizon`` s
-(``step_excitation``); the ``NeuralPH`` model is fitted to it (``warmup_fit``) and the
+(``step_excitation``); the learned model (``model``: a model plugin and its settings,
+``phbench.model.ModelChoice``) is fitted to it (``warmup_fit``) and the
 initial policy phi_0 is made on the warm-up model (``phbench.policy.known_plant``).
 
 Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
@@ -34,8 +35,8 @@ from phbench.colearn.steps import bind, concatenate, joint_step, mixture, window
 from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
+from phbench.model import ModelChoice
 from phbench.models.data import collect, step_excitation
-from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 from phbench.models.training import TrainSettings, fit
 from phbench.policy.known_plant import initial_policy, phi_step
 from phbench.policy.progress import Reporter
@@ -60,7 +61,8 @@ class ColearnSettings:
     policy_trajectories: policy-excited rollouts on the true plant per iteration.
     policy_horizon: their length (cut into windows of the step trajectories' length).
     mix: fraction of policy-excited trajectories in the theta-step data, in [0, 1].
-    model: the NeuralPH architecture.
+    model: the learned model: a model plugin and its settings (default: the default model
+        plugin with its default settings).
     warmup_fit, refit: the model fits of Phase 0 and of each theta-step.
     policy: the phi-step (and joint-step) optimization.
     gain_grid: start gain controllers from the best point of the coarse gain grid.
@@ -76,7 +78,7 @@ class ColearnSettings:
     policy_trajectories: int = 32
     policy_horizon: float = 1.5
     mix: float = 0.5
-    model: NeuralPHSettings = field(default_factory=NeuralPHSettings)
+    model: ModelChoice = field(default_factory=ModelChoice.named)
     warmup_fit: TrainSettings = field(default_factory=TrainSettings)
     refit: TrainSettings = field(default_factory=lambda: TrainSettings(epochs=30))
     policy: PolicySettings = field(default_factory=PolicySettings)
@@ -120,11 +122,7 @@ def colearn(
             seed=stream(settings.seed, "warmup_data"),
             **data_options,
         )
-    model = NeuralPH(
-        system,
-        settings.model,
-        init_params(system, settings.model, stream(settings.seed, "model_init")),
-    )
+    model = settings.model.create(system, stream(settings.seed, "model_init"))
     fitted = fit(model, step, backend, settings.warmup_fit)
     theta = fitted.params
     design = bind(model, theta, backend)

@@ -11,7 +11,7 @@ step data only; mix = 1: policy data only).
 
 theta-step: ``phbench.models.training.fit`` warm-started from the current parameters,
 policy frozen. phi-step: ``phbench.policy.known_plant.phi_step`` warm-started on the
-updated model PortHamiltonian(NeuralPH(theta), backend) (``bind``), model frozen; passive
+updated model, the learned model at theta bound to the backend (``bind``), model frozen; passive
 controllers get the dissipation regularizer of ``PolicySettings.cost``.
 
 Joint (the naive end-to-end ablation): one optimizer over (theta, phi) minimising
@@ -30,11 +30,12 @@ import numpy as np
 
 from phbench.backend import Backend
 from phbench.controller import Controller, split_constants
-from phbench.core import PortHamiltonian
+from phbench.core import Bound
+from phbench.core import bind as bind_system
 from phbench.errors import PhbenchError
+from phbench.model import LearnedModel
 from phbench.models.data import Dataset
 from phbench.models.losses import derivative_loss
-from phbench.models.neural_ph import NeuralPH
 from phbench.models.training import TrainSettings, examples, minibatches
 from phbench.nn import tree_map
 from phbench.policy.known_plant import iteration_settings
@@ -42,9 +43,9 @@ from phbench.policy.training import PolicyObjective, PolicySettings
 from phbench.system import Task
 
 
-def bind(model: NeuralPH, params: Any, backend: Backend) -> PortHamiltonian:
-    """The model with numpy ``params`` as a PortHamiltonian on ``backend`` (frozen)."""
-    return PortHamiltonian(model.with_params(tree_map(backend.asarray, params)), backend)
+def bind(model: LearnedModel, params: Any, backend: Backend) -> Bound:
+    """The model with numpy ``params`` bound to ``backend`` (frozen), by its structure."""
+    return bind_system(model.with_params(tree_map(backend.asarray, params)), backend)
 
 
 def windows(data: Dataset, length: int) -> Dataset:
@@ -84,7 +85,7 @@ def mixture(step: Dataset, policy: Dataset | None, mix: float, seed: int) -> Dat
 
 
 def joint_step(
-    model: NeuralPH,
+    model: LearnedModel,
     controller: Controller,
     task: Task,
     backend: Backend,
@@ -105,7 +106,7 @@ def joint_step(
     fixed = tree_map(backend.asarray, constants)
 
     def loss(tree: dict[str, Any], z: Any, zdot: Any, u: Any, z0: Any) -> Any:
-        ph = PortHamiltonian(model.with_params(tree["model"]), backend)
+        ph = bind_system(model.with_params(tree["model"]), backend)
         fidelity = backend.xp.mean(derivative_loss(ph, z, zdot, u, data.observation))
         objective = PolicyObjective(controller, ph, task, shifted)
         return fidelity + objective.loss({**tree["policy"], **fixed}, z0)

@@ -1,11 +1,15 @@
-"""Learning structured port-Hamiltonian models from trajectory data (issue 3).
+"""Learning models of a plant from trajectory data.
 
-- ``neural_ph``: the model ``NeuralPH`` (learned M^-1, V, g, D) and its settings;
+The model classes are plugins (``phbench.LearnedModel``, the ``model`` plugin kind; the
+built-in ``neural_ph`` is the structured NeuralPH of learned M^-1, V, g, D); this package
+is what every model class shares:
+
 - ``data``: trajectory collection from a plant, the ``Dataset`` schema, npz files;
 - ``losses``: derivative-matching and rollout losses, observed/model state conversions;
 - ``training``: the minibatch fit with validation, early stopping and divergence checks;
 - ``evaluation``: rollout errors Err(t) and component errors against the truth;
-- ``io``: saving and loading a fitted model (npz).
+- ``io``: saving and loading a fitted model (npz);
+- ``study``: one model-learning run (data, fit, evaluation).
 """
 
 from phbench.models.data import (
@@ -17,18 +21,14 @@ from phbench.models.data import (
     step_excitation,
 )
 from phbench.models.io import load_model, save_model
-from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 from phbench.models.training import FitResult, TrainSettings, fit
 
 __all__ = [
     "Dataset",
     "FitResult",
-    "NeuralPH",
-    "NeuralPHSettings",
     "TrainSettings",
     "collect",
     "fit",
-    "init_params",
     "input_levels",
     "load_dataset",
     "load_model",

@@ -43,6 +43,14 @@ from phbench.simulate import constant_input_rollout
 from phbench.system import Task
 
 COMPONENT_NAMES: tuple[str, ...] = ("mass_inv", "grad_potential", "input_matrix", "damping")
+#: The columns of ``component_error_table`` besides the coordinates q1..qn.
+COMPONENT_COLUMNS: tuple[str, ...] = (
+    "component",
+    "point",
+    "true_norm",
+    "raw_error",
+    "aligned_error",
+)
 
 
 def rollouts(

@@ -1,12 +1,13 @@
-"""Saving and loading a ``NeuralPH``: parameters and settings in one ``.npz`` (no pickles).
+"""Saving and loading a learned model: parameters and settings in one ``.npz`` (no pickles).
 
 Layout: one array per parameter leaf, keyed by its path in the tree with ``/`` between
 the parts (``mass_inv/0/w``: layer 0's weight of the M^-1 network; integer parts are list
-indices), plus ``__settings__`` (the ``NeuralPHSettings`` as a JSON string) and
-``__system__`` (the true system's plugin name). Read with ``np.load(allow_pickle=False)``
-(``phbench.inputs.read_npz``), every problem one line naming the file.
-A file written before the spring prior existed (its settings lack ``spring``) is read with
-the settings of that model: no spring, raw angle features, q unscaled, scalar gain 1.
+indices), plus ``__model__`` (the model plugin's name), ``__settings__`` (its settings as a
+JSON string) and ``__system__`` (the true system's plugin name). Read with
+``np.load(allow_pickle=False)`` (``phbench.inputs.read_npz``), every problem one line
+naming the file. A file without ``__model__`` (written before model classes were plugins)
+holds the default model; the plugin reads its settings (``LearnedModel.file_settings``,
+which completes the settings of older files).
 """
 
 from __future__ import annotations
@@ -20,35 +21,46 @@ import numpy as np
 
 from phbench.errors import PhbenchError
 from phbench.inputs import array_of, read_npz, text_of
-from phbench.models.neural_ph import NeuralPHSettings
+from phbench.model import ModelChoice
 from phbench.nn import flatten_tree, unflatten_tree
+from phbench.registry import DEFAULT_MODEL, Registry, default_registry
 
 SETTINGS_KEY = "__settings__"
 SYSTEM_KEY = "__system__"
+MODEL_KEY = "__model__"
 MODEL = "model"
-LEGACY_SETTINGS = {"spring": False, "raw_angles": True, "coordinate_scale": 1.0, "scalar_gain": 1.0}
 
 
-def save_model(path: Path, system_name: str, settings: NeuralPHSettings, params: Any) -> None:
-    """Write numpy ``params`` and the settings to ``path`` (.npz)."""
+def save_model(path: Path, system_name: str, choice: ModelChoice, params: Any) -> None:
+    """Write numpy ``params``, the model plugin's name and its settings to ``path`` (.npz)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = flatten_tree(params)
-    arrays[SETTINGS_KEY] = np.asarray(json.dumps(asdict(settings)))
+    arrays[MODEL_KEY] = np.asarray(choice.name)
+    arrays[SETTINGS_KEY] = np.asarray(json.dumps(asdict(choice.settings)))
     arrays[SYSTEM_KEY] = np.asarray(system_name)
     np.savez(path, **arrays)
 
 
-def load_model(path: Path) -> tuple[str, NeuralPHSettings, dict[str, Any]]:
-    """(system name, settings, numpy params) from a file written by ``save_model``; one-line
-    errors naming the file."""
+def load_model(
+    path: Path, registry: Registry | None = None
+) -> tuple[str, ModelChoice, dict[str, Any]]:
+    """(system name, model choice, numpy params) from a file written by ``save_model``;
+    one-line errors naming the file."""
     data = read_npz(path, MODEL)
     system_name = text_of(data, SYSTEM_KEY, path, MODEL)
-    settings = _settings(_json_object(text_of(data, SETTINGS_KEY, path, MODEL), path), path)
-    flat = {key: value for key, value in data.items() if key not in (SETTINGS_KEY, SYSTEM_KEY)}
+    name = text_of(data, MODEL_KEY, path, MODEL) if MODEL_KEY in data else DEFAULT_MODEL
+    raw = _json_object(text_of(data, SETTINGS_KEY, path, MODEL), path)
+    try:
+        factory = (registry or default_registry()).model(name)
+        choice = ModelChoice(factory, factory.file_settings(raw))
+    except PhbenchError as error:
+        raise PhbenchError(f"{path}: {SETTINGS_KEY}: {error}") from None
+    keys = (SETTINGS_KEY, SYSTEM_KEY, MODEL_KEY)
+    flat = {key: value for key, value in data.items() if key not in keys}
     for key in flat:
         array_of(flat, key, None, path, MODEL)
     try:
-        return system_name, settings, unflatten_tree(flat)
+        return system_name, choice, unflatten_tree(flat)
     except KeyError:
         raise PhbenchError(f"{path}: parameter names are not a tree of layers") from None
 
@@ -62,14 +74,3 @@ def _json_object(text: str, path: Path) -> dict[str, Any]:
     if not isinstance(raw, dict):
         raise PhbenchError(f"{path}: {SETTINGS_KEY} is not a JSON object")
     return raw
-
-
-def _settings(raw: dict[str, Any], path: Path) -> NeuralPHSettings:
-    """The settings of a model file (legacy ones completed, see the module)."""
-    if "spring" not in raw:
-        raw |= LEGACY_SETTINGS
-    values = {key: tuple(value) if isinstance(value, list) else value for key, value in raw.items()}
-    try:
-        return NeuralPHSettings(**values)
-    except (TypeError, PhbenchError) as error:
-        raise PhbenchError(f"{path}: {SETTINGS_KEY}: {error}") from None

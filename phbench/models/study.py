@@ -1,9 +1,10 @@
-"""One model-learning run: step-excited data from the plant, a NeuralPH fit, its evaluation.
+"""One model-learning run: step-excited data from the plant, a model fit, its evaluation.
 
 The run (``learn_model``) draws ``trajectories`` initial states from the task (seed stream
 ``warmup_data`` of the run seed, ``phbench.seeds``), excites the plant with every constant
 input of the step grid for ``step_horizon`` s (``phbench.models.data.step_excitation``),
-fits a ``NeuralPH`` from ``init_params`` (stream ``model_init``) with
+fits the learned model (a model plugin, ``phbench.model.ModelChoice``) from its
+``init_params`` (stream ``model_init``) with
 ``phbench.models.training.fit``, and evaluates the best-validation parameters against the
 plant (``phbench.models.evaluation``):
 
@@ -11,7 +12,11 @@ plant (``phbench.models.evaluation``):
   fixed test states (``TEST_SEED``, the same for every seed and setting) over
   ``eval_horizon`` s at dt = 0.01 s;
 - ``component_error``: M^-1, grad V, g and D on the task's q grid (41 points per coordinate
-  for one link, 21 for two), raw and with the velocity-data scale c fitted out.
+  for one link, 21 for two), raw and with the velocity-data scale c fitted out; only for a
+  model of ``port_hamiltonian`` structure (others have no such components: no rows).
+
+Velocity data (q, qdot) needs a model that maps qdot to its momentum, p = M_theta(q) qdot:
+a ``port_hamiltonian`` one (the ``fit`` kind refuses another).
 
 The experiment kind ``fit`` runs it (one run of it: ``phbench fit-model``).
 """
@@ -24,16 +29,17 @@ import numpy as np
 import pandas as pd
 
 from phbench.backend import Backend
-from phbench.core import PortHamiltonian
+from phbench.core import PortHamiltonian, bind
+from phbench.model import LearnedModel, ModelChoice
 from phbench.models.data import Dataset, step_excitation
 from phbench.models.evaluation import (
+    COMPONENT_COLUMNS,
     component_error_table,
     q_grid,
     relative_errors,
     rollout_error_table,
     rollouts,
 )
-from phbench.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 from phbench.models.training import FitResult, TrainSettings, fit
 from phbench.nn import tree_map
 from phbench.policy.evaluation import TEST_SEED
@@ -71,14 +77,14 @@ class EvalSettings:
 @dataclass
 class ModelStudy:
     """Attributes:
-    model: the NeuralPH with its settings (parameters in ``fit.params``).
+    model: the learned model with its settings (parameters in ``fit.params``).
     data: the training data.
     fit: the fit's result (status, history, best parameters, wall time).
     rollout_error: one row per evaluation time (``rollout_error_table``).
     component_error: one row per component and grid point; ``scale``: the fitted c.
     """
 
-    model: NeuralPH
+    model: LearnedModel
     data: Dataset
     fit: FitResult
     rollout_error: pd.DataFrame
@@ -90,7 +96,7 @@ def learn_model(
     system: System,
     task: Task,
     backend: Backend,
-    model_settings: NeuralPHSettings,
+    model_choice: ModelChoice,
     train: TrainSettings,
     data_settings: DataSettings,
     evaluation: EvalSettings,
@@ -107,16 +113,17 @@ def learn_model(
         observation=data_settings.observation,
         noise_std=data_settings.noise_std,
     )
-    model = NeuralPH(
-        system, model_settings, init_params(system, model_settings, stream(seed, "model_init"))
-    )
+    model = model_choice.create(system, stream(seed, "model_init"))
     result = fit(model, data, backend, train)
-    learned = PortHamiltonian(model.with_params(tree_map(backend.asarray, result.params)), backend)
+    learned = bind(model.with_params(tree_map(backend.asarray, result.params)), backend)
     z0 = backend.to_numpy(sample_initial_states(plant, task, evaluation.states, TEST_SEED))
     ts, z, z_hat = rollouts(plant, learned, z0, evaluation.horizon, EVAL_DT, data.observation)
     errors = rollout_error_table(ts, *relative_errors(z, z_hat, system.periodic))
-    grid = q_grid(task, 41 if system.n == 1 else 21)
-    components, scale = component_error_table(plant, learned, grid)
+    if model_choice.structure == "port_hamiltonian":
+        grid = q_grid(task, 41 if system.n == 1 else 21)
+        components, scale = component_error_table(plant, learned, grid)
+    else:
+        components, scale = pd.DataFrame(columns=list(COMPONENT_COLUMNS)), float("nan")
     return ModelStudy(model, data, result, errors, components, scale)
 
 

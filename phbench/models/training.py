@@ -1,4 +1,5 @@
-"""Fitting a ``NeuralPH`` to trajectory data: minibatch Adam/RAdam with early stopping.
+"""Fitting a learned model (any ``phbench.LearnedModel``) to trajectory data: minibatch
+Adam/RAdam with early stopping.
 
 The algorithm is the same on every backend (only ``Backend`` calls are used):
 
@@ -34,11 +35,11 @@ import numpy as np
 import pandas as pd
 
 from phbench.backend import METHODS, Backend
-from phbench.core import PortHamiltonian
+from phbench.core import bind
 from phbench.errors import PhbenchError
+from phbench.model import LearnedModel
 from phbench.models.data import Dataset
 from phbench.models.losses import derivative_loss, rollout_loss
-from phbench.models.neural_ph import NeuralPH
 from phbench.nn import tree_map
 from phbench.optim import OptimizerSettings
 from phbench.progress import report_step
@@ -156,12 +157,12 @@ def examples(data: Dataset, settings: TrainSettings) -> Examples:
 
 
 def per_example_loss(
-    model: NeuralPH, backend: Backend, settings: TrainSettings, dt: float, observation: str
+    model: LearnedModel, backend: Backend, settings: TrainSettings, dt: float, observation: str
 ) -> Callable[..., Any]:
     """``loss(params, *batch) -> (B,)``, the per-example loss of ``settings.loss``."""
 
     def loss(params: Any, *batch: Any) -> Any:
-        ph = PortHamiltonian(model.with_params(params), backend)
+        ph = bind(model.with_params(params), backend)
         if settings.loss == "derivative":
             return derivative_loss(ph, *batch, observation)
         return rollout_loss(ph, *batch, dt, observation, settings.method)  # type: ignore[arg-type]
@@ -191,10 +192,15 @@ def mean_loss(
 
 
 def fit(
-    model: NeuralPH, data: Dataset, backend: Backend, settings: TrainSettings | None = None
+    model: LearnedModel, data: Dataset, backend: Backend, settings: TrainSettings | None = None
 ) -> FitResult:
     """Fit the model's parameters (``model.params``, numpy) to ``data``; see the module."""
     settings = settings or TrainSettings()
+    if data.observation == "velocity" and model.structure != "port_hamiltonian":
+        raise PhbenchError(
+            f"velocity data needs a port_hamiltonian model to map qdot to p; model "
+            f"{model.name!r} is {model.structure}"
+        )
     start = time.perf_counter()
     train_index, val_index = split_indices(
         len(data), settings.validation_fraction, stream(settings.seed, "validation_split")

@@ -1,7 +1,9 @@
 """The ``colearn`` experiment kind: the co-learning loop, or a fixed paradigm for reference.
 
 ``paradigm: learned`` (default) runs ``phbench.colearn.loop.colearn`` (Phase 0 and ``rounds``
-outer iterations; ``mode: joint`` for the naive end-to-end ablation); ``exact`` and
+outer iterations; ``mode: joint`` for the naive end-to-end ablation) on the learned model
+``model`` (a model plugin; ``model_options`` are its settings beside the widths
+``model_hidden`` x ``model_layers``); ``exact`` and
 ``perturbed`` train on a known plant as the ``policy`` kind does, so one config can sweep
 the paradigms. Every option of ``policy`` applies (``iters`` is the policy steps per
 phi-step). Its phases and their steps are reported on stderr while the run goes on
@@ -18,11 +20,14 @@ from typing import Any, Literal
 from pydantic import Field, model_validator
 
 from phbench._hookspecs import hookimpl
+from phbench.registry import DEFAULT_MODEL
 from phbench.sweep.experiments import (
     ExperimentKind,
     ExperimentResult,
+    OptionError,
     experiment,
     kind_of,
+    model_check,
 )
 from phbench.sweep.policy_kind import PolicyOptions, resolve, result_tables
 from phbench.sweep.run_progress import run_progress
@@ -31,8 +36,14 @@ from phbench.sweep.run_progress import run_progress
 class ColearnOptions(PolicyOptions):
     """Options of ``colearn``: those of ``policy`` plus the loop's (times in s)."""
 
+    LATER_OPTIONS = PolicyOptions.LATER_OPTIONS | {"model", "model_options"}
+
     paradigm: Literal["exact", "perturbed", "learned"] = Field(  # type: ignore[assignment]
-        "learned", description="design model: co-learned (NeuralPH), the plant, or perturbed"
+        "learned", description="design model: co-learned (``model``), the plant, or perturbed"
+    )
+    model: str = Field(DEFAULT_MODEL, description="the learned model's plugin (learned)")
+    model_options: dict[str, Any] = Field(
+        {}, description="settings of the model plugin besides its widths"
     )
     mode: Literal["alternating", "joint"] = Field(
         "alternating", description="the loop, or the naive end-to-end ablation"
@@ -43,8 +54,8 @@ class ColearnOptions(PolicyOptions):
     policy_trajectories: int = Field(32, ge=1, description="policy rollouts per iteration")
     policy_horizon: float = Field(1.5, gt=0, description="length of the policy rollouts")
     mix: float = Field(0.5, ge=0, le=1, description="policy-excited fraction of theta data")
-    model_hidden: int = Field(64, ge=1, description="width of every NeuralPH hidden layer")
-    model_layers: int = Field(2, ge=1, description="hidden layers of every NeuralPH network")
+    model_hidden: int = Field(64, ge=1, description="width of every model hidden layer")
+    model_layers: int = Field(2, ge=1, description="hidden layers of every model network")
     warmup_epochs: int = Field(100, ge=1, description="epochs of the Phase 0 model fit")
     refit_epochs: int = Field(30, ge=1, description="epochs of each theta-step refit")
     model_batch: int = Field(256, ge=1, description="trajectories per model minibatch")
@@ -59,13 +70,29 @@ class ColearnOptions(PolicyOptions):
             )
         return self
 
-    def colearn_settings(self, seed: int) -> Any:
-        from phbench.colearn.loop import ColearnSettings
-        from phbench.models.neural_ph import NeuralPHSettings
-        from phbench.models.training import TrainSettings
+    def check(self, system: Any, task: Any) -> None:
+        """The controller's checks, and with ``learned``: the model plugin and its options
+        exist, and the model carries the structure the controller needs."""
+        super().check(system, task)
+        if self.paradigm != "learned":
+            return
+        structure = model_check(self.model, self.model_choice)
+        reason = self.controller_factory().refusal(system.n, system.m, structure)
+        if reason is not None:
+            raise OptionError("model", f"model {self.model!r}: {reason}")
+
+    def model_choice(self) -> Any:
+        """The learned model: the plugin ``model`` with ``model_options`` and the widths."""
+        from phbench.model import ModelChoice
 
         widths = (self.model_hidden,) * self.model_layers
-        model = NeuralPHSettings(mass_hidden=widths, potential_hidden=widths, input_hidden=widths)
+        return ModelChoice.named(self.model, widths, **self.model_options)
+
+    def colearn_settings(self, seed: int) -> Any:
+        from phbench.colearn.loop import ColearnSettings
+        from phbench.models.training import TrainSettings
+
+        model = self.model_choice()
 
         def fit(epochs: int) -> TrainSettings:
             return TrainSettings(
@@ -94,9 +121,8 @@ class ColearnOptions(PolicyOptions):
         if self.paradigm != "learned":
             return super().design_model(system, result, backend, seed)
         from phbench.colearn.steps import bind
-        from phbench.models.neural_ph import NeuralPH
 
-        model = NeuralPH(system, self.colearn_settings(seed).model, result.model_params)
+        model = self.model_choice().of(system, result.model_params)
         return bind(model, result.model_params, backend)
 
 

@@ -40,6 +40,22 @@ class OptionError(PhbenchError):
         self.key = key
 
 
+def model_check(name: str, choose: Callable[[], Any]) -> str:
+    """The structure of the model plugin ``name``; an ``OptionError`` naming ``model`` when
+    it is unknown, ``model_options`` when ``choose()`` (its settings) fails."""
+    from phbench.registry import default_registry
+
+    try:
+        structure: str = default_registry().model(name).structure
+    except PhbenchError as error:
+        raise OptionError("model", str(error)) from None
+    try:
+        choose()
+    except PhbenchError as error:
+        raise OptionError("model_options", str(error)) from None
+    return structure
+
+
 #: Names an option may not have: the arguments of every single-run command
 #: (``phbench.cli.single_run``) that set a run's system, task, backend, seed and store.
 RESERVED_OPTION_NAMES = frozenset(

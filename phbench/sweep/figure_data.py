@@ -17,7 +17,7 @@ Four small tables per run (tidy DataFrames; the store adds ``run_id``), tens of 
   on the model (``phbench.models.evaluation``): ``t`` (s), ``err_mean``, ``err_lo``,
   ``err_hi`` (Err(t) = ||z - z_hat|| / ||z + z_hat||, mean and 2.5 % / 97.5 % quantiles over
   the rollouts) and the same for ``plain`` (||z - z_hat|| / ||z||).
-- ``model_components`` (only for a design model that is not the plant, n = m = 1): the
+- ``model_components`` (only for a pH design model that is not the plant, n = m = 1): the
   design model against the truth on ``GRID_POINTS`` values of q over the task's q box:
   ``component`` (``mass_inv``, ``potential``, ``input_matrix``), ``q1`` (rad), ``true``
   and ``model`` (M^-1 in 1/(kg m^2), V in J, g dimensionless for a torque input).
@@ -179,6 +179,6 @@ def figure_tables(
         tables["trajectories"] = trajectory_table(controller, params, plant, design, task, settings)
     if design is not None:
         tables["rollout_error"] = rollout_error(plant, design, task, settings)
-        if plant.n == 1 and plant.m == 1:
+        if plant.n == 1 and plant.m == 1 and design.structure == "port_hamiltonian":
             tables["model_components"] = component_table(plant, design, task)
     return tables

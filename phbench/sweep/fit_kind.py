@@ -1,4 +1,10 @@
-"""The ``fit`` experiment kind: learn a NeuralPH model of the run's plant, score it.
+"""The ``fit`` experiment kind: learn a model of the run's plant, score it.
+
+The model is the plugin ``model`` (default: the default model plugin). Its settings are
+``model_options`` and the architecture options below that are not at their default
+(``damping``, ``spring``, ``mass_hidden``, ``potential_hidden``, ``input_hidden``: settings
+of the structured pH model, whose defaults they equal; set for a model without them, they
+are refused in one line naming them).
 
 One run is ``phbench.models.study.learn_model``: step-excited data (the run seed draws the
 initial states, the initialisation, the split and the minibatches), a fit, and the model
@@ -6,11 +12,12 @@ against the plant on the fixed test states (the same for every seed, so runs are
 
 Tables: ``curves`` (train and validation loss per epoch), ``rollout_error`` (Err(t) and
 Plain(t) per time, mean and 2.5/97.5 % quantiles over the rollouts), ``component_error``
-(M^-1, grad V, g, D per grid point, raw and aligned). Metrics (``metric.*``, compared by
-``phbench report``): ``err_step_horizon`` (Err at the data's step horizon, the end of
-what the model was trained on), ``err_1s``, ``err_final`` (at ``eval_horizon``),
-``plain_final``, ``best_val_loss``, ``fit_s`` and ``<component>_error`` (relative RMS,
-aligned) for M^-1, grad V and g. A diverged fit marks the run ``diverged``.
+(M^-1, grad V, g, D per grid point, raw and aligned; pH models only). Metrics
+(``metric.*``, compared by ``phbench report``): ``err_step_horizon`` (Err at the data's
+step horizon, the end of what the model was trained on), ``err_1s``, ``err_final`` (at
+``eval_horizon``), ``plain_final``, ``best_val_loss``, ``fit_s`` and ``<component>_error``
+(relative RMS, aligned) for M^-1, grad V and g (pH models only). A diverged fit marks the run
+``diverged``.
 """
 
 from __future__ import annotations
@@ -20,22 +27,39 @@ from typing import Any, Literal
 from pydantic import Field
 
 from phbench._hookspecs import hookimpl
+from phbench.registry import DEFAULT_MODEL
 from phbench.sweep.experiments import (
     ExperimentKind,
     ExperimentOptions,
     ExperimentResult,
+    OptionError,
     experiment,
     kind_of,
+    model_check,
 )
 from phbench.sweep.policy_kind import resolve
 from phbench.sweep.run_progress import run_progress
 
 Widths = list[int]
+#: The options that are settings of the model plugin, passed on only when set.
+ARCHITECTURE_OPTIONS: tuple[str, ...] = (
+    "damping",
+    "spring",
+    "mass_hidden",
+    "potential_hidden",
+    "input_hidden",
+)
 
 
 class FitOptions(ExperimentOptions):
     """Options of ``fit`` (``base.options`` of a sweep config); times in s."""
 
+    LATER_OPTIONS = frozenset({"model", "model_options"})
+
+    model: str = Field(DEFAULT_MODEL, description="the learned model's plugin")
+    model_options: dict[str, Any] = Field(
+        {}, description="settings of the model plugin (beside the architecture options)"
+    )
     trajectories: int = Field(512, ge=1, description="initial states of the step data")
     step_horizon: float = Field(0.15, gt=0, description="length of each step trajectory")
     observation: Literal["momentum", "velocity"] = Field(
@@ -60,16 +84,28 @@ class FitOptions(ExperimentOptions):
     eval_states: int = Field(512, ge=1, description="test rollouts")
     eval_horizon: float = Field(3.0, gt=0, description="length of the test rollouts")
 
-    def model_settings(self) -> Any:
-        from phbench.models import NeuralPHSettings
+    def model_choice(self) -> Any:
+        """The model plugin with ``model_options`` and the architecture options that are not
+        at their default (a run's spec holds every option, so "set" means "not default")."""
+        from phbench.model import ModelChoice
 
-        return NeuralPHSettings(
-            mass_hidden=tuple(self.mass_hidden),
-            potential_hidden=tuple(self.potential_hidden),
-            input_hidden=tuple(self.input_hidden),
-            damping=self.damping,
-            spring=self.spring,
-        )
+        fields = type(self).model_fields
+        chosen = {
+            key: getattr(self, key)
+            for key in ARCHITECTURE_OPTIONS
+            if getattr(self, key) != fields[key].get_default()
+        }
+        return ModelChoice.named(self.model, **chosen, **self.model_options)
+
+    def check(self, system: Any, task: Any) -> None:
+        """The model plugin and its settings exist; velocity data needs a pH model."""
+        structure = model_check(self.model, self.model_choice)
+        if self.observation == "velocity" and structure != "port_hamiltonian":
+            raise OptionError(
+                "observation",
+                f"velocity data needs a port_hamiltonian model to map qdot to p; model "
+                f"{self.model!r} is {structure}",
+            )
 
     def train_settings(self, seed: int) -> Any:
         from phbench.models import TrainSettings
@@ -99,15 +135,16 @@ def study_metrics(study: Any, options: FitOptions) -> dict[str, float]:
         "best_val_loss": float(study.fit.best_val_loss),
         "fit_s": float(study.fit.seconds),
     }
-    summary = component_summary(study.component_error).set_index("component")
-    for name in ("mass_inv", "grad_potential", "input_matrix"):
-        metrics[f"{name}_error"] = float(summary.loc[name, "aligned_relative"])
+    if len(study.component_error):
+        summary = component_summary(study.component_error).set_index("component")
+        for name in ("mass_inv", "grad_potential", "input_matrix"):
+            metrics[f"{name}_error"] = float(summary.loc[name, "aligned_relative"])
     return metrics
 
 
 @experiment("fit", options=FitOptions, version="1", command="fit-model")
 def run_fit(spec: dict[str, Any]) -> ExperimentResult:
-    """Fit a NeuralPH to step-excited data of the plant; score it against the plant."""
+    """Fit the model to step-excited data of the plant; score it against the plant."""
     from phbench.models.study import DataSettings, EvalSettings, learn_model
 
     options = FitOptions.model_validate(spec["experiment"]["options"])
@@ -121,7 +158,7 @@ def run_fit(spec: dict[str, Any]) -> ExperimentResult:
             system,
             task,
             backend,
-            options.model_settings(),
+            options.model_choice(),
             options.train_settings(seed),
             data,
             EvalSettings(options.eval_states, options.eval_horizon),

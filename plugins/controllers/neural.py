@@ -5,7 +5,8 @@ periodic q_i as (cos q_i, sin q_i), the same normalised features as the injected
 K*(t, z) of ``oes``, and u = s_u * pi with s_u the torque unit of
 ``phbench.controller.input_scales`` (the same treatment as the added potential of
 ``oes``). The last layer starts at zero, so training starts from the natural dynamics
-(u = 0). u in the model's input units (N m for torques).
+(u = 0). u in the model's input units (N m for torques). It needs only the design model's
+vector field (``needs_structure = "vector_field"``), so it trains on any learned model.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ ACTIVATIONS = ("softplus", "softplus", "linear")
 class NeuralPolicy(Controller):
     name = "neural"
     passive = False
+    needs_structure = "vector_field"
     constants = ("scales",)
 
     def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:

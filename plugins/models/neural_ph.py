@@ -1,9 +1,10 @@
-"""A structured neural port-Hamiltonian model: learned M^-1(q), V(q), g(q) and D(q).
+"""``neural_ph``: a structured neural port-Hamiltonian model, learned M^-1, V, g and D.
 
-The model is an object with ``n``, ``m`` and the four pH functions of q (the interface of
-``phbench.System``), so ``phbench.PortHamiltonian(model, backend)`` derives H, grad H and
-the vector field f_theta(z, u) = F_theta grad H_theta + G_theta u exactly as for a plant
-(paper eq. f-theta). Each component is structured by construction:
+The model (structure ``port_hamiltonian``) is an object with ``n``, ``m`` and the four pH
+functions of q (the interface of ``phbench.System``), so
+``phbench.PortHamiltonian(model, backend)`` derives H, grad H and the vector field
+f_theta(z, u) = F_theta grad H_theta + G_theta u exactly as for a plant (paper eq. f-theta).
+Each component is structured by construction:
 
 - M^-1(q) = L(q)^T L(q) + eps I, L(q) the (n, n) reshaped output of an MLP: symmetric and
   positive definite (every eigenvalue >= eps) for any parameters;
@@ -51,13 +52,24 @@ from typing import Any
 
 import numpy as np
 
-from phbench.errors import PhbenchError
-from phbench.nn import ACTIVATIONS, activation, mlp_apply, mlp_init
-from phbench.system import System, diagonal_matrix
+from phbench import (
+    ACTIVATIONS,
+    LearnedModel,
+    PhbenchError,
+    System,
+    activation,
+    check_widths,
+    diagonal_matrix,
+    hookimpl,
+    mlp_apply,
+    mlp_init,
+)
 
 Array = Any
 COMPONENTS: tuple[str, ...] = ("mass_inv", "potential", "input_matrix", "damping")
 DAMPING_KINDS: tuple[str, ...] = ("constant", "state", "none")
+#: The settings of a model file written before the spring prior (``file_settings``).
+LEGACY_SETTINGS = {"spring": False, "raw_angles": True, "coordinate_scale": 1.0, "scalar_gain": 1.0}
 
 
 @dataclass(frozen=True)
@@ -119,9 +131,7 @@ class NeuralPHSettings:
                 f"unknown known component {unknown[0]!r} (known: {', '.join(COMPONENTS)})"
             )
         for name in ("mass_hidden", "potential_hidden", "input_hidden", "damping_hidden"):
-            widths = getattr(self, name)
-            if not widths or any(int(w) < 1 for w in widths):
-                raise PhbenchError(f"{name} must be positive widths, got {widths!r}")
+            check_widths(name, getattr(self, name))
         if not self.eps > 0:
             raise PhbenchError(f"eps must be positive, got {self.eps!r}")
         if not self.initial_damping > 0:
@@ -200,7 +210,7 @@ def spring_count(system: System, settings: NeuralPHSettings) -> int:
     return sum(not periodic for periodic in system.periodic)
 
 
-class NeuralPH:
+class NeuralPH(LearnedModel):
     """A learned pH model with the interface of ``phbench.System``.
 
     Arguments:
@@ -210,20 +220,16 @@ class NeuralPH:
         params: the parameter tree (numpy or backend arrays) from ``init_params``.
     """
 
+    name = "neural_ph"
+    structure = "port_hamiltonian"
+    Settings = NeuralPHSettings
+
     def __init__(self, system: System, settings: NeuralPHSettings, params: dict[str, Any]) -> None:
         required = list(settings.learned()) + (["spring"] if spring_count(system, settings) else [])
         missing = [name for name in required if name not in params]
         if missing:
             raise PhbenchError(f"parameters lack the component {missing[0]!r}")
-        self.system = system
-        self.settings = settings
-        self.params = params
-        self.name = f"neural-{system.name}"
-        self.n = system.n
-        self.m = system.m
-        self.periodic = system.periodic
-        self.angles = system.angles
-        self.potential_at_zero = float(system.potential(np, np.zeros((1, system.n)))[0])
+        super().__init__(system, settings, params)
         self._activations = {
             name: [settings.activation] * len(widths) + ["linear"]
             for name, widths in (
@@ -237,25 +243,22 @@ class NeuralPH:
     def __repr__(self) -> str:
         return f"NeuralPH({self.system.name}, damping={self.settings.damping!r})"
 
-    def with_params(self, params: dict[str, Any]) -> NeuralPH:
-        """The same model with other parameters (e.g. the traced ones inside a loss)."""
-        return NeuralPH(self.system, self.settings, params)
+    @classmethod
+    def hidden_settings(cls, widths: tuple[int, ...]) -> dict[str, Any]:
+        """``hidden`` sets the M^-1, V and g networks (D keeps its own widths)."""
+        return {"mass_hidden": widths, "potential_hidden": widths, "input_hidden": widths}
 
-    # -- the model as data of a compiled program (phbench.programs) ----------------------
-    @property
-    def values(self) -> dict[str, Any]:
-        """The network weights: what a compiled program of this model traces."""
-        return self.params
+    @classmethod
+    def file_settings(cls, raw: dict[str, Any]) -> NeuralPHSettings:
+        """A file written before the spring prior existed (its settings lack ``spring``)
+        holds the model of that time: no spring, raw angle features, q unscaled, scalar
+        gain 1."""
+        return cls.make_settings(**(raw if "spring" in raw else raw | LEGACY_SETTINGS))
 
-    def with_values(self, values: dict[str, Any]) -> NeuralPH:
-        """The same model with traced weights (``phbench.programs.plant_program``)."""
-        return self.with_params(values)
-
-    def program_key(self) -> tuple[Any, ...]:
-        """What a compiled program of this model closes over besides its weights: the
-        architecture and the true system it wraps (class and parameter values)."""
-        system = self.system
-        return (type(self), self.settings, *system.program_key(), tuple(system.values.items()))
+    @classmethod
+    def init_params(cls, system: System, settings: NeuralPHSettings, seed: int) -> dict[str, Any]:
+        """``init_params`` of this module."""
+        return init_params(system, settings, seed)
 
     def with_settings(self, **changes: Any) -> NeuralPH:
         """The same parameters under changed settings (e.g. ``damping='none'``)."""
@@ -330,3 +333,8 @@ class NeuralPH:
         raw = self.settings.scalar_gain * self.params["damping"]["raw"]
         diagonal = activation(xp, "softplus", raw)
         return eye * diagonal[None, None, :]
+
+
+@hookimpl
+def phbench_models() -> list[type[LearnedModel]]:
+    return [NeuralPH]

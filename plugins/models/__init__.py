@@ -1,0 +1,1 @@
+"""Built-in learned-model plugins (structured pH, Hamiltonian network, neural ODE)."""

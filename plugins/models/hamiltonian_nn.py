@@ -1,0 +1,139 @@
+"""HNN: a Hamiltonian neural network with a learned input matrix and no damping.
+
+For a plant with n coordinates and m inputs, state z = (q, p) in R^{2n}, the model is
+
+    H(q, p) = h_theta(phi(q), p) - h_theta(phi(0), 0) + V_true(0)      (B, 2n) -> (B,)
+    g(q)    = reshape(g_theta(phi(q)), (n, m))                          (B, n) -> (B, n, m)
+    D(q)    = 0                                                         (B, n) -> (B, n, n)
+
+with h_theta an MLP of the concatenated features [phi(q), p] (width k + n) with one linear
+output, g_theta an MLP of phi(q) with n m linear outputs, and phi(q) (B, k) the coordinate
+features of ``phbench.coordinate_features``: a periodic q_i as (cos q_i, sin q_i), a
+non-periodic angle as (q_i / s, cos q_i, sin q_i), any other coordinate as q_i / s, with s
+= ``coordinate_scale`` (default pi, so the +-2 pi task box maps to +-2); p enters as it is.
+The anchor makes H(0, 0) = V_true(0), the true potential at q = 0, as ``NeuralPH``
+anchors V (energies stay comparable with the plant's; H is otherwise defined only up to a
+constant).
+
+H has any form: no kinetic/potential split, no positive definiteness in p. Bound by
+``phbench.bind`` (structure ``hamiltonian``, ``phbench.Hamiltonian``) the model is
+
+    f(z, u) = J grad H + G u,   J = [[0, I], [-I, 0]],   G = [[0], [g(q)]]
+
+so H is conserved for u = 0, and dH/dt = u^T y with the passive output y = g^T dH/dp.
+
+Parameters: {"hamiltonian": MLP layers (k + n, *hidden, 1), "input_matrix": MLP layers
+(k, *hidden, n m)}, numpy at initialisation (the same numbers on every backend for a seed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from phbench import (
+    ACTIVATIONS,
+    LearnedModel,
+    PhbenchError,
+    System,
+    check_widths,
+    coordinate_feature_count,
+    coordinate_features,
+    diagonal_matrix,
+    hookimpl,
+    mlp_apply,
+    mlp_init,
+)
+
+Array = Any
+COMPONENTS: tuple[str, ...] = ("hamiltonian", "input_matrix")
+
+
+@dataclass(frozen=True)
+class HNNSettings:
+    """Architecture of an ``HNN``.
+
+    Attributes:
+        hidden: hidden layer widths of both networks (H and g).
+        activation: hidden activation of both networks (output layers are linear); H is
+            differentiated twice in training, so a smooth one (``tanh``, ``softplus``).
+        coordinate_scale: a non-periodic q_i enters the networks as q_i / coordinate_scale.
+    """
+
+    hidden: tuple[int, ...] = (64, 64)
+    activation: str = "tanh"
+    coordinate_scale: float = math.pi
+
+    def __post_init__(self) -> None:
+        check_widths("hidden", self.hidden)
+        if self.activation not in ACTIVATIONS:
+            raise PhbenchError(
+                f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}"
+            )
+        if not self.coordinate_scale > 0:
+            raise PhbenchError(f"coordinate_scale must be positive, got {self.coordinate_scale!r}")
+
+
+class HNN(LearnedModel):
+    """A learned Hamiltonian H(q, p) and input matrix g(q), D = 0 (see the module).
+
+    Arguments:
+        system: the true system: supplies n, m, ``periodic``, ``angles`` and V_true(0).
+        settings: the architecture.
+        params: the parameter tree (numpy or backend arrays) from ``init_params``.
+    """
+
+    name = "hnn"
+    structure = "hamiltonian"
+    Settings = HNNSettings
+
+    def __init__(self, system: System, settings: HNNSettings, params: dict[str, Any]) -> None:
+        missing = [name for name in COMPONENTS if name not in params]
+        if missing:
+            raise PhbenchError(f"parameters lack the component {missing[0]!r}")
+        super().__init__(system, settings, params)
+        self._activations = [settings.activation] * len(settings.hidden) + ["linear"]
+
+    @classmethod
+    def init_params(cls, system: System, settings: HNNSettings, seed: int) -> dict[str, Any]:
+        """MLP layers of H and g (shapes in the module), drawn with PCG64 from ``seed``."""
+        rng = np.random.default_rng(seed)
+        k = coordinate_feature_count(system.periodic, system.angles)
+        return {
+            "hamiltonian": mlp_init(rng, (k + system.n, *settings.hidden, 1)),
+            "input_matrix": mlp_init(rng, (k, *settings.hidden, system.n * system.m)),
+        }
+
+    def features(self, xp: Any, q: Array) -> Array:
+        """phi(q): (B, n) -> (B, k), see the module docstring."""
+        return coordinate_features(
+            xp, q, self.periodic, self.angles, self.settings.coordinate_scale
+        )
+
+    def _energy_net(self, xp: Any, z: Array) -> Array:
+        """h_theta([phi(q), p]): (B, 2n) -> (B,), before the anchor."""
+        q, p = z[:, : self.n], z[:, self.n :]
+        inputs = xp.concat([self.features(xp, q), p], axis=-1)
+        return mlp_apply(xp, self.params["hamiltonian"], inputs, self._activations)[:, 0]
+
+    def hamiltonian(self, xp: Any, z: Array) -> Array:
+        """H(z) = h_theta(z) - h_theta(0) + V_true(0) in J: (B, 2n) -> (B,)."""
+        zero = self._energy_net(xp, xp.zeros_like(z[:1]))[0]
+        return self._energy_net(xp, z) - zero + self.potential_at_zero
+
+    def input_matrix(self, xp: Any, q: Array) -> Array:
+        """g(q): (B, n) -> (B, n, m)."""
+        out = mlp_apply(xp, self.params["input_matrix"], self.features(xp, q), self._activations)
+        return xp.reshape(out, (q.shape[0], self.n, self.m))
+
+    def damping(self, xp: Any, q: Array) -> Array:
+        """D(q) = 0: (B, n) -> (B, n, n)."""
+        return diagonal_matrix(xp, q, [0.0] * self.n)
+
+
+@hookimpl
+def phbench_models() -> list[type[LearnedModel]]:
+    return [HNN]

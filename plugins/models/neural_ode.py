@@ -1,0 +1,117 @@
+"""NeuralODE: an unstructured neural vector field, the baseline without energy.
+
+For a plant with n coordinates and m inputs, state z = (q, p) in R^{2n}, the model is
+
+    f(z, u) = f_theta([phi(q), p, u])        z (B, 2n), u (B, m) -> (B, 2n)
+
+with f_theta an MLP of the concatenated features (width k + n + m) with 2n linear outputs,
+and phi(q) (B, k) the coordinate features of ``phbench.coordinate_features``: a periodic
+q_i as (cos q_i, sin q_i), a non-periodic angle as (q_i / s, cos q_i, sin q_i), any other
+coordinate as q_i / s, with s = ``coordinate_scale`` (default pi, so the +-2 pi task box
+maps to +-2); p and u enter as they are.
+
+There is no Hamiltonian, no passive output and no relation between qdot and p: bound by
+``phbench.bind`` (structure ``vector_field``, ``phbench.VectorField``) the model only
+gives ``dynamics(z, u)``, so only controllers that need no structure apply to it.
+
+The last layer starts at zero, so the initial model is f = 0 (every state at rest): a
+random last layer would give a random vector field of the size of the hidden units, whose
+rollouts (``loss = "rollout"``) can grow fast enough over the window to give huge first
+losses and gradients; from f = 0 the first loss is the data's own rate of change, and the
+gradient of the last layer (the hidden units' values) is nonzero, so training moves off
+zero from the first step.
+
+Parameters: {"vector_field": MLP layers (k + n + m, *hidden, 2n)}, numpy at initialisation
+(the same numbers on every backend for a seed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from phbench import (
+    ACTIVATIONS,
+    LearnedModel,
+    PhbenchError,
+    System,
+    check_widths,
+    coordinate_feature_count,
+    coordinate_features,
+    hookimpl,
+    mlp_apply,
+    mlp_init,
+)
+
+Array = Any
+
+
+@dataclass(frozen=True)
+class NeuralODESettings:
+    """Architecture of a ``NeuralODE``.
+
+    Attributes:
+        hidden: hidden layer widths of the vector-field network.
+        activation: its hidden activation (the output layer is linear).
+        coordinate_scale: a non-periodic q_i enters the network as q_i / coordinate_scale.
+    """
+
+    hidden: tuple[int, ...] = (64, 64)
+    activation: str = "tanh"
+    coordinate_scale: float = math.pi
+
+    def __post_init__(self) -> None:
+        check_widths("hidden", self.hidden)
+        if self.activation not in ACTIVATIONS:
+            raise PhbenchError(
+                f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}"
+            )
+        if not self.coordinate_scale > 0:
+            raise PhbenchError(f"coordinate_scale must be positive, got {self.coordinate_scale!r}")
+
+
+class NeuralODE(LearnedModel):
+    """A learned vector field f(z, u), no structure (see the module).
+
+    Arguments:
+        system: the true system: supplies n, m, ``periodic`` and ``angles``.
+        settings: the architecture.
+        params: the parameter tree (numpy or backend arrays) from ``init_params``.
+    """
+
+    name = "neural_ode"
+    structure = "vector_field"
+    Settings = NeuralODESettings
+
+    def __init__(self, system: System, settings: NeuralODESettings, params: dict[str, Any]) -> None:
+        if "vector_field" not in params:
+            raise PhbenchError("parameters lack the component 'vector_field'")
+        super().__init__(system, settings, params)
+        self._activations = [settings.activation] * len(settings.hidden) + ["linear"]
+
+    @classmethod
+    def init_params(cls, system: System, settings: NeuralODESettings, seed: int) -> dict[str, Any]:
+        """MLP layers of f (shapes in the module), the last one zero, drawn with PCG64 from
+        ``seed``."""
+        rng = np.random.default_rng(seed)
+        n, m = system.n, system.m
+        k = coordinate_feature_count(system.periodic, system.angles)
+        sizes = (k + n + m, *settings.hidden, 2 * n)
+        return {"vector_field": mlp_init(rng, sizes, zero_last=True)}
+
+    def vector_field(self, xp: Any, z: Array, u: Array) -> Array:
+        """f(z, u): z (B, 2n), u (B, m) -> (B, 2n)."""
+        q, p = z[:, : self.n], z[:, self.n :]
+        features = coordinate_features(
+            xp, q, self.periodic, self.angles, self.settings.coordinate_scale
+        )
+        inputs = xp.concat([features, p, u], axis=-1)
+        return mlp_apply(xp, self.params["vector_field"], inputs, self._activations)
+
+
+@hookimpl
+def phbench_models() -> list[type[LearnedModel]]:
+    return [NeuralODE]
