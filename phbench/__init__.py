@@ -62,6 +62,7 @@ from phbench.core import STRUCTURES, Hamiltonian, PortHamiltonian, VectorField, 
 from phbench.errors import PhbenchError, PluginError
 from phbench.model import (
     LearnedModel,
+    NetworkSettings,
     check_widths,
     coordinate_feature_count,
     coordinate_features,
@@ -100,6 +101,7 @@ __all__ = [
     "Hamiltonian",
     "LearnedModel",
     "Method",
+    "NetworkSettings",
     "Optimizer",
     "OptimizerSettings",
     "Parameter",

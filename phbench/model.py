@@ -26,6 +26,7 @@ shared compiled programs (``phbench.programs``): ``values`` are its weights,
 from __future__ import annotations
 
 import dataclasses
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -35,6 +36,7 @@ import numpy as np
 
 from phbench.core import Structure
 from phbench.errors import PhbenchError
+from phbench.nn import ACTIVATIONS
 from phbench.registry import DEFAULT_MODEL, Registry, default_registry
 from phbench.system import System
 
@@ -54,8 +56,13 @@ class LearnedModel(ABC):
     name: ClassVar[str]
     structure: ClassVar[Structure]
     Settings: ClassVar[type[Any]]
+    #: the top-level keys every parameter tree of the class has (checked on construction)
+    components: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, system: System, settings: Any, params: dict[str, Any]) -> None:
+        missing = [name for name in self.components if name not in params]
+        if missing:
+            raise PhbenchError(f"parameters lack the component {missing[0]!r}")
         self.system = system
         self.settings = settings
         self.params = params
@@ -137,6 +144,36 @@ class LearnedModel(ABC):
         class, the settings and the true system it wraps (class and parameter values)."""
         system = self.system
         return (type(self), self.settings, *system.program_key(), tuple(system.values.items()))
+
+
+@dataclass(frozen=True)
+class NetworkSettings:
+    """Architecture of a model made of plain MLPs (the ``Settings`` of such a plugin).
+
+    Attributes:
+        hidden: hidden layer widths of every network.
+        activation: hidden activation of every network (output layers are linear); a model
+            differentiated twice in training (an energy) needs a smooth one.
+        coordinate_scale: a non-periodic q_i enters the networks as q_i / coordinate_scale
+            (``coordinate_features``; default pi, so the +-2 pi task box maps to +-2).
+    """
+
+    hidden: tuple[int, ...] = (64, 64)
+    activation: str = "tanh"
+    coordinate_scale: float = math.pi
+
+    def __post_init__(self) -> None:
+        check_widths("hidden", self.hidden)
+        if self.activation not in ACTIVATIONS:
+            raise PhbenchError(
+                f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}"
+            )
+        if not self.coordinate_scale > 0:
+            raise PhbenchError(f"coordinate_scale must be positive, got {self.coordinate_scale!r}")
+
+    def activations(self) -> list[str]:
+        """The activation of every layer of one network: hidden ones, then linear."""
+        return [self.activation] * len(self.hidden) + ["linear"]
 
 
 @dataclass(frozen=True)

@@ -28,18 +28,14 @@ Parameters: {"hamiltonian": MLP layers (k + n, *hidden, 1), "input_matrix": MLP 
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from phbench import (
-    ACTIVATIONS,
     LearnedModel,
-    PhbenchError,
+    NetworkSettings,
     System,
-    check_widths,
     coordinate_feature_count,
     coordinate_features,
     diagonal_matrix,
@@ -50,31 +46,6 @@ from phbench import (
 
 Array = Any
 COMPONENTS: tuple[str, ...] = ("hamiltonian", "input_matrix")
-
-
-@dataclass(frozen=True)
-class HNNSettings:
-    """Architecture of an ``HNN``.
-
-    Attributes:
-        hidden: hidden layer widths of both networks (H and g).
-        activation: hidden activation of both networks (output layers are linear); H is
-            differentiated twice in training, so a smooth one (``tanh``, ``softplus``).
-        coordinate_scale: a non-periodic q_i enters the networks as q_i / coordinate_scale.
-    """
-
-    hidden: tuple[int, ...] = (64, 64)
-    activation: str = "tanh"
-    coordinate_scale: float = math.pi
-
-    def __post_init__(self) -> None:
-        check_widths("hidden", self.hidden)
-        if self.activation not in ACTIVATIONS:
-            raise PhbenchError(
-                f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}"
-            )
-        if not self.coordinate_scale > 0:
-            raise PhbenchError(f"coordinate_scale must be positive, got {self.coordinate_scale!r}")
 
 
 class HNN(LearnedModel):
@@ -88,17 +59,11 @@ class HNN(LearnedModel):
 
     name = "hnn"
     structure = "hamiltonian"
-    Settings = HNNSettings
-
-    def __init__(self, system: System, settings: HNNSettings, params: dict[str, Any]) -> None:
-        missing = [name for name in COMPONENTS if name not in params]
-        if missing:
-            raise PhbenchError(f"parameters lack the component {missing[0]!r}")
-        super().__init__(system, settings, params)
-        self._activations = [settings.activation] * len(settings.hidden) + ["linear"]
+    Settings = NetworkSettings
+    components = COMPONENTS
 
     @classmethod
-    def init_params(cls, system: System, settings: HNNSettings, seed: int) -> dict[str, Any]:
+    def init_params(cls, system: System, settings: NetworkSettings, seed: int) -> dict[str, Any]:
         """MLP layers of H and g (shapes in the module), drawn with PCG64 from ``seed``."""
         rng = np.random.default_rng(seed)
         k = coordinate_feature_count(system.periodic, system.angles)
@@ -117,7 +82,7 @@ class HNN(LearnedModel):
         """h_theta([phi(q), p]): (B, 2n) -> (B,), before the anchor."""
         q, p = z[:, : self.n], z[:, self.n :]
         inputs = xp.concat([self.features(xp, q), p], axis=-1)
-        return mlp_apply(xp, self.params["hamiltonian"], inputs, self._activations)[:, 0]
+        return mlp_apply(xp, self.params["hamiltonian"], inputs, self.settings.activations())[:, 0]
 
     def hamiltonian(self, xp: Any, z: Array) -> Array:
         """H(z) = h_theta(z) - h_theta(0) + V_true(0) in J: (B, 2n) -> (B,)."""
@@ -126,7 +91,9 @@ class HNN(LearnedModel):
 
     def input_matrix(self, xp: Any, q: Array) -> Array:
         """g(q): (B, n) -> (B, n, m)."""
-        out = mlp_apply(xp, self.params["input_matrix"], self.features(xp, q), self._activations)
+        out = mlp_apply(
+            xp, self.params["input_matrix"], self.features(xp, q), self.settings.activations()
+        )
         return xp.reshape(out, (q.shape[0], self.n, self.m))
 
     def damping(self, xp: Any, q: Array) -> Array:

@@ -27,18 +27,14 @@ Parameters: {"vector_field": MLP layers (k + n + m, *hidden, 2n)}, numpy at init
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from phbench import (
-    ACTIVATIONS,
     LearnedModel,
-    PhbenchError,
+    NetworkSettings,
     System,
-    check_widths,
     coordinate_feature_count,
     coordinate_features,
     hookimpl,
@@ -47,30 +43,6 @@ from phbench import (
 )
 
 Array = Any
-
-
-@dataclass(frozen=True)
-class NeuralODESettings:
-    """Architecture of a ``NeuralODE``.
-
-    Attributes:
-        hidden: hidden layer widths of the vector-field network.
-        activation: its hidden activation (the output layer is linear).
-        coordinate_scale: a non-periodic q_i enters the network as q_i / coordinate_scale.
-    """
-
-    hidden: tuple[int, ...] = (64, 64)
-    activation: str = "tanh"
-    coordinate_scale: float = math.pi
-
-    def __post_init__(self) -> None:
-        check_widths("hidden", self.hidden)
-        if self.activation not in ACTIVATIONS:
-            raise PhbenchError(
-                f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}"
-            )
-        if not self.coordinate_scale > 0:
-            raise PhbenchError(f"coordinate_scale must be positive, got {self.coordinate_scale!r}")
 
 
 class NeuralODE(LearnedModel):
@@ -84,16 +56,11 @@ class NeuralODE(LearnedModel):
 
     name = "neural_ode"
     structure = "vector_field"
-    Settings = NeuralODESettings
-
-    def __init__(self, system: System, settings: NeuralODESettings, params: dict[str, Any]) -> None:
-        if "vector_field" not in params:
-            raise PhbenchError("parameters lack the component 'vector_field'")
-        super().__init__(system, settings, params)
-        self._activations = [settings.activation] * len(settings.hidden) + ["linear"]
+    Settings = NetworkSettings
+    components = ("vector_field",)
 
     @classmethod
-    def init_params(cls, system: System, settings: NeuralODESettings, seed: int) -> dict[str, Any]:
+    def init_params(cls, system: System, settings: NetworkSettings, seed: int) -> dict[str, Any]:
         """MLP layers of f (shapes in the module), the last one zero, drawn with PCG64 from
         ``seed``."""
         rng = np.random.default_rng(seed)
@@ -109,7 +76,7 @@ class NeuralODE(LearnedModel):
             xp, q, self.periodic, self.angles, self.settings.coordinate_scale
         )
         inputs = xp.concat([features, p, u], axis=-1)
-        return mlp_apply(xp, self.params["vector_field"], inputs, self._activations)
+        return mlp_apply(xp, self.params["vector_field"], inputs, self.settings.activations())
 
 
 @hookimpl
