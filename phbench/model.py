@@ -94,7 +94,7 @@ class LearnedModel(ABC):
                     f"{key!r}: not a setting of model {cls.name!r} "
                     f"(its settings: {', '.join(known)})"
                 )
-        values = cls.hidden_settings(tuple(hidden)) if hidden else {}
+        values = cls.hidden_settings(tuple(hidden)) if hidden is not None else {}
         values |= {key: tuple(v) if isinstance(v, list) else v for key, v in options.items()}
         try:
             return cls.Settings(**values)

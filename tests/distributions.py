@@ -45,3 +45,32 @@ def run_phbench(
         env={**os.environ, **extra, **(env or {})},
         timeout=timeout,
     )
+
+
+def installed_skeleton(tmp_path: Path, name: str, kind: str, selection: str) -> tuple[Path, str]:
+    """``phbench new-plugin NAME --kind KIND`` into ``tmp_path``, pip-installed into
+    ``tmp_path / "site"``, then its own pytest run (the tests matching ``selection``, with
+    the kit's cases collected through the package's one conftest line); asserts that it
+    passes and returns (site, the pytest output)."""
+    result = run_phbench(None, "new-plugin", name, "--kind", kind, "--dir", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    package = tmp_path / f"phbench-{name.replace('_', '-')}"
+    assert (package / "tests" / "conftest.py").read_text().count("phbench.testing.plugin") == 1
+    site = tmp_path / "site"
+    pip = ("pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--target")
+    subprocess.run(
+        [sys.executable, "-m", *pip, str(site), str(package)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    tests = subprocess.run(
+        [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", "-k", selection],
+        cwd=package,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(site)},
+        timeout=600,
+    )
+    assert tests.returncode == 0, tests.stdout[-3000:]
+    return site, tests.stdout

@@ -8,19 +8,17 @@ The kit itself runs over every registered plugin as this suite's matrix
 
 from __future__ import annotations
 
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import broken_plugins
 import pytest
-from distributions import install_distribution, run_phbench
+from distributions import install_distribution, installed_skeleton, run_phbench
 
 from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
 from phbench.results import load
 from phbench.testing import CHECKS, Case, contract_cases, run_case
+from phbench.testing.cases import MODEL_SCOPES
 
 ROOT = Path(__file__).resolve().parents[1]
 WITH_CONTROLLER = ("controller", "sweep")  # the scopes of the cases with a controller
@@ -86,7 +84,9 @@ def test_the_correct_spring_passes(registry: Registry) -> None:
         if case.controller is None
     ]
     not_of_a_system = {
-        check for check, (scope, _) in CHECKS.items() if scope in {*WITH_CONTROLLER, "experiment"}
+        check
+        for check, (scope, _) in CHECKS.items()
+        if scope in {*WITH_CONTROLLER, "experiment", *MODEL_SCOPES}
     }
     assert {r.case.check for r in results} == set(CHECKS) - not_of_a_system
     assert [(r.case.check, r.status, r.reason) for r in results if r.status == "fail"] == []
@@ -176,7 +176,9 @@ def test_check_plugin_passes_on_the_example_package() -> None:
     result = run_phbench(None, "check-plugin", "duffing")
     assert result.returncode == 0, result.stdout + result.stderr
     checked = {line.split()[0] for line in result.stdout.splitlines()[1:-1]}
-    assert checked == set(CHECKS) - {"experiment_kind"}  # a system: no experiment kind
+    model_checks = {check for check, (scope, _) in CHECKS.items() if scope in MODEL_SCOPES}
+    # a system: no experiment kind, no model checks
+    assert checked == set(CHECKS) - {"experiment_kind"} - model_checks
     assert " 0 failed, 0 skipped" in result.stdout.splitlines()[-1]
 
 
@@ -234,29 +236,9 @@ def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path, kind:
     """Write the skeleton of a kind, pip-install it into a folder and run its pytest: its own
     tests and the kit's cases, collected through the one conftest line."""
     name, selection, own, cases, scopes = SKELETONS[kind]
-    result = run_phbench(None, "new-plugin", name, "--kind", kind, "--dir", str(tmp_path))
-    assert result.returncode == 0, result.stderr
-    package = tmp_path / f"phbench-{name}"
-    assert (package / "tests" / "conftest.py").read_text().count("phbench.testing.plugin") == 1
-    site = tmp_path / "site"
-    pip = ("pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--target")
-    subprocess.run(
-        [sys.executable, "-m", *pip, str(site), str(package)],
-        check=True,
-        capture_output=True,
-        timeout=300,
-    )
-    tests = subprocess.run(
-        [sys.executable, "-m", "pytest", "-v", "-p", "no:cacheprovider", "-k", selection],
-        cwd=package,
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": str(site)},
-        timeout=600,
-    )
-    assert tests.returncode == 0, tests.stdout[-3000:]
-    passed = set(re.findall(r"::(\S+) PASSED", tests.stdout))
-    assert own | cases <= passed, tests.stdout[-3000:]
+    _, output = installed_skeleton(tmp_path, name, kind, selection)
+    passed = set(re.findall(r"::(\S+) PASSED", output))
+    assert own | cases <= passed, output[-3000:]
     kit = {name.split("[")[0].removeprefix("test_") for name in passed - own}
     assert kit == {check for check, (scope, _) in CHECKS.items() if scope in scopes}
 

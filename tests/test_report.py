@@ -174,7 +174,7 @@ def test_plot_draws_every_kind_that_applies_to_the_quick_sweep(quick: Path) -> N
 
 
 def test_plot_draws_the_learned_model_and_convergence(learned: Path, tmp_path: Path) -> None:
-    kinds = "phase,model_error,model_fit,convergence"
+    kinds = "phase,model_error,model_fit,convergence,data_efficiency"
     assert main(["plot", str(learned), "--kind", kinds, "--out", str(tmp_path)]) == 0
     drawn = check_figures(tmp_path)
     assert set(drawn) == set(kinds.split(","))
@@ -183,6 +183,10 @@ def test_plot_draws_the_learned_model_and_convergence(learned: Path, tmp_path: P
     assert set(tables["trajectories"]["model"]) == {"true", "design"}
     assert png_size(phase)[0] == round(COLUMN * DPI)
     assert set(tables["model_components"]["component"]) == {"mass_inv", "potential", "input_matrix"}
+    # the warm-up's step trajectories, then one outer iteration's policy rollouts more
+    used = tables["iterations"].groupby("iteration")["plant_trajectories"].unique()
+    step = LEARNED["warmup_states"] * 5
+    assert [list(values) for values in used] == [[step], [step + LEARNED["policy_trajectories"]]]
 
 
 def test_the_certificate_of_a_learned_run_is_reported_and_rebuilt_from_the_store(

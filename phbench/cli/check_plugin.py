@@ -1,8 +1,10 @@
 """``phbench check-plugin NAME``: run the contract kit on installed plugins.
 
 Every case that involves a named plugin runs (a system on every backend and with every
-controller, a controller on every system, a backend with everything), and one table row
-per case says pass, fail (with the property and where it failed) or skip (why). Exit
+controller, a controller on every system, a backend with everything, a learned model on
+every system: on the reference backend or the backends named with it, and its parity on
+every backend), and one table row per case says pass, fail (with the property and where it
+failed) or skip (why). Exit
 status 0 when nothing failed, 1 otherwise; an unknown name is a user error (status 2), which
 says why when an entry point of that name provides no plugin.
 """

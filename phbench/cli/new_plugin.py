@@ -1,9 +1,10 @@
-"""``phbench new-plugin NAME [--kind system|controller|backend] [--dir DIR]``: write an
-installable plugin skeleton.
+"""``phbench new-plugin NAME [--kind system|controller|backend|model] [--dir DIR]``: write
+an installable plugin skeleton.
 
 The package ``DIR/phbench-NAME`` holds a working plugin of the kind to edit (a plant, a
-controller or a backend; default a system), its ``phbench`` entry point, a sweep config and
-tests (the contract kit and a test of its own); see ``phbench.cli.templates`` and docs/plugins.md.
+controller, a backend or a learned model; default a system), its ``phbench`` entry point, a
+sweep config and tests (the contract kit and a test of its own); see
+``phbench.cli.templates`` and docs/plugins.md.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--kind",
         choices=KINDS,
         default="system",
-        help="what the package provides: a system (default), a controller or a backend",
+        help="what the package provides: a system (default), a controller, a backend or a "
+        "learned model",
     )
     parser.add_argument(
         "--dir", type=Path, default=Path("."), help="where to create phbench-NAME/ (default .)"

@@ -129,7 +129,7 @@ def colearn(
     phi = initial_policy(
         controller, design, task, settings.policy, settings.seed, settings.gain_grid
     )
-    record(0, "warmup", design, phi, fitted.history)
+    record(0, "warmup", design, phi, fitted.history, plant_trajectories=len(step))
     warmup_design = design
     if fitted.status == "diverged":
         return record.result(phi, theta, "diverged", f"warm-up fit {fitted.message}")
@@ -148,6 +148,7 @@ def colearn(
                 settings.policy_horizon,
                 settings.data_dt,
             )
+        used = len(step) + k * settings.policy_trajectories
         cut = windows(excited, length)
         pool = cut if pool is None else concatenate([pool, cut])
         data = mixture(step, pool, settings.mix, stream(settings.seed, "mixture", k))
@@ -165,18 +166,18 @@ def colearn(
             )
             theta, phi = tree["model"], tree["policy"]
             design = bind(model, theta, backend)
-            record(k, "joint", design, phi, losses)
+            record(k, "joint", design, phi, losses, plant_trajectories=used)
             continue
         fitted = fit(model.with_params(theta), data, backend, settings.refit)
         theta = fitted.params
         design = bind(model, theta, backend)
-        record(k, "theta", design, phi, fitted.history)
+        record(k, "theta", design, phi, fitted.history, plant_trajectories=used)
         if fitted.status == "diverged":
             return record.result(phi, theta, "diverged", f"theta-step {k} fit {fitted.message}")
         checkpoint = record.checkpoint(k, "phi", design)
         trained = phi_step(controller, design, task, settings.policy, phi, k, checkpoint)
         phi = trained.params
-        record(k, "phi", design, phi, trained.losses, trained.skipped, trained.dropped)
+        record(k, "phi", design, phi, trained.losses, trained.skipped, trained.dropped, used)
     if settings.iters:
         models = {"warmup": warmup_design, "final": design}
         record.compare_models(settings.iters, models, design, phi)

@@ -36,8 +36,10 @@ class RunResult:
         model_params: the final learned-model parameters (None on a known plant).
         episodes: the final policy's test episodes on the true plant.
         iterations: one row per record: ``iteration``, ``phase``, ``loss`` (the phase's
-            last training loss), ``seconds`` (cumulative wall time) and the policy summary
-            on the true plant (``summarize``: effort_u2, ..., success_rate).
+            last training loss), ``seconds`` (cumulative wall time), ``plant_trajectories``
+            (the true-plant trajectories the model had been fitted to so far: step-excited
+            plus policy-excited; 0 on a known plant) and the policy summary on the true
+            plant (``summarize``: effort_u2, ..., success_rate).
         model_error: one row per record, model and distribution (``step``, ``policy``):
             ``iteration``, ``phase``, ``model`` (``current``: the model of that phase; in
             phase ``final``: ``warmup`` and ``final``), ``distribution`` and
@@ -99,10 +101,12 @@ class Recorder:
         curve: pd.DataFrame | list[float],
         skipped: Sequence[int] = (),
         dropped: Sequence[int] = (),
+        plant_trajectories: int = 0,
     ) -> None:
         """Record the phase ``phase`` of outer iteration ``iteration``: the policy
         ``params`` designed on ``design``, the phase's loss ``curve``, the steps of it
-        that were ``skipped`` and the rows each step ``dropped`` (``TrainingResult``)."""
+        that were ``skipped``, the rows each step ``dropped`` (``TrainingResult``) and the
+        true-plant trajectories the design model was fitted to."""
         frame = curve_rows(iteration, phase, curve, skipped, dropped)
         self.curves.append(frame)
         taken = frame.loc[~frame["skipped"], "loss"]
@@ -117,7 +121,8 @@ class Recorder:
             self.controller, params, self.plant, design, self.task, self.settings
         )
         seconds = time.perf_counter() - self.start
-        self.iterations.append(key | {"loss": loss, "seconds": seconds} | summary)
+        used = {"plant_trajectories": plant_trajectories}
+        self.iterations.append(key | {"loss": loss, "seconds": seconds} | used | summary)
         if self.report is not None:
             self.report(phase, iteration, loss)
 

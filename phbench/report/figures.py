@@ -49,6 +49,7 @@ KINDS: tuple[FigureKind, ...] = (
     FigureKind("model_error", "a design model that is not the plant", model_figures.model_error),
     FigureKind("model_fit", "a 1-link design model that is not the plant", model_figures.model_fit),
     FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),
+    FigureKind("data_efficiency", "co-learning outer iterations", result_figures.data_efficiency),
     FigureKind("training", "policy checkpoints (option checkpoints)", result_figures.training),
     FigureKind(
         "robustness", "scores over drawn plants (robust_plants)", robustness_figures.robustness

@@ -21,6 +21,10 @@
   warm-up and each phi- or joint phase; ``iterations``) and the model's mean Err on the
   step-excited (solid) and closed-loop (dotted) record data (after the warm-up and each
   theta- or joint phase; ``model_error``).
+- ``data_efficiency``: per group, the policy on the true plant (success rate, mean effort)
+  against the true-plant trajectories its design model had been fitted to
+  (``plant_trajectories`` of ``iterations``), means over the group's runs: what the data
+  buys each model class.
 """
 
 from __future__ import annotations
@@ -272,6 +276,36 @@ def convergence(context: Context) -> list[Drawn]:
             "Means over each group's runs at every outer iteration (0: the warm-up): the "
             "policy on the true plant, and the model's mean Err(t) on step-excited (solid) "
             "and closed-loop (dotted) record trajectories.",
+            fig,
+        )
+    ]
+
+
+def data_efficiency(context: Context) -> list[Drawn]:
+    iterations = context.results.table("iterations")
+    present = _iterated(context)
+    if not present or "plant_trajectories" not in iterations:
+        return []
+    policy = iterations[iterations["phase"].isin(POLICY_PHASES)]
+    fig, axes = figure(COLUMN, 2.6, columns=2, sharex=True)
+    panels = (("success_rate", "success [%]", 100.0), ("effort_u2", EFFORT_LABEL, 1.0))
+    for ax, (column, label, scale) in zip(axes[0], panels, strict=True):
+        for group in present:
+            mine = policy[policy["run_id"].isin(group.run_ids)]
+            series = scale * mine.groupby("plant_trajectories")[column].mean()
+            look = context.look(group)
+            ax.plot(series.index, series.to_numpy(), label=group.label, **look.line(True))
+        ax.set_ylabel(label)
+        ax.set_xlabel("true-plant trajectories")
+    _log_if_wide(axes[0, 1], np.concatenate([line.get_ydata() for line in axes[0, 1].lines]))
+    legend(axes[0, 0])
+    return [
+        Drawn(
+            "data_efficiency",
+            "Data efficiency",
+            "The policy on the true plant after the warm-up and each outer iteration, against "
+            "the true-plant trajectories (step- and policy-excited) its design model had been "
+            "fitted to; means over each group's runs.",
             fig,
         )
     ]

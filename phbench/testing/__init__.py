@@ -9,8 +9,9 @@ One kit, three ways to run it:
 - Python: ``[run_case(case, registry) for case in contract_cases(registry, {"duffing"})]``.
 
 The checks are listed in ``CHECKS`` and documented in ``docs/plugins.md``; their physics
-lives in ``phbench.testing.system_checks`` and ``phbench.testing.controller_checks``, the
-one-run sweep of ``sweep_run`` in ``phbench.testing.sweep_run``.
+lives in ``phbench.testing.system_checks``, ``phbench.testing.controller_checks`` and
+``phbench.testing.model_checks`` (learned-model plugins), the one-run sweep of ``sweep_run``
+in ``phbench.testing.sweep_run``.
 """
 
 from phbench.testing.cases import CHECKS, Case, CheckResult, contract_cases, execute, run_case

@@ -1,13 +1,17 @@
 """The contract matrix: which check runs on which plugins, and how one case runs.
 
 A case is one check on one system (``torsional``), a system on a backend
-(``torsional-jax``) or a system, a controller and a backend (``torsional-oes-jax``).
-``contract_cases`` lists every case of the registry that involves a plugin under test, so
-a new system is checked on every backend and with every controller, a new controller on
-every system and a new backend with everything; the one-run sweep of ``sweep_run``
-(``phbench.testing.sweep_run``) pairs each system and controller on one backend, the
-reference one, unless backends are named. ``execute`` runs one case (raising
-``ContractError`` or ``NotApplicableError``); ``run_case`` turns that into a ``CheckResult``.
+(``torsional-jax``), a system, a controller and a backend (``torsional-oes-jax``), a model
+plugin (``neural_ph``), a model on a system (``torsional-neural_ph``) or a model on a
+system and a backend (``torsional-neural_ph-torch``). ``contract_cases`` lists every case
+of the registry that involves a plugin under test, so a new system is checked on every
+backend and with every controller, a new controller on every system and a new backend with
+everything; the one-run sweep of ``sweep_run`` (``phbench.testing.sweep_run``) pairs each
+system and controller on one backend, the reference one, unless backends are named. A
+model's cases are those of the model named (``phbench.testing.model_checks``): on every
+system, on the reference backend unless backends are named too, and its parity on every
+backend. ``execute`` runs one case (raising ``ContractError`` or ``NotApplicableError``);
+``run_case`` turns that into a ``CheckResult``.
 """
 
 from __future__ import annotations
@@ -16,17 +20,29 @@ import time
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from functools import cache
-from typing import Literal
+from typing import Any, Literal
 
 from phbench.backend import Backend
 from phbench.core import PortHamiltonian
 from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
-from phbench.testing import controller_checks, system_checks
+from phbench.testing import controller_checks, model_checks, system_checks
 from phbench.testing.experiment_checks import check_experiment_kind
 from phbench.testing.failures import ContractError, NotApplicableError, raised
 from phbench.testing.sampling import Plant, configurations, inputs, plants, states
 
-Scope = Literal["system", "backend", "parity", "controller", "sweep", "experiment"]
+Scope = Literal[
+    "system",
+    "backend",
+    "parity",
+    "controller",
+    "sweep",
+    "experiment",
+    "model",
+    "model_system",
+    "model_backend",
+]
+#: the scopes of a model plugin's cases: the class alone, on a system, on a system and backend
+MODEL_SCOPES: tuple[Scope, ...] = ("model", "model_system", "model_backend")
 Status = Literal["pass", "fail", "skip"]
 
 
@@ -39,12 +55,14 @@ class Case:
     controller: str | None = None
     backend: str | None = None
     experiment: str | None = None
+    model: str | None = None
 
     @property
     def id(self) -> str:
-        """``system[-controller][-backend]``, e.g. ``torsional-oes-jax``; an experiment
-        kind's case is the kind's name."""
-        parts = (self.system, self.controller, self.backend, self.experiment)
+        """``system[-controller|-model][-backend]``, e.g. ``torsional-oes-jax`` or
+        ``torsional-neural_ph-torch``; an experiment kind's or a model's own case is its
+        name."""
+        parts = (self.system, self.controller, self.model, self.backend, self.experiment)
         return "-".join(part for part in parts if part)
 
     @property
@@ -102,6 +120,14 @@ PLANT_CHECKS: dict[str, PlantCheck] = {
     "periodicity": _periodicity,
 }
 
+ModelCheck = Callable[[Any, Any, str], None]  # (bound model, true system, label)
+#: checks run on every instance (initial and perturbed parameters) of a model on a system
+MODEL_CHECKS: dict[str, ModelCheck] = {
+    "model_dynamics": model_checks.check_dynamics,
+    "model_structure": model_checks.check_structure,
+    "model_power_balance": model_checks.check_power_balance,
+}
+
 #: check name -> (scope, what it verifies)
 CHECKS: dict[str, tuple[Scope, str]] = {
     "declaration": ("system", "System subclass; n, m, angles, periodic, parameters, tasks"),
@@ -125,6 +151,23 @@ CHECKS: dict[str, tuple[Scope, str]] = {
         "ExperimentOptions refusing unknown keys, every option described, a version, "
         "the kind given back by the module workers import",
     ),
+    "model_declaration": (
+        "model",
+        "LearnedModel subclass; name, structure and its methods; Settings a frozen dataclass "
+        "with defaults; make_settings",
+    ),
+    "model_parameters": (
+        "model_system",
+        "init_params a reproducible numpy tree; with_params, program_key",
+    ),
+    "model_parity": ("model_system", "the same f (and H) on every backend (float64)"),
+    "model_dynamics": ("model_backend", "f(z, u) (B, 2n) finite"),
+    "model_structure": (
+        "model_backend",
+        "shapes of the structure's functions; M^-1 symmetric positive definite, D positive "
+        "semidefinite",
+    ),
+    "model_power_balance": ("model_backend", "dH/dt = u^T y - d by autodiff, d >= 0"),
 }
 
 
@@ -149,6 +192,9 @@ def execute(case: Case, registry: Registry) -> None:
     scope, _ = CHECKS[case.check]
     if scope == "experiment":
         check_experiment_kind(registry.info("experiment", case.experiment).factory)  # type: ignore[arg-type]
+        return
+    if scope in MODEL_SCOPES:
+        _execute_model(case, registry)
         return
     factory = registry.info("system", case.system).factory
     if case.check == "declaration":
@@ -197,6 +243,30 @@ def _execute_controller(case: Case, registry: Registry, system_factory: type) ->
         controller_checks.check_determinism(controller, ph)
 
 
+def _execute_model(case: Case, registry: Registry) -> None:
+    """A model plugin's case: the class, or the model on the system's default plant."""
+    factory = registry.info("model", case.model).factory  # type: ignore[arg-type]
+    if case.check == "model_declaration":
+        model_checks.check_declaration(factory)
+        return
+    system = registry.info("system", case.system).factory()
+    if case.check == "model_parameters":
+        model_checks.check_parameters(factory, system)
+        return
+    if case.check == "model_parity":
+        names = registry.names("backend")
+        if len(names) < 2:
+            raise NotApplicableError(f"needs two backends, only {', '.join(names)} is registered")
+        first = REFERENCE_BACKEND if REFERENCE_BACKEND in names else names[0]
+        chosen = [backend(registry, n) for n in [first, *(n for n in names if n != first)]]
+        for instance in model_checks.instances(factory, system):
+            model_checks.check_parity(instance, system, chosen)
+        return
+    chosen = backend(registry, case.backend)  # type: ignore[arg-type]
+    for instance in model_checks.instances(factory, system):
+        MODEL_CHECKS[case.check](model_checks.bound(instance.model, chosen), system, instance.label)
+
+
 def _execute_sweep(case: Case, registry: Registry, system_factory: type) -> None:
     """``sweep_run``: a sweep looks its plugins up in the installed ones."""
     if registry is not default_registry():
@@ -224,7 +294,10 @@ def run_case(case: Case, registry: Registry) -> CheckResult:
 
 # -- the matrix ---------------------------------------------------------------------------
 def involved(case: Case, registry: Registry) -> set[str]:
-    """The plugins a case exercises (a parity case exercises every backend)."""
+    """The plugins a case exercises (a parity case exercises every backend); a model's case
+    is the model's (the system and backends it runs on are the fixtures)."""
+    if CHECKS[case.check][0] in MODEL_SCOPES:
+        return {case.model}  # type: ignore[arg-type]
     names = {case.system, case.controller, case.backend, case.experiment} - {None, ""}
     if CHECKS[case.check][0] == "parity":
         names |= set(registry.names("backend"))
@@ -232,14 +305,18 @@ def involved(case: Case, registry: Registry) -> set[str]:
 
 
 def contract_cases(registry: Registry, under_test: Collection[str] | None = None) -> list[Case]:
-    """Every case over the registry's systems x controllers x backends that involves at
-    least one plugin named in ``under_test`` (every case when it is None). A ``sweep`` case
-    pairs a system and a controller on the backends ``sweep_backends`` picks."""
+    """Every case over the registry's systems x controllers x backends (x models) that
+    involves at least one plugin named in ``under_test`` (every case when it is None). A
+    ``sweep`` case pairs a system and a controller, a ``model_backend`` case a system and a
+    model, on the backends ``sweep_backends`` picks."""
     backends, controllers = registry.names("backend"), registry.names("controller")
+    models = registry.names("model")
     by_scope: dict[Scope, list[str]] = {}
     for name, (scope, _) in CHECKS.items():
         by_scope.setdefault(scope, []).append(name)
-    cases: list[Case] = []
+    cases: list[Case] = [
+        Case(check, model=model) for model in models for check in by_scope["model"]
+    ]
     for system in registry.names("system"):
         cases += [Case(check, system) for check in by_scope["system"] + by_scope["parity"]]
         cases += [Case(check, system, backend=b) for b in backends for check in by_scope["backend"]]
@@ -255,6 +332,13 @@ def contract_cases(registry: Registry, under_test: Collection[str] | None = None
             for b in sweep_backends(backends, under_test)
             for check in by_scope["sweep"]
         ]
+        for model in models:
+            cases += [Case(check, system, model=model) for check in by_scope["model_system"]]
+            cases += [
+                Case(check, system, model=model, backend=b)
+                for b in sweep_backends(backends, under_test)
+                for check in by_scope["model_backend"]
+            ]
     cases += [
         Case(check, experiment=kind)
         for kind in registry.names("experiment")
@@ -267,9 +351,10 @@ def contract_cases(registry: Registry, under_test: Collection[str] | None = None
 
 
 def sweep_backends(backends: list[str], under_test: Collection[str] | None) -> list[str]:
-    """The backends of the ``sweep`` cases: the backends named in ``under_test``, else one,
-    the reference backend (also for ``under_test`` None: a run costs seconds, a JAX one
-    tens of seconds of compiling, and every backend's other checks run anyway)."""
+    """The backends of the ``sweep`` and ``model_backend`` cases: the backends named in
+    ``under_test``, else one, the reference backend (also for ``under_test`` None: a run
+    costs seconds, a JAX one tens of seconds of compiling, every backend's other checks run
+    anyway, and ``model_parity`` compares a model on every backend)."""
     tested = [b for b in backends if under_test is not None and b in under_test]
     if tested or not backends:
         return tested

@@ -4,7 +4,8 @@
 its module ``phbench_rotor.py`` holding a working plugin of the kind (a damped mass on a
 spring, ``phbench.cli.templates.system``; a passive gain controller,
 ``phbench.cli.templates.controller``; a backend delegating to the built-in torch backend,
-``phbench.cli.templates.backend``), its entry point in the ``phbench`` group, a sweep config,
+``phbench.cli.templates.backend``; a small learned pH model, ``phbench.cli.templates.model``),
+its entry point in the ``phbench`` group, a sweep config,
 and tests: the one-line hookup of the contract kit in ``tests/conftest.py`` and a test of
 the plugin's own behaviour. Every module imports phbench only as ``phbench``.
 """
@@ -15,13 +16,18 @@ import re
 from pathlib import Path
 from types import ModuleType
 
-from phbench.cli.templates import backend, common, controller, system
+from phbench.cli.templates import backend, common, controller, model, system
 from phbench.errors import PhbenchError
 
 NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_]*$")
 
 #: kind -> the module with its ``MODULE``, ``TEST`` and ``SWEEP`` templates
-KINDS: dict[str, ModuleType] = {"system": system, "controller": controller, "backend": backend}
+KINDS: dict[str, ModuleType] = {
+    "system": system,
+    "controller": controller,
+    "backend": backend,
+    "model": model,
+}
 
 
 def class_name(name: str) -> str:

@@ -1,6 +1,6 @@
 """The files every plugin skeleton shares: the package metadata, the kit hookup, the README.
 
-Placeholders: ``$name`` (the plugin name), ``$kind`` (system, controller or backend),
+Placeholders: ``$name`` (the plugin name), ``$kind`` (system, controller, backend or model),
 ``$dist`` (the distribution ``phbench-NAME``) and ``$module`` (the module ``phbench_NAME``).
 """
 
