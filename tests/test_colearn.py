@@ -181,9 +181,9 @@ def test_loop_bookkeeping(backend_name: str, monkeypatch: pytest.MonkeyPatch) ->
     pools: list[int] = []
     original_call, original_mixture = Recorder.__call__, loop_module.mixture
 
-    def recording(self, iteration, phase, design, params, curve, *steps):  # type: ignore[no-untyped-def]
+    def recording(self, iteration, phase, design, params, curve, *steps, **used):  # type: ignore[no-untyped-def]
         seen.append((phase, flat_copy(design.system.params), flat_copy(params)))
-        return original_call(self, iteration, phase, design, params, curve, *steps)
+        return original_call(self, iteration, phase, design, params, curve, *steps, **used)
 
     def counting(step, pool, mix, seed):  # type: ignore[no-untyped-def]
         pools.append(len(pool))

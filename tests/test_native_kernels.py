@@ -80,8 +80,14 @@ def test_derivatives_through_the_kernel_match_jnp_matmul(dtype: str) -> None:
             np.testing.assert_allclose(
                 got, expected, rtol=rtol, atol=rtol * jnp.max(jnp.abs(expected))
             )
+    # entries near zero come from cancelling sums: in float32 their relative error follows the
+    # summation order (threads), so the tolerance is relative to the array's scale, as above
+    expected = forward_over_reverse(reference)
     np.testing.assert_allclose(
-        forward_over_reverse(native), forward_over_reverse(reference), rtol=rtol, atol=0
+        forward_over_reverse(native),
+        expected,
+        rtol=rtol,
+        atol=rtol * jnp.max(jnp.abs(expected)),
     )
 
 

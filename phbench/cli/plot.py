@@ -13,8 +13,8 @@ from pathlib import Path
 from phbench.cli.report import add_folder_and_by, split_list
 
 KIND_HELP = (
-    "phase, potential, damping, distributions, model_error, model_fit, convergence, training, "
-    "robustness, sensitivity, front, certificate"
+    "phase, potential, damping, distributions, model_error, model_fit, convergence, "
+    "data_efficiency, training, robustness, sensitivity, front, certificate"
 )
 
 
