@@ -23,12 +23,11 @@ from phbench import LearnedModel, constant_matrix, hookimpl
 from phbench.cli.templates import skeleton
 from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
 from phbench.testing import CHECKS, Case, contract_cases, run_case
-from phbench.testing.cases import MODEL_SCOPES
+from phbench.testing.cases import ENERGY_CHECKS, MODEL_SCOPES
 
-#: the built-in model plugins and the cases of theirs that are skipped, with the reason
+#: the built-in model plugins, and the checks a model without energy does not get
 BUILTIN_MODELS = ("neural_ph", "hnn", "neural_ode")
-NO_ENERGY = "a vector_field model has no"
-SKIPPED = {"neural_ode": {"model_structure", "model_power_balance"}}
+NOT_LISTED = {"neural_ode": ENERGY_CHECKS}
 #: the built-in plants every model is checked on here (the suite's matrix adds the example)
 SYSTEMS = ("planar", "torsional", "two_link")
 MODEL_CHECKS = {check for check, (scope, _) in CHECKS.items() if scope in MODEL_SCOPES}
@@ -51,16 +50,14 @@ def builtin_registry() -> Registry:
 @pytest.mark.parametrize("name", _installed_models())
 def test_every_builtin_model_passes(builtin_registry: Registry, name: str) -> None:
     """Every model case on every built-in plant passes (parity on both backends); a
-    vector field has no energy, so its structure and power balance are skipped."""
+    vector field has no energy, so its structure and power balance are not listed."""
     cases = contract_cases(builtin_registry, {name})
-    assert {case.check for case in cases} == MODEL_CHECKS
+    assert {case.check for case in cases} == MODEL_CHECKS - NOT_LISTED.get(name, set())
     assert {case.system for case in cases} == {"", *SYSTEMS}
     results = [run_case(case, builtin_registry) for case in cases]
     failed = [f"{r.case.test_name}: {r.reason}" for r in results if r.status == "fail"]
     assert failed == []
-    skipped = {r.case.check for r in results if r.status == "skip"}
-    assert skipped == SKIPPED.get(name, set())
-    assert all(NO_ENERGY in r.reason for r in results if r.status == "skip")
+    assert [r.case.test_name for r in results if r.status == "skip"] == []
 
 
 def test_a_model_is_checked_on_the_reference_backend_unless_backends_are_named() -> None:

@@ -43,6 +43,8 @@ Scope = Literal[
 ]
 #: the scopes of a model plugin's cases: the class alone, on a system, on a system and backend
 MODEL_SCOPES: tuple[Scope, ...] = ("model", "model_system", "model_backend")
+#: the model checks of an energy: not listed for a model without one (``vector_field``)
+ENERGY_CHECKS: frozenset[str] = frozenset({"model_structure", "model_power_balance"})
 Status = Literal["pass", "fail", "skip"]
 
 
@@ -333,11 +335,13 @@ def contract_cases(registry: Registry, under_test: Collection[str] | None = None
             for check in by_scope["sweep"]
         ]
         for model in models:
+            energy = registry.model(model).structure != "vector_field"
             cases += [Case(check, system, model=model) for check in by_scope["model_system"]]
             cases += [
                 Case(check, system, model=model, backend=b)
                 for b in sweep_backends(backends, under_test)
                 for check in by_scope["model_backend"]
+                if energy or check not in ENERGY_CHECKS
             ]
     cases += [
         Case(check, experiment=kind)
