@@ -155,3 +155,14 @@ def test_a_fit_of_a_vector_field_model_scores_its_rollouts_without_components(
     assert np.isfinite(tables["runs"]["metric.err_final"]).all()
     assert "metric.mass_inv_error" not in tables["runs"]
     assert len(tables.get("component_error", [])) == 0
+
+
+def test_a_pH_architecture_option_on_another_model_is_named_in_one_line(
+    capsys: pytest.CaptureFixture,
+) -> None:
+    args = ["fit-model", "planar", "--model", "neural_ode", "--mass_hidden", "8"]
+    assert phbench_main(args) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "error: phbench fit-model: --mass_hidden: 'mass_hidden': not a setting of model "
+        "'neural_ode' (its settings: hidden, activation, coordinate_scale)"
+    ]

@@ -40,9 +40,10 @@ class OptionError(PhbenchError):
         self.key = key
 
 
-def model_check(name: str, choose: Callable[[], Any]) -> str:
+def model_check(name: str, choose: Callable[[], Any], options: tuple[str, ...] = ()) -> str:
     """The structure of the model plugin ``name``; an ``OptionError`` naming ``model`` when
-    it is unknown, ``model_options`` when ``choose()`` (its settings) fails."""
+    it is unknown, and when ``choose()`` (its settings) fails the option among ``options``
+    that the error names first (``'damping': ...``), else ``model_options``."""
     from phbench.registry import default_registry
 
     try:
@@ -52,7 +53,8 @@ def model_check(name: str, choose: Callable[[], Any]) -> str:
     try:
         choose()
     except PhbenchError as error:
-        raise OptionError("model_options", str(error)) from None
+        named = [key for key in options if str(error).startswith(f"{key!r}:")]
+        raise OptionError(named[0] if named else "model_options", str(error)) from None
     return structure
 
 

@@ -99,7 +99,7 @@ class FitOptions(ExperimentOptions):
 
     def check(self, system: Any, task: Any) -> None:
         """The model plugin and its settings exist; velocity data needs a pH model."""
-        structure = model_check(self.model, self.model_choice)
+        structure = model_check(self.model, self.model_choice, ARCHITECTURE_OPTIONS)
         if self.observation == "velocity" and structure != "port_hamiltonian":
             raise OptionError(
                 "observation",
