@@ -26,7 +26,7 @@ from typing import Any, ClassVar, Literal
 
 from phbench.backend import Backend
 from phbench.errors import PhbenchError
-from phbench.system import System, diagonal_matrix
+from phbench.system import diagonal_matrix
 
 Array = Any
 Structure = Literal["port_hamiltonian", "hamiltonian", "vector_field"]
@@ -39,18 +39,17 @@ def carries(structure: str, needed: str) -> bool:
     return STRUCTURES.index(structure) <= STRUCTURES.index(needed)  # type: ignore[arg-type]
 
 
-class PortHamiltonian:
-    """A system bound to a backend: energies, gradients and the vector field.
+class Bound:
+    """A system or learned model bound to a backend: what every structure shares.
 
     Arguments:
-        system: any object with ``n``, ``m`` and the four pH functions of q (a
-            ``phbench.System``, or a learned model with the same methods).
+        system: the system or model (``n``, ``m`` and its structure's functions).
         backend: the backend that owns arrays and autodiff.
     """
 
-    structure: ClassVar[Structure] = "port_hamiltonian"
+    structure: ClassVar[Structure]
 
-    def __init__(self, system: System, backend: Backend) -> None:
+    def __init__(self, system: Any, backend: Backend) -> None:
         self.system = system
         self.backend = backend
         self.xp = backend.xp
@@ -60,6 +59,18 @@ class PortHamiltonian:
     def split(self, z: Array) -> tuple[Array, Array]:
         """z (B, 2n) -> q (B, n), p (B, n)."""
         return z[:, : self.n], z[:, self.n :]
+
+
+class PortHamiltonian(Bound):
+    """A system bound to a backend: energies, gradients and the vector field.
+
+    Arguments:
+        system: any object with ``n``, ``m`` and the four pH functions of q (a
+            ``phbench.System``, or a learned model with the same methods).
+        backend: the backend that owns arrays and autodiff.
+    """
+
+    structure: ClassVar[Structure] = "port_hamiltonian"
 
     # -- energy -------------------------------------------------------------------------
     def kinetic_energy(self, z: Array) -> Array:
@@ -166,7 +177,7 @@ class Hamiltonian(PortHamiltonian):
         return self.system.momentum(self.xp, q, qdot)
 
 
-class VectorField:
+class VectorField(Bound):
     """A model known only by its vector field f(z, u) = ``system.vector_field(xp, z, u)``:
     no energy, no passive output. z (B, 2n) = (q, p) in the plant's coordinates.
 
@@ -177,17 +188,6 @@ class VectorField:
     """
 
     structure: ClassVar[Structure] = "vector_field"
-
-    def __init__(self, system: Any, backend: Backend) -> None:
-        self.system = system
-        self.backend = backend
-        self.xp = backend.xp
-        self.n = system.n
-        self.m = system.m
-
-    def split(self, z: Array) -> tuple[Array, Array]:
-        """z (B, 2n) -> q (B, n), p (B, n)."""
-        return z[:, : self.n], z[:, self.n :]
 
     def dynamics(self, z: Array, u: Array) -> Array:
         """f(z, u), shape (B, 2n)."""
@@ -202,7 +202,6 @@ class VectorField:
         return self.xp.concat([q, self.momentum(q, qdot)], axis=-1)
 
 
-Bound = PortHamiltonian | VectorField
 _BOUND: dict[str, type[Any]] = {
     "port_hamiltonian": PortHamiltonian,
     "hamiltonian": Hamiltonian,
