@@ -117,20 +117,26 @@ def step_costs(batch: int) -> dict[str, float]:
     return steps_costs(count, round(HORIZON_S / DT))
 
 
-def run_case(
-    backend_name: str, shards: int, batch: int, gradient: str, steps: int
-) -> dict[str, Any]:
-    objective, loss, params = objective_and_loss(backend_name, batch, gradient == "adjoint", shards)
+def timed_steps(
+    objective: PolicyObjective, loss: Callable[..., Any], params: Any, steps: int
+) -> tuple[float, list[float]]:
+    """(the first, compiling, optimizer step's wall time, those of ``steps`` steps after it)
+    of Adam on ``loss`` from ``params``, each step on the objective's next batch of states."""
     optimizer = objective.ph.backend.optimizer(loss, params, objective.settings.optimizer)
-    start = time.perf_counter()
-    optimizer.step(objective.initial_states(0))
-    first = time.perf_counter() - start
     times = []
-    for k in range(1, steps + 1):
+    for k in range(steps + 1):
         z0 = objective.initial_states(k)
         start = time.perf_counter()
         optimizer.step(z0)
         times.append(time.perf_counter() - start)
+    return times[0], times[1:]
+
+
+def run_case(
+    backend_name: str, shards: int, batch: int, gradient: str, steps: int
+) -> dict[str, Any]:
+    objective, loss, params = objective_and_loss(backend_name, batch, gradient == "adjoint", shards)
+    first, times = timed_steps(objective, loss, params, steps)
     costs = step_costs(batch)
     flops = costs["flops"]
     peak = machine_peak("float32")

@@ -327,11 +327,17 @@ def test_run_profile_lists_where_one_run_spends_its_time(tmp_path: Path) -> None
     assert float(rows[0]["cumulative_s"]) == max(float(row["cumulative_s"]) for row in rows)
 
 
-@pytest.mark.long
-def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> None:
-    config = tmp_path / "tiny-colearn.yaml"
+def jax_colearn_config(folder: Path) -> Path:
+    """configs/quick-colearn.yaml on jax in float32, written into ``folder``."""
+    config = folder / "tiny-colearn.yaml"
     text = Path("configs/quick-colearn.yaml").read_text().replace("name: torch", "name: jax")
     config.write_text(text.replace("dtype: float64", "dtype: float32"))
+    return config
+
+
+@pytest.mark.long
+def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> None:
+    config = jax_colearn_config(tmp_path)
     run_module("benchmarks.run_phases", str(config), "--where", "controller=pd_plus", "seed=0",
                "--out", str(tmp_path))  # fmt: skip
     [path] = tmp_path.glob("run-phases-*.csv")
@@ -342,3 +348,18 @@ def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> Non
     assert all(float(row["per_step_s"]) > 0 for row in loops)
     assert int(rows["compile"]["steps"]) > 0 and float(rows["compile"]["full_s"]) > 0
     assert float(rows["estimate"]["full_s"]) >= float(rows["calibration"]["full_s"])
+
+
+@pytest.mark.long
+def test_policy_floor_counts_the_run_s_policy_steps_at_the_machine_rate(tmp_path: Path) -> None:
+    config = jax_colearn_config(tmp_path)
+    run_module("benchmarks.policy_floor", str(config), "--where", "controller=oes", "seed=0",
+               "--steps", "1", "--out", str(tmp_path))  # fmt: skip
+    [path] = tmp_path.glob("policy-floor-*.csv")
+    with path.open() as handle:
+        [row] = list(csv.DictReader(handle))
+    gflop, peak, bound = (float(row[key]) for key in ("gflop", "peak_gflops", "bound_s"))
+    assert gflop > 0 and peak > 0 and bound == pytest.approx(gflop / peak, rel=1e-2, abs=1e-4)
+    assert int(row["steps"]) == 10  # 1 outer iteration x 10 policy steps
+    assert float(row["floor_s"]) == pytest.approx(10 * bound, rel=1e-2, abs=0.1)
+    assert float(row["median_step_s"]) > 0 and float(row["ratio"]) > 0

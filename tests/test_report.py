@@ -7,6 +7,7 @@ import json
 import struct
 from pathlib import Path
 
+import matplotlib.image
 import numpy as np
 import pandas as pd
 import pytest
@@ -309,3 +310,42 @@ def test_make_demo_reports_and_plots_the_quick_sweep() -> None:
     ]
     positions = [next(i for i, c in enumerate(commands) if c.endswith(o)) for o in order]
     assert positions == sorted(positions)
+
+
+def test_a_figure_block_embeds_the_archive_figure_and_goes_stale_with_its_pixels(
+    learned: Path, tmp_path: Path
+) -> None:
+    """``phbench docs`` draws a ``figure`` block's PNG beside the page and embeds it; the
+    check passes on the fresh figure and fails on a missing or changed one."""
+    root = learned.parent
+    page = tmp_path / "page.md"
+    command = f"figure {learned.name} --kind data_efficiency"
+    page.write_text(f"Intro.\n\n<!-- phbench {command} -->\n<!-- /phbench -->\n")
+    check = ["docs", str(page), "--root", str(root), "--check"]
+    assert main(check) == 1
+    assert main(["docs", str(page), "--root", str(root)]) == 0
+    png = tmp_path / "figures" / f"{learned.name}-data_efficiency.png"
+    assert f"](figures/{png.name})" in page.read_text() and png_size(png)[0] > 0
+    assert main(check) == 0
+    pixels = matplotlib.image.imread(png)
+    pixels[0, 0] = 1.0 - pixels[0, 0]
+    matplotlib.image.imsave(png, pixels)
+    assert main(check) == 1
+    png.unlink()
+    assert main(check) == 1
+    assert main(["docs", str(page), "--root", str(root)]) == 0 and main(check) == 0
+
+
+def test_the_model_error_table_is_the_final_models_error_on_its_policys_closed_loop(
+    learned: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    errors = results.load(learned)["model_error"]
+    final = errors[(errors["phase"] == "final") & (errors["model"] == "final")]
+    expected = final.set_index("distribution")["err_mean"]
+    assert main(["report", str(learned), "--out", str(tmp_path), "--model-error"]) == 0
+    text = (tmp_path / "model_error.md").read_text()
+    assert text in capsys.readouterr().out
+    header, _, row = text.splitlines()[:3]
+    cells = dict(zip(header.split("|"), row.split("|"), strict=True))
+    assert cells[" err_policy mean [95 % CI] "].strip() == f"{expected['policy']:.4g}"
+    assert cells[" err_step mean [95 % CI] "].strip() == f"{expected['step']:.4g}"

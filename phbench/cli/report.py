@@ -62,6 +62,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "over seeds, with the convergence rule (runs with option checkpoints)",
     )
     parser.add_argument(
+        "--model-error",
+        action="store_true",
+        help="also the learned-model table: each group's final model's error on its policy's "
+        "closed loop and on step-excited data, over seeds (colearn runs)",
+    )
+    parser.add_argument(
         "--plants",
         choices=("run", "drawn"),
         default="run",
@@ -108,6 +114,14 @@ def run(args: argparse.Namespace) -> int:
         (out / "training.md").write_text(text)
         print("\n" + text, end="")
         written.append(out / "training.md")
+    if args.model_error:
+        from phbench.report.model_error import markdown_model_error, model_error_table
+
+        options = {"resamples": args.resamples, "seed": args.seed}
+        text = markdown_model_error(model_error_table(results, by, **options), by)
+        (out / "model_error.md").write_text(text)
+        print("\n" + text, end="")
+        written.append(out / "model_error.md")
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -24,7 +24,11 @@ docs can drift from the archive that made it. The commands:
   (``phbench.report.compare``);
 - ``report FOLDER --training [--by COLUMNS]``: training-length convergence
   (``phbench.report.training``);
-- ``--resamples N --seed S``: the bootstrap (defaults 1000 and 0, as ``phbench report``).
+- ``report FOLDER --model-error [--by COLUMNS]``: the final learned models' errors
+  (``phbench.report.model_error``);
+- ``--resamples N --seed S``: the bootstrap (defaults 1000 and 0, as ``phbench report``);
+- ``figure FOLDER --kind KIND [--by COLUMNS]``: a ``phbench plot`` figure, its PNG kept in
+  ``figures/`` beside the Markdown file (``phbench.report.figure_blocks``).
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ from pathlib import Path
 from phbench.errors import PhbenchError
 from phbench.inputs import read_text
 from phbench.report.bootstrap import RESAMPLES
+from phbench.report.figure_blocks import refresh
 
 BLOCK = re.compile(r"(<!-- phbench (?P<command>.+?) -->\n)(?P<text>.*?)(<!-- /phbench -->)", re.S)
 
@@ -54,6 +59,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--compare")
     parser.add_argument("--compact", action="store_true")
     parser.add_argument("--training", action="store_true")
+    parser.add_argument("--model-error", action="store_true")
     parser.add_argument("--metrics", type=lambda text: [p for p in text.split(",") if p])
     parser.add_argument("--resamples", type=int, default=RESAMPLES)
     parser.add_argument("--seed", type=int, default=0)
@@ -85,7 +91,7 @@ def render(command: str, root: Path) -> str:
     if not words or words[0] != "report":
         raise PhbenchError(
             f"docs block {command!r}: known blocks are 'archive ROOT', 'claims FILE', "
-            "'options KIND', 'report ...'"
+            "'options KIND', 'report ...', 'figure ...'"
         )
     args = _parser().parse_args(words[1:])
     results = load_results(root / args.folder).on_plants(args.plants)
@@ -97,6 +103,10 @@ def render(command: str, root: Path) -> str:
         return markdown_comparison(comparison(results, by, spec, **options), by, spec)
     if args.training:
         return markdown_training(training_table(results, by), by)
+    if args.model_error:
+        from phbench.report.model_error import markdown_model_error, model_error_table
+
+        return markdown_model_error(model_error_table(results, by, **options), by)
     if not evaluated(results):
         names = args.metrics or metric_names(results)
         return markdown_metrics(metrics_table(results, by, **options), by, names)
@@ -118,8 +128,13 @@ def regenerate(path: Path, root: Path, write: bool) -> list[Stale]:
     stale: list[Stale] = []
 
     def replace(match: re.Match[str]) -> str:
-        fresh = render(match["command"], root)
-        if fresh != match["text"]:
+        words = shlex.split(match["command"])
+        figures_stale = False
+        if words[:1] == ["figure"]:
+            fresh, figures_stale = refresh(words[1:], root, path, write)
+        else:
+            fresh = render(match["command"], root)
+        if fresh != match["text"] or figures_stale:
             line = text.count("\n", 0, match.start()) + 1
             stale.append(Stale(path, line, match["command"]))
         return match.group(1) + fresh + match.group(4)

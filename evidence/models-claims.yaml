@@ -1,0 +1,44 @@
+# The model-class study's hypotheses, each checked against the archive by `phbench docs`
+# (block `claims evidence/models-claims.yaml` in docs/models.md; format:
+# phbench.report.claims). The seed co-learns only its pH model, so `seed` says where each
+# expectation comes from; `reproduced` reads "the hypothesis holds at 95 %".
+- claim: "Torsional swing-up, neural policy: the pH model (neural_ph) gives a higher success rate than the unstructured neural ODE"
+  seed: "hypothesis: structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-torsional
+  compare: model=neural_ph,neural_ode
+  where: {controller: neural}
+  metric: success_rate
+  expect: better
+- claim: "Torsional swing-up, neural policy: the pH model spends less effort than the neural ODE"
+  seed: "hypothesis: structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-torsional
+  compare: model=neural_ph,neural_ode
+  where: {controller: neural}
+  metric: effort_u2
+  expect: better
+- claim: "Torsional swing-up, neural policy: the Hamiltonian network (hnn) gives a higher success rate than the neural ODE"
+  seed: "hypothesis: energy structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-torsional
+  compare: model=hnn,neural_ode
+  where: {controller: neural}
+  metric: success_rate
+  expect: better
+- claim: "Torsional swing-up, neural policy: the pH model gives a higher success rate than the Hamiltonian network"
+  seed: "hypothesis: the damping and input structure help (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-torsional
+  compare: model=neural_ph,hnn
+  where: {controller: neural}
+  metric: success_rate
+  expect: better
+- claim: "Torsional swing-up, on the learned pH model: OES spends less effort than the neural policy"
+  seed: "hypothesis: the energy-shaping structure of the controller helps"
+  kind: compare
+  folder: evidence/models-torsional
+  compare: controller=oes,neural
+  where: {model: neural_ph}
+  metric: effort_u2
+  expect: better
