@@ -8,6 +8,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,7 +50,10 @@ def two_layer_loss(matmul, x, w):  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
-def test_derivatives_through_the_kernel_match_jnp_matmul(dtype: str) -> None:
+def test_derivatives_through_the_kernel_match_jnp_matmul(
+    dtype: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(native_kernels.NATIVE_ENV, "1")
     rng = np.random.default_rng(0)
     x = jnp.asarray(rng.standard_normal((300, 64)), dtype)
     w = jnp.asarray(rng.standard_normal((64, 64)) / 8, dtype)
@@ -91,7 +95,9 @@ def test_derivatives_through_the_kernel_match_jnp_matmul(dtype: str) -> None:
     )
 
 
-def test_only_narrow_whole_vector_layers_use_it() -> None:
+def test_only_narrow_whole_vector_layers_use_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(native_kernels.NATIVE_ENV, "1")
+
     def uses(shape_a: tuple[int, ...], shape_b: tuple[int, ...], dtype: str = "float32") -> bool:
         return native_kernels.uses_native(jnp.zeros(shape_a, dtype), jnp.zeros(shape_b, dtype))
 
@@ -105,6 +111,20 @@ def test_only_narrow_whole_vector_layers_use_it() -> None:
     assert not uses((1024, 300), (300, 320))  # wide: XLA's dot is close to its forward rate
     assert not uses((4, 1024, 64), (64, 64))  # batched
     assert not uses((1024, 64), (64, 64), "int32")
+
+
+def test_by_default_only_a_cpu_with_avx512_uses_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel's 64-byte vectors spill on a CPU without AVX-512, where XLA's dot is faster
+    (benchmarks/README.md): unset, the setting follows the CPU's flags."""
+    layer = (jnp.ones((8, 64)), jnp.ones((64, 64)))
+    monkeypatch.delenv(native_kernels.NATIVE_ENV, raising=False)
+    flags = Path("/proc/cpuinfo").read_text().split()
+    assert native_kernels.wide_vectors() == ("avx512f" in flags)
+    assert native_kernels.uses_native(*layer) == native_kernels.wide_vectors()
+    monkeypatch.setenv(native_kernels.NATIVE_ENV, "1")
+    assert native_kernels.uses_native(*layer)
+    monkeypatch.setenv(native_kernels.NATIVE_ENV, "0")
+    assert not native_kernels.uses_native(*layer)
 
 
 def test_turned_off_it_is_jnp_matmul() -> None:

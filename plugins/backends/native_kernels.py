@@ -14,6 +14,14 @@ narrow 2-D weight matrix (``uses_native``), is that kernel (``dense``); every ot
 ``jnp.matmul`` itself. Reverse mode, reverse over reverse (a training gradient through an
 autodiff of H) and forward mode through the backward pass work (``_differentiable_dense``).
 
+The kernel is written for CPUs with AVX-512: its 64-byte vectors are one register each, and
+the 16 accumulators of a block fit in the 32 vector registers. On a CPU without AVX-512
+(AVX2: 32-byte registers, 16 of them) the same code spills its accumulators to memory and
+runs far below XLA's dot (``benchmarks/README.md``, "The native kernel and the CPU"), so
+``matmul`` uses it only where the CPU reports ``avx512f`` (``wide_vectors``), unless
+``PHBENCH_JAX_NATIVE`` says otherwise: ``1`` uses it on any CPU (its tests do), ``0``
+never.
+
 The kernel is compiled on first use with the C++ compiler ``$CXX`` (default ``g++``),
 ``-O3 -march=native``, against the FFI headers that jaxlib ships, into
 ``$PHBENCH_CACHE_DIR`` (default ``~/.cache/phbench``) under a key of the source, the jax
@@ -35,7 +43,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-#: Environment variable: 0 turns the native kernel off (``jnp.matmul`` throughout).
+#: Environment variable: 0 turns the native kernel off (``jnp.matmul`` throughout), 1 uses
+#: it on any CPU; unset, it is used where the CPU has AVX-512 (``wide_vectors``).
 NATIVE_ENV = "PHBENCH_JAX_NATIVE"
 #: Environment variable: the folder the compiled kernel is kept in.
 CACHE_ENV = "PHBENCH_CACHE_DIR"
@@ -53,6 +62,24 @@ def cache_folder() -> Path:
     if configured:
         return Path(configured)
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "phbench"
+
+
+@cache
+def wide_vectors() -> bool:
+    """Whether the CPU has AVX-512 (``avx512f`` among its flags): the vector width the
+    kernel is written for."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split()
+    except OSError:
+        return False
+    return "avx512f" in flags
+
+
+def native_wanted() -> bool:
+    """Whether ``matmul`` should take its weight gradients from the kernel: ``$PHBENCH_JAX_NATIVE``
+    when it is 0 or 1, else whether the CPU has the kernel's vector width."""
+    setting = os.environ.get(NATIVE_ENV, "").strip()
+    return setting == "1" if setting in ("0", "1") else wide_vectors()
 
 
 def _cpu_signature() -> str:
@@ -197,13 +224,13 @@ def uses_native(a: Any, b: Any) -> bool:
     """Whether ``matmul(a, b)`` takes its weight gradient from the native kernel: 2-D operands
     of one float dtype, a narrow layer (k, n <= ``NARROW``) whose n columns are at least two
     whole vectors (at 50 columns, the columns summed one by one made it slower than XLA),
-    and the kernel available."""
+    the kernel wanted on this CPU (``native_wanted``) and available."""
     if a.ndim != 2 or b.ndim != 2 or a.dtype != b.dtype or a.dtype.name not in TARGETS:
         return False
     k, n = b.shape
     lanes = TARGETS[a.dtype.name][2]
     whole_vectors = n >= 2 * lanes and n % lanes == 0
-    return whole_vectors and max(k, n) <= NARROW and native_available()
+    return whole_vectors and max(k, n) <= NARROW and native_wanted() and native_available()
 
 
 def matmul(a: Any, b: Any) -> Any:
