@@ -11,6 +11,8 @@ batch, horizon, rk4 step and cost. Reported, per policy step:
   rk4 step of the horizon counted (``benchmarks.roofline.steps_costs``);
 - ``bound_s`` = gflop / ``peak_gflops``, the machine's best float32 matmul rate measured in
   this process (``benchmarks.roofline.machine_peak``);
+- ``native``: whether the networks' narrow-layer weight gradients use phbench's native
+  kernel (``phbench_plugins.backends.native_kernels``; ``PHBENCH_JAX_NATIVE=0/1`` sets it);
 - ``median_step_s``: the median of ``--steps`` timed steps of the real program after the
   first (compiling) one, ``ratio`` = median / bound;
 
@@ -45,6 +47,7 @@ from phbench.sweep.policy_kind import resolve
 
 BENCHMARK = "policy-floor"
 COLUMNS = (
+    "native",
     "gflop",
     "peak_gflops",
     "bound_s",
@@ -107,6 +110,16 @@ class PolicyStep:
         return timed_steps(objective, loss, params, steps)[1]
 
 
+def native_weight_gradients() -> bool:
+    """Whether the jax backend takes the 64-wide layers' weight gradients from phbench's
+    native kernel in this process (``PHBENCH_JAX_NATIVE``, the CPU's vector width)."""
+    import jax.numpy as jnp
+
+    from phbench_plugins.backends.native_kernels import uses_native
+
+    return uses_native(jnp.ones((8, 64), "float32"), jnp.ones((64, 64), "float32"))
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = run_arguments(__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3, help="timed policy steps")
@@ -120,6 +133,7 @@ def main(argv: list[str] | None = None) -> None:
     bound = flops / (peak * 1e9)
     steps = step.outer_iterations * step.settings.iters
     row = {
+        "native": native_weight_gradients(),
         "gflop": round(flops / 1e9, 2),
         "peak_gflops": round(peak, 1),
         "bound_s": round(bound, 4),
