@@ -114,7 +114,6 @@ def native_weight_gradients() -> bool:
     """Whether the jax backend takes the 64-wide layers' weight gradients from phbench's
     native kernel in this process (``PHBENCH_JAX_NATIVE``, the CPU's vector width)."""
     import jax.numpy as jnp
-
     from phbench_plugins.backends.native_kernels import uses_native
 
     return uses_native(jnp.ones((8, 64), "float32"), jnp.ones((64, 64), "float32"))
