@@ -9,6 +9,7 @@ import io
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 
@@ -166,3 +167,14 @@ def test_a_pH_architecture_option_on_another_model_is_named_in_one_line(
         "error: phbench fit-model: --mass_hidden: 'mass_hidden': not a setting of model "
         "'neural_ode' (its settings: hidden, activation, coordinate_scale)"
     ]
+
+
+def test_a_folder_of_default_model_runs_still_groups_by_model() -> None:
+    """``model`` is left out of a run's spec at its default (so older run ids hold); the
+    report still reads the column, as the default, when no run of the folder names it."""
+    from phbench.report.data import later_defaults
+
+    runs = pd.DataFrame({"run_id": ["a", "b"], "experiment.kind": ["colearn"] * 2, "seed": [0, 1]})
+    filled = later_defaults(runs)
+    assert list(filled["experiment.options.model"]) == ["neural_ph", "neural_ph"]
+    assert "experiment.options.model_options" not in filled  # not a scalar default

@@ -101,7 +101,8 @@ def load_results(folder: Path) -> Results:
 def later_defaults(runs: pd.DataFrame) -> pd.DataFrame:
     """``runs`` with the options a run's spec left out at their default (its kind's
     ``LATER_OPTIONS``) filled in with that default, so that a sweep over ``randomize:
-    [false, true]`` reads False and True, not NaN and True. A kind not installed here
+    [false, true]`` reads False and True, not NaN and True, and a folder whose runs all
+    left out ``model`` still has its column (a scalar default's). A kind not installed here
     keeps its columns as they are."""
     if "experiment.kind" not in runs:
         return runs
@@ -116,8 +117,10 @@ def later_defaults(runs: pd.DataFrame) -> pd.DataFrame:
             continue
         for option in options.LATER_OPTIONS:
             column = f"experiment.options.{option}"
+            default = options.model_fields[option].get_default(call_default_factory=True)
+            if column not in runs and isinstance(default, str | bool | int | float):
+                runs[column] = pd.Series([pd.NA] * len(runs), index=runs.index, dtype=object)
             if column in runs:
-                default = options.model_fields[option].get_default(call_default_factory=True)
                 filled = runs[column].astype(object).where(runs[column].notna() | ~rows, default)
                 runs[column] = pd.Series(list(filled), index=runs.index).infer_objects()
     return runs
