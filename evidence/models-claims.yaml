@@ -7,7 +7,7 @@
   kind: compare
   folder: evidence/models-torsional
   compare: model=neural_ph,neural_ode
-  where: {controller: neural}
+  where: {controller: neural, paradigm: learned}
   metric: success_rate
   expect: better
 - claim: "Torsional swing-up, neural policy: the pH model spends less effort than the neural ODE"
@@ -15,7 +15,7 @@
   kind: compare
   folder: evidence/models-torsional
   compare: model=neural_ph,neural_ode
-  where: {controller: neural}
+  where: {controller: neural, paradigm: learned}
   metric: effort_u2
   expect: better
 - claim: "Torsional swing-up, neural policy: the Hamiltonian network (hnn) gives a higher success rate than the neural ODE"
@@ -23,7 +23,7 @@
   kind: compare
   folder: evidence/models-torsional
   compare: model=hnn,neural_ode
-  where: {controller: neural}
+  where: {controller: neural, paradigm: learned}
   metric: success_rate
   expect: better
 - claim: "Torsional swing-up, neural policy: the pH model gives a higher success rate than the Hamiltonian network"
@@ -31,7 +31,7 @@
   kind: compare
   folder: evidence/models-torsional
   compare: model=neural_ph,hnn
-  where: {controller: neural}
+  where: {controller: neural, paradigm: learned}
   metric: success_rate
   expect: better
 - claim: "Torsional swing-up, on the learned pH model: OES spends less effort than the neural policy"
@@ -39,6 +39,6 @@
   kind: compare
   folder: evidence/models-torsional
   compare: controller=oes,neural
-  where: {model: neural_ph}
+  where: {model: neural_ph, paradigm: learned}
   metric: effort_u2
   expect: better
