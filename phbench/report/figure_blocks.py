@@ -2,7 +2,7 @@
 
 A block ``<!-- phbench figure FOLDER --kind KIND [--by COLUMNS] -->`` in a Markdown file
 stands for the figures of kind ``KIND`` that ``phbench plot FOLDER --kind KIND --by
-COLUMNS`` draws (draft PNGs, ``phbench.report.style.save``). They are kept next to the
+COLUMNS`` draws (its PNGs, ``phbench.report.style.save``). They are kept next to the
 Markdown file as ``figures/<FOLDER's name>-<stem>.png`` and the block's text embeds each
 with its title and caption:
 
@@ -62,7 +62,7 @@ def draw(words: list[str], root: Path, scratch: Path) -> FigureBlock:
     args = _parser().parse_args(words)
     kinds = check_kinds([args.kind])
     results = load_results(root / args.folder)
-    entries, skipped = plot(results, grouping(results, args.by), kinds, scratch, draft=True)
+    entries, skipped = plot(results, grouping(results, args.by), kinds, scratch)
     if not entries:
         raise PhbenchError(f"docs block 'figure {' '.join(words)}': drew nothing ({skipped})")
     lines, pngs = [], {}

@@ -37,7 +37,7 @@ import pandas as pd
 
 from phbench.report.context import Context, Drawn
 from phbench.report.data import SEED, Group, groups, short_name
-from phbench.report.style import COLUMN, Look, figure, legend, looks
+from phbench.report.style import COLUMN, Look, figure, legend, legend_below, looks
 from phbench.report.tables import comparison_table, evaluated
 
 LOG_SPAN = 100.0
@@ -287,7 +287,7 @@ def data_efficiency(context: Context) -> list[Drawn]:
     if not present or "plant_trajectories" not in iterations:
         return []
     policy = iterations[iterations["phase"].isin(POLICY_PHASES)]
-    fig, axes = figure(COLUMN, 2.6, columns=2, sharex=True)
+    fig, axes = figure(COLUMN, 3.2, columns=2, sharex=True)
     panels = (("success_rate", "success [%]", 100.0), ("effort_u2", EFFORT_LABEL, 1.0))
     for ax, (column, label, scale) in zip(axes[0], panels, strict=True):
         for group in present:
@@ -298,7 +298,7 @@ def data_efficiency(context: Context) -> list[Drawn]:
         ax.set_ylabel(label)
         ax.set_xlabel("true-plant trajectories")
     _log_if_wide(axes[0, 1], np.concatenate([line.get_ydata() for line in axes[0, 1].lines]))
-    legend(axes[0, 0])
+    legend_below(fig, axes[0, 0])
     return [
         Drawn(
             "data_efficiency",

@@ -112,6 +112,13 @@ def legend(ax: Any) -> None:
     ax.legend(loc="best", frameon=False)
 
 
+def legend_below(fig: Any, ax: Any) -> None:
+    """The legend of ``ax``'s lines under the whole figure, two entries a row, without a
+    frame: for panels too full of data for a legend inside them."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=2, frameon=False)
+
+
 def coordinate_label(system: Any, index: int, rate: bool = False) -> str:
     """Axis label of q_i (or qdot_i with ``rate``) in the unit the system declares
     (``System.coordinate_units``: rad or m, per s for rates); no subscript when n = 1."""
