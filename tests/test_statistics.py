@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 from scipy.stats import bootstrap
 
 from phbench.cli.main import main
@@ -17,6 +18,7 @@ from phbench.report.bootstrap import (
     mean_interval,
     paired_comparison,
 )
+from phbench.report.claims import markdown_claims
 from phbench.report.compare import comparison, markdown_comparison, parse_compare
 from phbench.report.data import Results
 from phbench.report.generated import regenerate
@@ -214,3 +216,21 @@ def test_docs_blocks_regenerate_and_check(tmp_path: Path, capsys: pytest.Capture
     assert "stale text" not in text and "| oes |" in text and "oes better" in text
     assert regenerate(page, tmp_path, write=False) == []
     assert main(["docs", str(page), "--root", str(tmp_path), "--check"]) == 0
+
+
+def test_a_claim_on_the_success_rate_gives_the_difference_in_points(tmp_path: Path) -> None:
+    """A ratio of success rates is 0 / 0 when both sides fail: the claims table shows the
+    success difference in percentage points, the other metrics as a ratio."""
+    results = synthetic({"oes": [10, 12], "pd_plus": [14, 15]}, {"oes": [0, 0], "pd_plus": [0, 0]})
+    write_store(results, tmp_path / "archive" / "demo")
+    claims = tmp_path / "claims.yaml"
+    entries = [
+        {"claim": f"oes {metric}", "seed": "-", "kind": "compare", "folder": "archive/demo",
+         "compare": "controller=oes,pd_plus", "metric": metric, "expect": "better"}
+        for metric in ("success_rate", "effort_u2")
+    ]  # fmt: skip
+    claims.write_text(yaml.safe_dump(entries))
+    rows = markdown_claims(claims, tmp_path).splitlines()[2:]
+    assert "oes − pd_plus = +0.0 points [+0.0, +0.0], 2 seeds" in rows[0]
+    assert rows[0].endswith("| not reproduced |")
+    assert "oes / pd_plus = 0.7" in rows[1] and rows[1].endswith("| reproduced |")

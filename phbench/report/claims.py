@@ -8,7 +8,8 @@ Claims are listed in a UTF-8 YAML file (``phbench.inputs.read_yaml``), a list of
   columns). ``expect: better|worse`` is the seed's direction for A against B. Verdict:
   ``reproduced`` when our 95 % verdict is the seed's direction, ``opposite`` when it is the
   other, ``not reproduced`` when we find no difference at 95 %. Ours: the ratio A / B with
-  its 95 % interval and the seeds;
+  its 95 % interval and the seeds (for the success rate, the difference A - B in
+  percentage points);
 - ``kind: success``: the success rate of the runs in ``folder`` (``where`` as above)
   against ``at_least``: ``reproduced`` when the mean success rate reaches it, else
   ``not reproduced``. Ours: the rate with its 95 % interval over seeds, then test states;
@@ -32,9 +33,11 @@ from phbench.report.bootstrap import RESAMPLES
 from phbench.report.compare import comparison, parse_compare
 from phbench.report.data import load_results, resolve_column, value_text
 from phbench.report.metrics import metrics_table
-from phbench.report.tables import comparison_table
+from phbench.report.tables import METRICS, comparison_table
 
 KINDS = ("compare", "success", "below", "pending")
+#: compared metrics that are rates: shown as a difference in percentage points
+RATE_METRICS = frozenset(metric.name for metric in METRICS if metric.rate)
 
 
 def read_claims(path: Path) -> list[dict[str, Any]]:
@@ -73,10 +76,17 @@ def _compare(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, st
     if len(rows) != 1:
         raise PhbenchError(f"claim {entry['claim']!r}: {len(rows)} comparison rows match")
     row = rows.iloc[0]
-    ours = (
-        f"{spec.a} / {spec.b} = {row['ratio']:.3g} [{row['ratio_lo']:.3g}, "
-        f"{row['ratio_hi']:.3g}], {int(row['seeds'])} seeds"
-    )
+    if entry["metric"] in RATE_METRICS:  # a ratio of rates is 0 / 0 where both fail
+        points = [100 * row[key] for key in ("difference", "difference_lo", "difference_hi")]
+        ours = (
+            f"{spec.a} − {spec.b} = {points[0]:+.1f} points [{points[1]:+.1f}, "
+            f"{points[2]:+.1f}], {int(row['seeds'])} seeds"
+        )
+    else:
+        ours = (
+            f"{spec.a} / {spec.b} = {row['ratio']:.3g} [{row['ratio_lo']:.3g}, "
+            f"{row['ratio_hi']:.3g}], {int(row['seeds'])} seeds"
+        )
     expected = entry.get("expect", "better")
     if row["verdict"] == "no difference":
         return ours, "not reproduced"
