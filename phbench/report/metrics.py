@@ -3,8 +3,8 @@ whose runs record only summary metrics): the runs' ``metric.*`` columns per grou
 
 Per group (``phbench.report.data.groups``): ``seeds``, ``runs``, ``failed_runs``,
 ``diverged_runs``, and per metric of the ``runs`` table (``metric.NAME``) its mean over the
-group's finished runs with the 95 % interval of that mean (``phbench.report.bootstrap``
-over runs; NaN with one run).
+group's finished runs that recorded it with the 95 % interval of that mean
+(``phbench.report.bootstrap`` over runs; NaN with one run, "–" with none).
 """
 
 from __future__ import annotations
@@ -45,12 +45,13 @@ def metrics_table(
         finished = mine[mine["status"] != "failed"]
         for name in names:
             values = finished[PREFIX + name].to_numpy(dtype=float)
+            finite = values[~np.isnan(values)]  # a run that did not record this metric: NaN
             low, high = (
-                mean_interval(values[:, None], resamples=resamples, seed=seed, stream=stream)
-                if len(values) > 1
+                mean_interval(finite[:, None], resamples=resamples, seed=seed, stream=stream)
+                if len(finite) > 1
                 else (math.nan, math.nan)
             )
-            row[f"{name}_mean"] = float(np.nanmean(values)) if len(values) else math.nan
+            row[f"{name}_mean"] = float(finite.mean()) if len(finite) else math.nan
             row[f"{name}_lo"], row[f"{name}_hi"] = low, high
         rows.append(row)
     return pd.DataFrame(rows)
