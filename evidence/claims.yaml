@@ -38,10 +38,34 @@
   compare: controller=oes,eb_pbc
   metric: terminal_error
   expect: worse
-- claim: "Damping ablation: terminal error and effort K*(t, z) < K*(z) < constant"
-  seed: "1.93e-4 / 1178 < 5.67e-4 / 1246 < 1.17e-3 / 1302"
-  kind: pending
-  reason: "two_link-damping, 3 seeds"
+- claim: "Damping ablation: the time-varying K*(t, z) spends less effort than K*(z)"
+  seed: "1178 vs 1246"
+  kind: compare
+  folder: evidence/two_link-damping
+  compare: damping=tz,z
+  metric: effort_u2
+  expect: better
+- claim: "Damping ablation: K*(z) spends less effort than a constant K"
+  seed: "1246 vs 1302"
+  kind: compare
+  folder: evidence/two_link-damping
+  compare: damping=z,constant
+  metric: effort_u2
+  expect: better
+- claim: "Damping ablation: K*(t, z) has a smaller terminal error than K*(z)"
+  seed: "1.93e-4 vs 5.67e-4"
+  kind: compare
+  folder: evidence/two_link-damping
+  compare: damping=tz,z
+  metric: terminal_error
+  expect: better
+- claim: "Damping ablation: K*(z) has a smaller terminal error than a constant K"
+  seed: "5.67e-4 vs 1.17e-3"
+  kind: compare
+  folder: evidence/two_link-damping
+  compare: damping=z,constant
+  metric: terminal_error
+  expect: better
 - claim: "Model mismatch: rho = 0.3 gives the highest success on the true plant"
   seed: "84.5 % at rho 0.3 (16-51 % elsewhere)"
   kind: pending

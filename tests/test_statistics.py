@@ -162,6 +162,18 @@ def test_compare_refuses_other_test_states() -> None:
         comparison(results, [CONTROLLER], spec, resamples=50)
 
 
+def test_compare_takes_float32_rounding_of_the_velocities_for_the_same_states() -> None:
+    """qdot0 = M^-1 p is stored in the run's dtype: two runs of one state agree to float32
+    rounding only (another summation order of the product), and that is the same state."""
+    results = synthetic({"oes": [1, 2], "pd_plus": [3, 4]}, {"oes": [1, 1], "pd_plus": [1, 1]})
+    episodes = results.tables["episodes"]
+    episodes["qdot0_1"] = np.tile(np.linspace(-2.0, 2.0, STATES), len(episodes) // STATES)
+    rows = episodes["run_id"] == "pd_plus-1"
+    episodes.loc[rows, "qdot0_1"] += 6e-6 * np.sign(episodes.loc[rows, "qdot0_1"])
+    spec = parse_compare(results, "controller=oes,pd_plus")
+    assert len(comparison(results, [CONTROLLER], spec, resamples=50)) == 3
+
+
 def test_best_marks_respect_success() -> None:
     results = synthetic(
         {"cheap": [5, 5, 5], "good": [9, 9, 9]}, {"cheap": [0.5] * 3, "good": [1.0] * 3}

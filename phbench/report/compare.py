@@ -66,16 +66,25 @@ def _runs_by_seed(results: Results, run_ids: list[str]) -> dict[int, str]:
     return {int(seed): str(run_id) for run_id, seed in seeds.items()}
 
 
+#: tolerances of "the same test state" (rad, rad/s): float32 rounding of the stored velocities
+STATE_RTOL, STATE_ATOL = 1e-4, 1e-5
+
+
 def _check_same_states(frames: list[pd.DataFrame]) -> None:
     """An error unless every run (its episodes, ``frames``) was scored on the same test
-    initial states."""
+    initial states. The stored velocities qdot0 = M(q)^-1 p are computed in the run's float
+    dtype, so two runs of one state agree to its rounding only (float32: a few 1e-6 between
+    two ways of summing one product); a different state differs by far more than
+    ``STATE_RTOL``."""
     first = None
     for frame in frames:
         columns = [c for c in frame.columns if c.startswith(("q0_", "qdot0_"))]
         values = frame[columns].to_numpy(dtype=float)
         if first is None:
             first = values
-        elif values.shape != first.shape or not np.allclose(values, first, atol=1e-9):
+        elif values.shape != first.shape or not np.allclose(
+            values, first, rtol=STATE_RTOL, atol=STATE_ATOL
+        ):
             raise PhbenchError(
                 f"--compare: run {frame['run_id'].iloc[0]} was scored on other test states "
                 "than the rest; a paired comparison needs the same test states (same test "
