@@ -246,3 +246,22 @@ def test_a_claim_on_the_success_rate_gives_the_difference_in_points(tmp_path: Pa
     assert "oes − pd_plus = +0.0 points [+0.0, +0.0], 2 seeds" in rows[0]
     assert rows[0].endswith("| not reproduced |")
     assert "oes / pd_plus = 0.7" in rows[1] and rows[1].endswith("| reproduced |")
+
+
+def test_a_best_claim_checks_the_top_value_against_its_strongest_rival(tmp_path: Path) -> None:
+    results = synthetic(
+        {"a": [10, 11], "b": [10, 11], "c": [10, 11]},
+        {"a": [1.0, 1.0], "b": [0.5, 0.5], "c": [0.0, 0.0]},
+    )
+    write_store(results, tmp_path / "archive" / "demo")
+    claims = tmp_path / "claims.yaml"
+    entries = [
+        {"claim": f"{value} is best", "seed": "-", "kind": "best", "folder": "archive/demo",
+         "column": "controller", "expect": value}
+        for value in ("a", "c")
+    ]  # fmt: skip
+    claims.write_text(yaml.safe_dump(entries))
+    best_a, best_c = markdown_claims(claims, tmp_path).splitlines()[2:]
+    assert "highest at controller=a (100.0 %)" in best_a and "controller a − b = +5" in best_a
+    assert best_a.endswith("| reproduced |")
+    assert "controller c − a = -100.0 points" in best_c and best_c.endswith("| opposite |")

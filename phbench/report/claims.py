@@ -17,6 +17,12 @@ Claims are listed in a UTF-8 YAML file (``phbench.inputs.read_yaml``), a list of
   column of the runs table, e.g. a model's ``err_final``; ``where`` as above) against
   ``level``: ``reproduced`` when the upper end of its 95 % interval over seeds lies below
   the level, else ``not reproduced``. Ours: the mean with its interval and the seeds;
+- ``kind: best``: the value ``expect`` of ``column`` (e.g. ``rho``) gives the highest success
+  rate among the column's values in ``folder`` (``where`` as above). Ours: the value with
+  the highest mean success, and the paired difference in percentage points (95 % interval,
+  seeds) between ``expect`` and the best other value. Verdict: ``reproduced`` when
+  ``expect`` beats that value at 95 %, ``opposite`` when it loses, ``not reproduced``
+  when we find no difference at 95 %;
 - ``kind: pending``: not in the archive yet; ``reason`` says why.
 
 Every entry has ``claim`` (the text) and ``seed`` (the seed's number or statement).
@@ -30,12 +36,12 @@ from typing import Any
 from phbench.errors import PhbenchError
 from phbench.inputs import read_yaml
 from phbench.report.bootstrap import RESAMPLES
-from phbench.report.compare import comparison, parse_compare
-from phbench.report.data import load_results, resolve_column, value_text
+from phbench.report.compare import CompareSpec, comparison, parse_compare
+from phbench.report.data import load_results, resolve_column, short_name, value_text
 from phbench.report.metrics import metrics_table
 from phbench.report.tables import METRICS, comparison_table
 
-KINDS = ("compare", "success", "below", "pending")
+KINDS = ("compare", "success", "below", "best", "pending")
 #: compared metrics that are rates: shown as a difference in percentage points
 RATE_METRICS = frozenset(metric.name for metric in METRICS if metric.rate)
 
@@ -120,7 +126,33 @@ def _below(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]
     return ours, "reproduced" if high < float(entry["level"]) else "not reproduced"
 
 
-CHECKS = {"compare": _compare, "success": _success, "below": _below}
+def _best(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
+    results = load_results(root / entry["folder"])
+    where = _where(results, entry)
+    column = resolve_column(results.runs, entry["column"])
+    by = [*where, column]
+    table = _select(comparison_table(results, by, resamples=resamples), where)
+    expected = value_text(entry["expect"])
+    values = table[column].map(value_text)
+    if expected not in set(values) or len(table) < 2:
+        raise PhbenchError(f"claim {entry['claim']!r}: needs {column}={expected} and another")
+    ranked = table.assign(value=values).sort_values("success_rate", ascending=False)
+    best, rival = ranked.iloc[0], ranked[ranked["value"] != expected].iloc[0]
+    spec = CompareSpec(column, expected, rival["value"])
+    compared = _select(comparison(results, by, spec, resamples=resamples), where)
+    row = compared[compared["metric"] == "success_rate"].iloc[0]
+    points = [100 * row[key] for key in ("difference", "difference_lo", "difference_hi")]
+    name = short_name(column)
+    ours = (
+        f"highest at {name}={best['value']} ({100 * best['success_rate']:.1f} %); "
+        f"{name} {expected} − {rival['value']} = {points[0]:+.1f} points [{points[1]:+.1f}, "
+        f"{points[2]:+.1f}], {int(row['seeds'])} seeds"
+    )
+    verdicts = {"better": "reproduced", "worse": "opposite"}
+    return ours, verdicts.get(row["verdict"], "not reproduced")
+
+
+CHECKS = {"compare": _compare, "success": _success, "below": _below, "best": _best}
 
 
 def markdown_claims(path: Path, root: Path, resamples: int = RESAMPLES) -> str:
