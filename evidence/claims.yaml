@@ -68,8 +68,11 @@
   expect: better
 - claim: "Model mismatch: rho = 0.3 gives the highest success on the true plant"
   seed: "84.5 % at rho 0.3 (16-51 % elsewhere)"
-  kind: pending
-  reason: "two_link-rho, 3 seeds"
+  kind: best
+  folder: evidence/two_link-rho
+  column: rho
+  where: {dissipation: true}
+  expect: 0.3
 - claim: "Paradigms: OES (exact, co-learned) spends less effort than EB-PBC (exact, learned), at larger terminal errors"
   seed: "1008 / 1134 vs 1617 / 1711"
   kind: pending
