@@ -4,7 +4,8 @@ The run is the one of ``CONFIG`` whose swept values match every ``--where COLUMN
 (as in ``benchmarks.run_profile``), a ``colearn`` run with paradigm ``learned``. Its
 design model is the run's model plugin at the run's widths (initial weights: the FLOP
 count does not depend on their values), bound to the run's backend (jax); its policy step
-is one Adam step of ``phbench.policy.training.PolicyObjective`` with the run's controller,
+is one Adam step of ``phbench.policy.training.PolicyObjective`` with the run's controller
+(from its initial parameters, ``initial_policy`` without a gain grid),
 batch, horizon, rk4 step and cost. Reported, per policy step:
 
 - ``gflop``: XLA's count of the jitted loss-and-gradient step (direct backprop), every
@@ -33,13 +34,12 @@ from typing import Any
 import numpy as np
 
 from benchmarks.common import provenance, write_results
-from benchmarks.policy_step import timed_steps
+from benchmarks.policy_step import timed_steps, trainable_loss
 from benchmarks.roofline import machine_peak, steps_costs, unrolled_odeint, xla_costs
 from benchmarks.run_profile import run_arguments, select
 from phbench.colearn.steps import bind
-from phbench.controller import split_constants
 from phbench.errors import PhbenchError
-from phbench.nn import tree_map
+from phbench.policy.known_plant import initial_policy
 from phbench.policy.training import PolicyObjective, PolicySettings
 from phbench.seeds import stream
 from phbench.sweep.colearn_kind import ColearnOptions
@@ -75,19 +75,14 @@ class PolicyStep:
         self.controller = options.make_controller()
         self.settings: PolicySettings = options.policy_settings(seed)
         self.outer_iterations = options.rounds
-        rng = np.random.default_rng(seed)
-        initial = self.controller.init_params(rng, self.design, self.task)
-        self.params, constants = split_constants(self.controller, initial)
-        self.fixed = tree_map(self.backend.asarray, constants)
+        self.initial = initial_policy(
+            self.controller, self.design, self.task, self.settings, seed, gain_grid=False
+        )
 
     def loss_and_state(self, settings: PolicySettings) -> tuple[Any, Any, PolicyObjective]:
         """(loss(trainable, z0), the trainable parameters on the backend, the objective)."""
         objective = PolicyObjective(self.controller, self.design, self.task, settings)
-
-        def loss(trainable: Any, z0: Any) -> Any:
-            return objective.loss({**trainable, **self.fixed}, z0)
-
-        return loss, self.backend.parameters(self.params), objective
+        return (*trainable_loss(objective, self.initial), objective)
 
     def costs(self) -> dict[str, float]:
         """XLA's costs of one loss-and-gradient step, every rk4 step of the horizon counted."""

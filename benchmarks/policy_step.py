@@ -79,16 +79,22 @@ def objective_and_loss(
         optimizer=OptimizerSettings(lr=3e-3),
         cost=CostSettings(eta=1e-2),
     )
-    params, constants = split_constants(
-        controller, controller.init_params(np.random.default_rng(0), ph, task)
-    )
-    fixed = tree_map(ph.backend.asarray, constants)
     objective = PolicyObjective(controller, ph, task, settings)
+    initial = controller.init_params(np.random.default_rng(0), ph, task)
+    return (objective, *trainable_loss(objective, initial))
+
+
+def trainable_loss(objective: PolicyObjective, initial: Any) -> tuple[Any, Any]:
+    """(loss(trainable, z0), the trainable parameters on the backend) of ``objective`` from
+    the controller parameters ``initial``: its fixed constants (``split_constants``) are
+    closed over, the rest is what the optimizer updates."""
+    params, constants = split_constants(objective.controller, initial)
+    fixed = tree_map(objective.ph.backend.asarray, constants)
 
     def loss(trainable: Any, z0: Any) -> Any:
         return objective.loss({**trainable, **fixed}, z0)
 
-    return objective, loss, ph.backend.parameters(params)
+    return loss, objective.ph.backend.parameters(params)
 
 
 def gradient_step(

@@ -72,6 +72,13 @@ def _select(table: Any, where: dict[str, str]) -> Any:
     return table
 
 
+def _points(row: Any, label: str) -> str:
+    """``label = D points [lo, hi], N seeds``: a comparison row's difference of rates in
+    percentage points with its 95 % interval and its paired seeds."""
+    low, mid, high = (100 * row[key] for key in ("difference_lo", "difference", "difference_hi"))
+    return f"{label} = {mid:+.1f} points [{low:+.1f}, {high:+.1f}], {int(row['seeds'])} seeds"
+
+
 def _compare(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
     results = load_results(root / entry["folder"])
     spec = parse_compare(results, entry["compare"])
@@ -83,11 +90,7 @@ def _compare(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, st
         raise PhbenchError(f"claim {entry['claim']!r}: {len(rows)} comparison rows match")
     row = rows.iloc[0]
     if entry["metric"] in RATE_METRICS:  # a ratio of rates is 0 / 0 where both fail
-        points = [100 * row[key] for key in ("difference", "difference_lo", "difference_hi")]
-        ours = (
-            f"{spec.a} − {spec.b} = {points[0]:+.1f} points [{points[1]:+.1f}, "
-            f"{points[2]:+.1f}], {int(row['seeds'])} seeds"
-        )
+        ours = _points(row, f"{spec.a} − {spec.b}")
     else:
         ours = (
             f"{spec.a} / {spec.b} = {row['ratio']:.3g} [{row['ratio_lo']:.3g}, "
@@ -136,17 +139,15 @@ def _best(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
     values = table[column].map(value_text)
     if expected not in set(values) or len(table) < 2:
         raise PhbenchError(f"claim {entry['claim']!r}: needs {column}={expected} and another")
-    ranked = table.assign(value=values).sort_values("success_rate", ascending=False)
+    # stable: among tied rates the first value in table order, the same on every machine
+    ranked = table.assign(value=values).sort_values("success_rate", ascending=False, kind="stable")
     best, rival = ranked.iloc[0], ranked[ranked["value"] != expected].iloc[0]
     spec = CompareSpec(column, expected, rival["value"])
     compared = _select(comparison(results, by, spec, resamples=resamples), where)
     row = compared[compared["metric"] == "success_rate"].iloc[0]
-    points = [100 * row[key] for key in ("difference", "difference_lo", "difference_hi")]
     name = short_name(column)
-    ours = (
-        f"highest at {name}={best['value']} ({100 * best['success_rate']:.1f} %); "
-        f"{name} {expected} − {rival['value']} = {points[0]:+.1f} points [{points[1]:+.1f}, "
-        f"{points[2]:+.1f}], {int(row['seeds'])} seeds"
+    ours = f"highest at {name}={best['value']} ({100 * best['success_rate']:.1f} %); " + _points(
+        row, f"{name} {expected} − {rival['value']}"
     )
     verdicts = {"better": "reproduced", "worse": "opposite"}
     return ours, verdicts.get(row["verdict"], "not reproduced")

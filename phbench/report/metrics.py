@@ -80,16 +80,21 @@ def metric_cells(
     return header, rows
 
 
-def markdown_metrics(table: pd.DataFrame, by: list[str], names: list[str]) -> str:
-    """The metrics table in Markdown and its caption."""
+#: the caption of a table of the runs' summary metrics
+METRICS_NOTE = (
+    "Means of the runs' summary metrics per group; 95 % intervals by bootstrap over the "
+    "runs (none for a group of one run). These runs evaluate no controller, so there are "
+    "no effort, error or success columns."
+)
+
+
+def markdown_metrics(
+    table: pd.DataFrame, by: list[str], names: list[str], note: str = METRICS_NOTE
+) -> str:
+    """The metrics table in Markdown and its caption ``note``."""
     header, rows = metric_cells(table, by, names)
     align = ["---" if i < len(by) else "---:" for i in range(len(header))]
     lines = ["| " + " | ".join(cells) + " |" for cells in [header, align, *rows]]
-    note = (
-        "Means of the runs' summary metrics per group; 95 % intervals by bootstrap over the "
-        "runs (none for a group of one run). These runs evaluate no controller, so there are "
-        "no effort, error or success columns."
-    )
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 

@@ -54,8 +54,6 @@ def model_error_table(results: Results, by: list[str], **bootstrap: int) -> pd.D
 
 def markdown_model_error(table: pd.DataFrame, by: list[str]) -> str:
     """The table in Markdown with its caption."""
-    text = markdown_metrics(table, by, NAMES)
-    body = text.split("\n\n")[0]
     note = (
         "The final learned model of each run on true-plant data: `err_policy` and `err_step`, "
         "the mean relative error Err(t) = ||z - ẑ|| / ||z + ẑ|| of the model replayed open "
@@ -63,4 +61,4 @@ def markdown_model_error(table: pd.DataFrame, by: list[str]) -> str:
         "`derivative_policy`, the mean ||ż - f(z, u)||² on the closed loop. Means over the "
         "runs (one per seed) with 95 % intervals by bootstrap over runs."
     )
-    return body + "\n\n" + note + "\n"
+    return markdown_metrics(table, by, NAMES, note)
