@@ -4,6 +4,7 @@ plant (PD+ with the seed's gains swings the torsional pendulum up) and the CLI m
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,11 +13,14 @@ from phbench import PortHamiltonian, default_registry
 from phbench.controller import ControllerSettings, input_scales
 from phbench.errors import PhbenchError
 from phbench.optim import OptimizerSettings
+from phbench.policy import training
 from phbench.policy.baselines import grid_search
 from phbench.policy.costs import CostSettings, state_error, terminal_cost
 from phbench.policy.evaluation import evaluate_controller, summarize
 from phbench.policy.recorder import curve_rows
 from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
+from phbench.seeds import stream
+from phbench.simulate import sample_initial_states
 
 
 def bound(system: str, **parameters: float) -> PortHamiltonian:
@@ -121,6 +125,93 @@ def test_gain_grid_search_returns_the_best_grid_point() -> None:
     chosen = min(rows, key=lambda row: row["loss"])
     np.testing.assert_allclose(np.exp(best["log_kp"]), [chosen["kp"]])
     np.testing.assert_allclose(np.exp(best["log_kd"]), [chosen["kd"]])
+
+
+class PartlyDivergingObjective(PolicyObjective):
+    """A real objective whose batch cost is never finite and whose first ``lost`` states
+    never have a finite cost: a learned model that leaves float range from some states."""
+
+    lost = 3
+
+    def evaluate(self, params, z0):  # type: ignore[no-untyped-def]
+        return float("nan")
+
+    def evaluate_states(self, params, z0):  # type: ignore[no-untyped-def]
+        costs = super().evaluate_states(params, z0)
+        costs[: self.lost] = np.nan
+        if np.exp(params["log_kd"][0]) > 1.0:  # a high kd loses one more state
+            costs[self.lost] = np.inf
+        return costs
+
+
+def test_without_a_finite_point_the_grid_keeps_the_most_states_then_the_least_cost() -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus()
+    objective = PartlyDivergingObjective(controller, ph, task, PolicySettings(horizon=0.2))
+    template = controller.init_params(np.random.default_rng(0), ph, task)
+    best, rows = grid_search(objective, template, kp_grid=(3.0, 30.0), kd_grid=(0.5, 8.0))
+    kept = {(row["kp"], row["kd"]): row["states"] for row in rows}
+    assert kept == {(3.0, 0.5): 253, (30.0, 0.5): 253, (3.0, 8.0): 252, (30.0, 8.0): 252}
+    low_kd = [row for row in rows if row["kd"] == 0.5]
+    chosen = min(low_kd, key=lambda row: row["loss"])
+    np.testing.assert_allclose(np.exp(best["log_kp"]), [chosen["kp"]])
+    np.testing.assert_allclose(np.exp(best["log_kd"]), [0.5])
+    # the row's loss is the mean cost over the states it keeps
+    costs = PolicyObjective.evaluate_states(
+        objective,
+        template | {"log_kp": np.log([3.0]), "log_kd": np.log([0.5])},
+        sample_initial_states(ph, task, 256, stream(0, "gain_grid")),
+    )
+    np.testing.assert_allclose(kept_row(rows, 3.0, 0.5)["loss"], costs[3:].mean(), rtol=1e-12)
+
+
+def kept_row(rows: list[dict[str, float]], kp: float, kd: float) -> dict[str, float]:
+    return next(row for row in rows if (row["kp"], row["kd"]) == (kp, kd))
+
+
+@pytest.mark.parametrize("dissipation", [False, True])
+def test_the_state_costs_average_to_the_policy_loss(dissipation: bool) -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = default_registry().info("controller", "oes").factory(ControllerSettings())
+    cost = CostSettings(dissipation=dissipation, rho=0.5)
+    objective = PolicyObjective(
+        controller, ph, task, PolicySettings(horizon=0.3, batch=5, cost=cost)
+    )
+    params = controller.init_params(np.random.default_rng(1), ph, task)
+    z0 = objective.initial_states(0)
+    costs = objective.evaluate_states(params, z0)
+    assert costs.shape == (5,)
+    np.testing.assert_allclose(costs.mean(), objective.evaluate(params, z0), rtol=1e-12)
+
+
+class OneDivergingStateObjective(PolicyObjective):
+    """Every batch's first initial state has a NaN momentum."""
+
+    def initial_states(self, iteration, plant=None):  # type: ignore[no-untyped-def]
+        z0 = np.array(self.ph.backend.to_numpy(super().initial_states(iteration, plant)))
+        z0[0, -1] = np.nan
+        return self.ph.backend.asarray(z0)
+
+
+def test_drop_nonfinite_trains_on_the_states_whose_loss_is_finite(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    ph = bound("torsional")
+    task = ph.system.task("swingup")
+    controller = pd_plus()
+    params = controller.init_params(np.random.default_rng(0), ph, task)
+    optimizer = OptimizerSettings(lr=0.1, weight_decay=0.0)
+    settings = PolicySettings(horizon=0.2, batch=4, iters=3, optimizer=optimizer)
+    monkeypatch.setattr(training, "MAX_SKIPPED_IN_A_ROW", 3)
+    with pytest.raises(PhbenchError, match="not finite in 3 steps"):
+        train_policy(OneDivergingStateObjective(controller, ph, task, settings), params)
+    dropping = replace(settings, drop_nonfinite=True)
+    result = train_policy(OneDivergingStateObjective(controller, ph, task, dropping), params)
+    assert result.dropped == [1, 1, 1] and result.skipped == []
+    assert np.isfinite(result.losses).all()
+    assert not np.allclose(result.params["log_kp"], params["log_kp"])
 
 
 def test_pd_plus_with_the_seed_gains_swings_the_torsional_pendulum_up() -> None:

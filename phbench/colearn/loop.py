@@ -12,7 +12,9 @@ Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
     the current policy for ``policy_horizon`` s join the policy-excited pool; the model is
     refitted (``refit``, warm start) on the mixture of ``steps.mixture``; phi frozen;
 (b) phi-step: the policy is re-optimized (``policy``, warm start) on the updated model with
-    the task cost plus the dissipation regularizer; theta frozen.
+    the task cost plus the dissipation regularizer; theta frozen. A step whose loss is not
+    finite is taken again without the states whose closed loop on the learned model is
+    not (``PolicySettings.drop_nonfinite``; counted in the curves' ``dropped_rows``).
 
 ``mode = "joint"`` replaces (a) + (b) by one ``joint`` phase on the same data
 (``steps.joint_step``). After Phase 0 and after every phase the records of
@@ -27,7 +29,7 @@ paradigm is compared on the same footing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 from phbench.backend import Backend
@@ -134,6 +136,7 @@ def colearn(
     if fitted.status == "diverged":
         return record.result(phi, theta, "diverged", f"warm-up fit {fitted.message}")
 
+    phi_settings = replace(settings.policy, drop_nonfinite=True)
     pool = None
     length = len(step.t)
     for k in range(1, settings.iters + 1):
@@ -175,7 +178,7 @@ def colearn(
         if fitted.status == "diverged":
             return record.result(phi, theta, "diverged", f"theta-step {k} fit {fitted.message}")
         checkpoint = record.checkpoint(k, "phi", design)
-        trained = phi_step(controller, design, task, settings.policy, phi, k, checkpoint)
+        trained = phi_step(controller, design, task, phi_settings, phi, k, checkpoint)
         phi = trained.params
         record(k, "phi", design, phi, trained.losses, trained.skipped, trained.dropped, used)
     if settings.iters:

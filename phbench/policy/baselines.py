@@ -48,16 +48,44 @@ def grid_search(
 
     Scored on ``GRID_STATES`` initial states from the training seed's ``gain_grid`` stream:
     more than a training batch, so that the choice is not decided by one batch's noise.
+    The best point is the one of least finite L_u. When no point has a finite L_u (a
+    learned model that leaves float range from some states at every gain), the points are
+    scored by ``state_costs`` instead: the best point is the one with the most states of
+    finite cost, then the least mean cost over them, the mean that is its row's ``loss``.
     """
     z0 = sample_initial_states(
         objective.ph, objective.task, GRID_STATES, stream(objective.settings.seed, "gain_grid")
     )
+    points = list(itertools.product(kp_grid, kd_grid))
     rows = [
         {"kp": kp, "kd": kd, "loss": objective.evaluate(gain_tree(template, kp, kd), z0)}
-        for kp, kd in itertools.product(kp_grid, kd_grid)
+        for kp, kd in points
     ]
     finite = [row for row in rows if np.isfinite(row["loss"])]
     if not finite:
-        raise PhbenchError("every point of the gain grid gave a non-finite cost")
-    best = min(finite, key=lambda row: row["loss"])
+        rows = _rows_over_finite_states(objective, template, points, z0)
+        finite = [row for row in rows if row["states"] > 0]
+    if not finite:
+        raise PhbenchError(
+            f"every point of the gain grid gave a non-finite cost from every one of the "
+            f"{GRID_STATES} grid states"
+        )
+    best = min(finite, key=lambda row: (-row.get("states", GRID_STATES), row["loss"]))
     return gain_tree(template, best["kp"], best["kd"]), rows
+
+
+def _rows_over_finite_states(
+    objective: PolicyObjective,
+    template: Any,
+    points: Sequence[tuple[float, float]],
+    z0: Any,
+) -> list[dict[str, float]]:
+    """One row (kp, kd, loss, states) per grid point: ``states`` the initial states of
+    finite ``state_costs``, ``loss`` their mean cost (NaN where there is none)."""
+    rows = []
+    for kp, kd in points:
+        costs = objective.evaluate_states(gain_tree(template, kp, kd), z0)
+        kept = costs[np.isfinite(costs)]
+        loss = float(kept.mean()) if kept.size else float("nan")
+        rows.append({"kp": kp, "kd": kd, "loss": loss, "states": int(kept.size)})
+    return rows

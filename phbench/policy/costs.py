@@ -93,10 +93,10 @@ def terminal_cost(ph: PortHamiltonian, z_final: Array, task: Task, settings: Cos
     return xp.sum(ph.backend.asarray(weights) * error**2, axis=-1)
 
 
-def dissipation_penalty(rate: Array, error: Array, xp: Any, settings: CostSettings) -> Array:
-    """lambda_diss * mean ReLU(dH_d/dt + rho |z - z*|^2) over a batch of states: a scalar.
+def dissipation_excess(rate: Array, error: Array, xp: Any, settings: CostSettings) -> Array:
+    """ReLU(dH_d/dt + rho |z - z*|^2) per state, shape (B,) (J/s).
 
     ``rate`` is dH_d/dt (B,), ``error`` is z - z* (B, 2n).
     """
     excess = rate + settings.rho * xp.sum(error**2, axis=-1)
-    return settings.lambda_diss * xp.mean(xp.maximum(excess, xp.zeros_like(excess)))
+    return xp.maximum(excess, xp.zeros_like(excess))

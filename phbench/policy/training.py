@@ -19,11 +19,14 @@ drawn around the model (``step_batch``), while u is still computed from the mode
 
 A step whose loss or gradient is not finite changes nothing and is recorded as skipped
 (``Optimizer.skipped``); ``MAX_SKIPPED_IN_A_ROW`` skipped steps in a row stop the run.
-With ``randomize`` the optimizer first takes such a step again without the states whose
-own gradient is not finite (``drop_rows`` of ``phbench.Optimizer``, counted per step in
-``TrainingResult.dropped``): a drawn plant too fast for the fixed step (m l^2 -> 0 on the
-planar pendulum) has a finite rollout whose gradient through the rk4 steps overflows, and
-it would otherwise make every step of its batch useless.
+With ``randomize`` or ``drop_nonfinite`` the optimizer first takes such a step again
+without the states whose own loss or gradient is not finite (``drop_rows`` of
+``phbench.Optimizer``, counted per step in ``TrainingResult.dropped``). A drawn plant too
+fast for the fixed step (m l^2 -> 0 on the planar pendulum) has a finite rollout whose
+gradient through the rk4 steps overflows; a learned model whose M^-1 sits at its floor
+eps far from its data turns qdot0 into a momentum p0 = M(q0) qdot0 of order qdot0 / eps,
+and its rollout leaves float range. Either would otherwise make every step of its batch
+useless.
 
 Gradients are by direct backpropagation through the rk4 steps (default) or by the
 continuous adjoint (``adjoint=True``). Defaults of ``PolicySettings``: rk4, dt = 0.02 s,
@@ -51,7 +54,7 @@ from phbench.nn import flatten_tree, tree_map
 from phbench.optim import OptimizerSettings
 from phbench.policy.costs import (
     CostSettings,
-    dissipation_penalty,
+    dissipation_excess,
     running_cost,
     state_error,
     terminal_cost,
@@ -86,7 +89,11 @@ class PolicySettings:
     randomize: domain randomisation: each training state of a step runs on its own plant
         drawn around the model (``System.sample_plant``, stream ``policy_plants`` of
         ``seed``, index: step), while the controller still computes u from the model.
-        Needs a model that is a ``phbench.System``.
+        Needs a model that is a ``phbench.System``. Implies ``drop_nonfinite``.
+    drop_nonfinite: a step whose loss or gradient is not finite is taken again without the
+        states whose own loss or gradient is not finite (``drop_rows`` of
+        ``phbench.Optimizer``); the co-learning loop sets it, since a learned model can
+        leave float range from states far from its data.
     """
 
     horizon: float = 3.0
@@ -104,6 +111,7 @@ class PolicySettings:
     cost: CostSettings = field(default_factory=CostSettings)
     checkpoints: int = 0
     randomize: bool = False
+    drop_nonfinite: bool = False
 
     def __post_init__(self) -> None:
         if self.batch < 1 or self.iters < 0:
@@ -172,26 +180,51 @@ class PolicyObjective:
             adjoint=solver.adjoint,
         )
 
-    def loss(self, params: Any, z0: Array, plants: Any = None) -> Array:
-        """L_u for the initial states z0 (B, 2n): a scalar array. ``plants``: the parameter
-        values (name -> (B,)) of the plants the states run on (``randomize``); None: the
-        model."""
+    def _terms(
+        self, params: Any, z0: Array, plants: Any = None
+    ) -> tuple[Array, Array, Array | None]:
+        """The parts of L_u from one rollout: the terminal cost (B,), the effort c_T (B,)
+        and, with the regularizer, ``dissipation_excess`` at every state of the grid
+        (T * B,), time-major; otherwise None."""
         ph, xp, cost = self.ph, self.ph.xp, self.settings.cost
         plant = (
             None if plants is None else PortHamiltonian(ph.system.with_values(plants), ph.backend)
         )
         traj = self.rollout(params, z0, plant)
         final = traj[-1]
-        value = xp.mean(terminal_cost(ph, final[:, : 2 * ph.n], self.task, cost))
-        value = value + cost.eta * xp.mean(final[:, -1])
-        if self.regularize:
-            steps, batch, _ = traj.shape
-            states = xp.reshape(traj[:, :, : 2 * ph.n], (steps * batch, 2 * ph.n))
-            times = ph.backend.asarray(np.repeat(self.ts, batch)[:, None])
-            rate = self.controller.desired_energy_rate(times, states, params, ph, self.task)
-            error = state_error(ph, states, self.task)
-            value = value + dissipation_penalty(rate, error, xp, cost)
+        terminal = terminal_cost(ph, final[:, : 2 * ph.n], self.task, cost)
+        if not self.regularize:
+            return terminal, final[:, -1], None
+        steps, batch, _ = traj.shape
+        states = xp.reshape(traj[:, :, : 2 * ph.n], (steps * batch, 2 * ph.n))
+        times = ph.backend.asarray(np.repeat(self.ts, batch)[:, None])
+        rate = self.controller.desired_energy_rate(times, states, params, ph, self.task)
+        excess = dissipation_excess(rate, state_error(ph, states, self.task), xp, cost)
+        return terminal, final[:, -1], excess
+
+    def loss(self, params: Any, z0: Array, plants: Any = None) -> Array:
+        """L_u for the initial states z0 (B, 2n): a scalar array. ``plants``: the parameter
+        values (name -> (B,)) of the plants the states run on (``randomize``); None: the
+        model."""
+        xp, cost = self.ph.xp, self.settings.cost
+        terminal, effort, excess = self._terms(params, z0, plants)
+        value = xp.mean(terminal)
+        value = value + cost.eta * xp.mean(effort)
+        if excess is not None:
+            value = value + cost.lambda_diss * xp.mean(excess)
         return value
+
+    def state_costs(self, params: Any, z0: Array) -> Array:
+        """Each initial state's share of L_u on the model, shape (B,): its terminal cost,
+        eta times its effort and lambda_diss times the mean of its ``dissipation_excess``
+        over the grid. Their mean is ``loss`` (up to rounding)."""
+        xp, cost = self.ph.xp, self.settings.cost
+        terminal, effort, excess = self._terms(params, z0)
+        costs = terminal + cost.eta * effort
+        if excess is not None:
+            per_state = xp.reshape(excess, (len(self.ts), z0.shape[0]))
+            costs = costs + cost.lambda_diss * xp.mean(per_state, axis=0)
+        return costs
 
     def initial_states(self, iteration: int, plant: PortHamiltonian | None = None) -> Array:
         """The batch of initial states of an iteration, (B, 2n), drawn on ``plant``
@@ -221,10 +254,21 @@ class PolicyObjective:
         """``loss`` compiled by the backend (jax.jit, once; unchanged on torch)."""
         return self.ph.backend.jit(self.loss)
 
+    @cached_property
+    def compiled_state_costs(self) -> Callable[[Any, Array], Array]:
+        """``state_costs`` compiled by the backend (jax.jit, once; unchanged on torch)."""
+        return self.ph.backend.jit(self.state_costs)
+
     def evaluate(self, params: Any, z0: Array) -> float:
         """L_u of numpy parameters on the initial states z0, without training."""
         backend = self.ph.backend
         return float(backend.to_numpy(self.compiled_loss(tree_map(backend.asarray, params), z0)))
+
+    def evaluate_states(self, params: Any, z0: Array) -> np.ndarray:
+        """``state_costs`` of numpy parameters on z0, without training: numpy (B,)."""
+        backend = self.ph.backend
+        costs = self.compiled_state_costs(tree_map(backend.asarray, params), z0)
+        return np.asarray(backend.to_numpy(costs), dtype=float)
 
 
 @dataclass
@@ -272,7 +316,10 @@ def train_policy(
         return objective.loss({**tree, **fixed}, *batch)
 
     optimizer = backend.optimizer(
-        loss, backend.parameters(trainable), settings.optimizer, drop_rows=settings.randomize
+        loss,
+        backend.parameters(trainable),
+        settings.optimizer,
+        drop_rows=settings.randomize or settings.drop_nonfinite,
     )
 
     def current() -> Any:
