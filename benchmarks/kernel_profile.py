@@ -8,7 +8,10 @@ this program on its half), float32, adjoint or backprop:
 - ``policy``: the ``oes`` policy step of ``benchmarks.policy_step`` (batch 256 over 2)
   over ``--horizon`` s (default 3, the benchmark's);
 - ``model``: a derivative-loss minibatch of ``benchmarks.model_epoch`` (NeuralPH at the
-  seed's widths; batch 1024, one shard, plain backprop: no solver inside this loss).
+  seed's widths; batch 1024, one shard, plain backprop: no solver inside this loss);
+- ``run``: the policy step of a co-learning run of ``--config`` (the run ``--where``
+  selects, as in ``benchmarks.policy_floor``: its controller, cost and rk4 step on its
+  learned design model; default batch: the run's, one shard) over ``--horizon`` s.
 
 After two untimed calls (compilation, warm-up), ``--steps`` calls run under
 ``jax.profiler.trace``; the trace is read back with ``jax.profiler.ProfileData`` and the
@@ -28,6 +31,9 @@ Usage::
 
     python -m benchmarks.kernel_profile [--problem peer] [--batch 2048] [--shards 2]
         [--gradient adjoint] [--steps 2] [--horizon 3] [--out benchmarks/results]
+    python -m benchmarks.kernel_profile --problem run --horizon 0.4 --gradient backprop \
+        --config configs/paper/two_link-paradigms.yaml \
+        --where controller=oes paradigm=learned seed=0
 """
 
 from __future__ import annotations
@@ -40,13 +46,16 @@ import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from benchmarks.common import provenance, write_results
+from benchmarks.run_profile import select
+from phbench.sweep.colearn_kind import ColearnOptions
 
 BENCHMARK = "kernel-profile"
-PROBLEMS = ("peer", "policy", "model")
+PROBLEMS = ("peer", "policy", "model", "run")
 DEFAULT_BATCH = {"peer": 2048, "policy": 256, "model": 1024}
 COLUMNS = (
     "problem",
@@ -66,10 +75,20 @@ INSTRUCTION = re.compile(r"^\s*(?:ROOT )?%([\w.\-]+) = ([a-z0-9]+\[[\d,]*\])", r
 
 
 def problem_step(
-    problem: str, batch: int, adjoint: bool, horizon: float
+    problem: str, batch: int, adjoint: bool, horizon: float, run: Any = None
 ) -> tuple[Callable[..., Any], tuple[Any, ...]]:
     """(loss_and_grad, its arguments) of ``problem`` at ``batch`` on the jax backend, as the
-    benchmark's own FLOP count builds it (``horizon``: the policy problem's, in s)."""
+    benchmark's own FLOP count builds it (``horizon``: the policy and run problems', in s;
+    ``run``: the run spec of the ``run`` problem)."""
+    if problem == "run":
+        import jax
+
+        from benchmarks.policy_floor import PolicyStep
+
+        policy = PolicyStep(run.spec, batch)
+        settings = replace(policy.settings, horizon=horizon, adjoint=adjoint)
+        loss, params, objective = policy.loss_and_state(settings)
+        return jax.value_and_grad(loss), (params, objective.initial_states(0))
     if problem == "peer":
         from benchmarks.peer_problem import gradient_step
 
@@ -118,7 +137,7 @@ def profile(args: argparse.Namespace) -> tuple[list[dict[str, Any]], dict[str, f
 
     per_device = args.batch // args.shards
     step, arguments = problem_step(
-        args.problem, per_device, args.gradient == "adjoint", args.horizon
+        args.problem, per_device, args.gradient == "adjoint", args.horizon, args.run
     )
     compiled = jax.jit(step)
     for _ in range(2):
@@ -190,7 +209,17 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--horizon", type=float, default=3.0, help="policy problem (s)")
     parser.add_argument("--min-share", type=float, default=0.01)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    parser.add_argument("--config", type=Path, help="run problem: the sweep config")
+    parser.add_argument("--where", nargs="*", default=[], metavar="COLUMN=VALUE")
     args = parser.parse_args(argv)
+    args.run = None
+    if args.problem == "run":
+        if args.config is None:
+            parser.error("--problem run needs --config")
+        args.run = select(args.config, dict(item.split("=", 1) for item in args.where))
+        args.shards = 1
+        if args.batch is None:
+            args.batch = ColearnOptions.model_validate(args.run.spec["experiment"]["options"]).batch
     if args.batch is None:
         args.batch = DEFAULT_BATCH[args.problem]
     if args.problem == "model":  # no solver inside the loss: plain backprop, one device
@@ -204,8 +233,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
     rows, totals = profile(args)
-    horizon = f", horizon {args.horizon:g} s" if args.problem == "policy" else ""
+    horizon = f", horizon {args.horizon:g} s" if args.problem in ("policy", "run") else ""
     coverage = totals["coverage"]
+    run = f" (run {args.run.run_id} of `{args.config}`)" if args.run else ""
     truncated = (
         f"\n- **the trace is truncated**: its kernels span {coverage:.0%} of the profiled "
         "time (the profiler dropped events); profile fewer steps or a shorter horizon"
@@ -214,7 +244,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     notes = (
         f"- command: `python -m benchmarks.kernel_profile {shlex.join(arguments)}`\n"
-        f"- the {args.problem} problem's jitted loss-and-gradient ({args.gradient}, float32"
+        f"- the {args.problem} problem's{run} jitted loss-and-gradient ({args.gradient}, float32"
         f"{horizon}) "
         f"at batch {args.batch // args.shards}, the part one of {args.shards} shard(s) runs; "
         f"{args.steps} profiled steps; the columns are described in "

@@ -20,10 +20,14 @@ batch, horizon, rk4 step and cost. Reported, per policy step:
 and for the run: ``steps`` = outer iterations x policy steps per phi-step, ``floor_s`` =
 steps x bound_s, the time the policy steps alone take at the machine's matmul rate, a lower
 bound on the whole run (the model fits, the data collection and the records come on top),
-and ``at_median_s`` = steps x median_step_s.
+and ``at_median_s`` = steps x median_step_s; ``per_state_ms`` = median_step_s / batch.
+``--batches`` gives one row per batch size, the same step at that batch: per-state time
+that stays flat as the batch grows means the step is compute-bound (more states per step
+cannot make it cheaper), one that falls means fixed costs per step dominate.
 
     python -m benchmarks.policy_floor configs/paper/two_link-paradigms.yaml \\
-        --where controller=oes paradigm=learned seed=0 [--steps 3] [--out benchmarks/results]
+        --where controller=oes paradigm=learned seed=0 [--steps 3] [--batches 16 64 256]
+        [--out benchmarks/results]
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ from phbench.sweep.policy_kind import resolve
 
 BENCHMARK = "policy-floor"
 COLUMNS = (
+    "batch",
     "native",
     "gflop",
     "peak_gflops",
@@ -56,13 +61,14 @@ COLUMNS = (
     "steps",
     "floor_s",
     "at_median_s",
+    "per_state_ms",
 )
 
 
 class PolicyStep:
     """The run's policy loss on its (initial) learned design model, per ``PolicySettings``."""
 
-    def __init__(self, spec: dict[str, Any]) -> None:
+    def __init__(self, spec: dict[str, Any], batch: int | None = None) -> None:
         options = ColearnOptions.model_validate(spec["experiment"]["options"])
         if options.paradigm != "learned":
             raise PhbenchError("policy_floor needs a colearn run with paradigm learned")
@@ -73,7 +79,8 @@ class PolicyStep:
         model = options.model_choice().create(self.system, stream(seed, "model_init"))
         self.design = bind(model, model.params, self.backend)
         self.controller = options.make_controller()
-        self.settings: PolicySettings = options.policy_settings(seed)
+        settings = options.policy_settings(seed)
+        self.settings: PolicySettings = replace(settings, batch=batch or settings.batch)
         self.outer_iterations = options.rounds
         self.initial = initial_policy(
             self.controller, self.design, self.task, self.settings, seed, gain_grid=False
@@ -114,19 +121,15 @@ def native_weight_gradients() -> bool:
     return uses_native(jnp.ones((8, 64), "float32"), jnp.ones((64, 64), "float32"))
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = run_arguments(__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3, help="timed policy steps")
-    args = parser.parse_args(argv)
-    run = select(args.config, dict(item.split("=", 1) for item in args.where))
-    machine = provenance()
-    step = PolicyStep(run.spec)
+def floor_row(spec: dict[str, Any], batch: int | None, timed: int, peak: float) -> dict[str, Any]:
+    """The row of one batch size (None: the run's): FLOPs, bound, timed steps, floor."""
+    step = PolicyStep(spec, batch)
     flops = step.costs()["flops"]
-    peak = machine_peak("float32")
-    median = float(np.median(step.step_times(args.steps)))
+    median = float(np.median(step.step_times(timed)))
     bound = flops / (peak * 1e9)
     steps = step.outer_iterations * step.settings.iters
-    row = {
+    return {
+        "batch": step.settings.batch,
         "native": native_weight_gradients(),
         "gflop": round(flops / 1e9, 2),
         "peak_gflops": round(peak, 1),
@@ -136,19 +139,37 @@ def main(argv: list[str] | None = None) -> None:
         "steps": steps,
         "floor_s": round(steps * bound, 1),
         "at_median_s": round(steps * median, 1),
+        "per_state_ms": round(1e3 * median / step.settings.batch, 3),
     }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = run_arguments(__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=3, help="timed policy steps")
+    parser.add_argument(
+        "--batches", type=int, nargs="*", default=[], help="batch sizes (default: the run's)"
+    )
+    args = parser.parse_args(argv)
+    run = select(args.config, dict(item.split("=", 1) for item in args.where))
+    machine = provenance()
+    peak = machine_peak("float32")
+    rows = [floor_row(run.spec, batch, args.steps, peak) for batch in args.batches or [None]]
+    step = PolicyStep(run.spec)
     settings = step.settings
     notes = (
         f"Run {run.run_id} of `{args.config}` ({', '.join(args.where) or 'the only run'}): "
-        f"{step.system.name}, controller {step.controller.name}, batch {settings.batch}, "
+        f"{step.system.name}, controller {step.controller.name}, batch {settings.batch} "
+        "(rows of other batches: the same step at that batch), "
         f"rk4 dt {settings.dt} s over {settings.horizon} s, {step.outer_iterations} outer "
         f"iterations x {settings.iters} policy steps; design model: the run's learned model "
         "at its widths. floor_s: the policy steps alone at the machine's float32 matmul rate "
         "(a lower bound on the run); median of the timed steps after the first, on this "
-        "machine as loaded at the start (load_1m above)."
+        "machine as loaded at the start (load_1m above); per_state_ms: the median step per "
+        "initial state of its batch (flat in the batch when the step is compute-bound, "
+        "falling when fixed costs per step dominate)."
     )
     name = BENCHMARK + (f"-{args.label}" if args.label else "")
-    print(write_results(args.out, name, machine, [row], COLUMNS, "Policy-step floor", notes))
+    print(write_results(args.out, name, machine, rows, COLUMNS, "Policy-step floor", notes))
 
 
 if __name__ == "__main__":

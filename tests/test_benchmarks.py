@@ -240,6 +240,21 @@ def test_kernel_profile_accounts_for_the_step(tmp_path: Path) -> None:
 
 
 @pytest.mark.long
+def test_kernel_profile_of_a_run_profiles_that_run_s_policy_step(tmp_path: Path) -> None:
+    config = jax_colearn_config(tmp_path)
+    run_module("benchmarks.kernel_profile", "--problem", "run", "--config", str(config),
+               "--where", "controller=oes", "seed=0", "--horizon", "0.1", "--steps", "1",
+               "--gradient", "backprop", "--out", str(tmp_path))  # fmt: skip
+    [table] = tmp_path.glob("kernel-profile-run-*.csv")
+    with table.open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert abs(sum(float(row["share"]) for row in rows) - 1.0) < 1e-9
+    assert {row["problem"] for row in rows} == {"run"}
+    notes = table.with_suffix(".md").read_text()
+    assert f"of `{config}`" in notes and "horizon 0.1 s" in notes
+
+
+@pytest.mark.long
 def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
     run_module("benchmarks.suite", "--quick", "--out", str(tmp_path))
     [table] = [path for path in tmp_path.glob("*.csv") if path.name[:4].isdigit()]
@@ -354,10 +369,14 @@ def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> Non
 def test_policy_floor_counts_the_run_s_policy_steps_at_the_machine_rate(tmp_path: Path) -> None:
     config = jax_colearn_config(tmp_path)
     run_module("benchmarks.policy_floor", str(config), "--where", "controller=oes", "seed=0",
-               "--steps", "1", "--out", str(tmp_path))  # fmt: skip
+               "--steps", "1", "--batches", "4", "8", "--out", str(tmp_path))  # fmt: skip
     [path] = tmp_path.glob("policy-floor-*.csv")
     with path.open() as handle:
-        [row] = list(csv.DictReader(handle))
+        small, row = list(csv.DictReader(handle))
+    assert (int(small["batch"]), int(row["batch"])) == (4, 8)
+    assert float(small["gflop"]) < float(row["gflop"])  # the same step on fewer states
+    median, batch = float(row["median_step_s"]), int(row["batch"])
+    assert float(row["per_state_ms"]) == pytest.approx(1e3 * median / batch, rel=1e-2, abs=1e-3)
     gflop, peak, bound = (float(row[key]) for key in ("gflop", "peak_gflops", "bound_s"))
     assert gflop > 0 and peak > 0 and bound == pytest.approx(gflop / peak, rel=1e-2, abs=1e-4)
     assert int(row["steps"]) == 10  # 1 outer iteration x 10 policy steps
