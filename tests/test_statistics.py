@@ -187,6 +187,9 @@ def test_best_marks_respect_success() -> None:
     assert "3 training seeds per group" in caption(table)
     one = comparison_table(synthetic({"x": [1]}, {"x": [1.0]}), [CONTROLLER], resamples=50)
     assert "smoke test" in caption(one) and "no seed-to-seed spread" in caption(one)
+    mixed = synthetic({"x": [1], "y": [2, 2, 2]}, {"x": [1.0], "y": [1.0] * 3})
+    text = caption(comparison_table(mixed, [CONTROLLER], resamples=50))
+    assert text.startswith("1 to 3 training seeds per group") and "A group of 1 seed" in text
 
 
 def test_training_table_applies_the_convergence_rule() -> None:

@@ -317,19 +317,28 @@ def caption(table: pd.DataFrame) -> str:
     seeds = sorted({int(value) for value in table["seeds"]})
     scored = (table["runs"] - table["failed_runs"]).clip(lower=1)
     states = sorted({int(value) for value in table["episodes"] // scored})
-    seed_text = " or ".join(str(value) for value in seeds)
-    state_text = " or ".join(str(value) for value in states)
+    state_text = count_range(states)
     if seeds == [1]:
         return (
             f"1 training seed per group, scored on {state_text} test states: a smoke test, "
             "not a comparison; the 95 % intervals are over the test states only and carry no "
             "seed-to-seed spread."
         )
-    return (
-        f"{seed_text} training seeds per group, each scored on the same {state_text} test "
-        "states; 95 % intervals by bootstrap over the seeds, then the test states. Bold: the "
-        "best value among the groups with the highest success rate."
+    single = (
+        " A group of 1 seed is a smoke test: its intervals are over its test states only."
+        if 1 in seeds
+        else ""
     )
+    return (
+        f"{count_range(seeds)} training seeds per group (column seeds), each scored on the "
+        f"same {state_text} test states; 95 % intervals by bootstrap over the seeds, then the "
+        "test states. Bold: the best value among the groups with the highest success rate." + single
+    )
+
+
+def count_range(values: list[int]) -> str:
+    """Sorted counts as text: ``3`` for one value, ``1 to 3`` for several."""
+    return str(values[0]) if len(values) == 1 else f"{values[0]} to {values[-1]}"
 
 
 def markdown_table(table: pd.DataFrame, by: list[str], compact: bool = False) -> str:
