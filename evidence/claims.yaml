@@ -73,10 +73,34 @@
   column: rho
   where: {dissipation: true}
   expect: 0.3
-- claim: "Paradigms: OES (exact, co-learned) spends less effort than EB-PBC (exact, learned), at larger terminal errors"
-  seed: "1008 / 1134 vs 1617 / 1711"
+- claim: "Paradigms, exact plant: OES spends less effort than EB-PBC"
+  seed: "1008.33 vs 1617.38"
+  kind: compare
+  folder: evidence/two_link-paradigms
+  compare: controller=oes,eb_pbc
+  where: {paradigm: exact}
+  metric: effort_u2
+  expect: better
+- claim: "Paradigms, exact plant: OES has a larger terminal error than EB-PBC"
+  seed: "6.4036e-2 vs 1.6089e-2"
+  kind: compare
+  folder: evidence/two_link-paradigms
+  compare: controller=oes,eb_pbc
+  where: {paradigm: exact}
+  metric: terminal_error
+  expect: worse
+- claim: "Paradigms, co-learned: OES spends less effort than EB-PBC"
+  seed: "1134.07 vs 1711.39"
   kind: pending
-  reason: "two_link-paradigms, 3 seeds"
+  reason: "two_link-paradigms learned rows: 3 seeds of each controller"
+- claim: "Paradigms, co-learned: OES has a larger terminal error than EB-PBC"
+  seed: "1.1773e-1 vs 1.4147e-2"
+  kind: pending
+  reason: "two_link-paradigms learned rows: 3 seeds of each controller"
+- claim: "Paradigms: co-learned OES spends more effort than OES on the exact plant"
+  seed: "1134.07 vs 1008.33 (+12.5 %)"
+  kind: pending
+  reason: "two_link-paradigms learned rows: 3 seeds of each controller"
 - claim: "Learned pH models predict beyond the 0.15 s training horizon (torsional: Err(3 s) < 0.05)"
   seed: "qualitative (figures)"
   kind: below
