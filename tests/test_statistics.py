@@ -142,6 +142,12 @@ def test_compare_pairs_by_seed_and_gives_a_verdict(capsys: pytest.CaptureFixture
     assert table.loc["success_rate", "verdict"] == "no difference"
     text = markdown_comparison(table.reset_index(), [CONTROLLER], spec)
     assert "oes better" in text and "P(oes better)" in text and "| 5 |" in text
+    assert "smoke test" not in text
+    one = synthetic({"oes": [10], "pd_plus": [14]}, {"oes": [1.0], "pd_plus": [1.0]})
+    one_spec = parse_compare(one, "controller=oes,pd_plus")
+    single = comparison(one, [CONTROLLER], one_spec, resamples=50)
+    text = markdown_comparison(single, [CONTROLLER], one_spec)
+    assert "A row of 1 paired seed is a smoke test" in text
     # a column zipped with the compared one (iters: 500 for oes, 60 for pd_plus) describes
     # the sides, not a group
     iters = "experiment.options.iters"

@@ -227,4 +227,9 @@ def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -
     )
     if int(table["unpaired_seeds"].max()) > 0:
         note += " Seeds that only one side has were left out."
+    if int(table["seeds"].min()) == 1:
+        note += (
+            " A row of 1 paired seed is a smoke test: its intervals are over the test states "
+            "only, and its verdict says nothing about seed-to-seed spread."
+        )
     return text + note + "\n"
