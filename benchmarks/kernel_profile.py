@@ -52,7 +52,6 @@ from typing import Any
 
 from benchmarks.common import provenance, write_results
 from benchmarks.run_profile import select
-from phbench.sweep.colearn_kind import ColearnOptions
 
 BENCHMARK = "kernel-profile"
 PROBLEMS = ("peer", "policy", "model", "run")
@@ -75,17 +74,15 @@ INSTRUCTION = re.compile(r"^\s*(?:ROOT )?%([\w.\-]+) = ([a-z0-9]+\[[\d,]*\])", r
 
 
 def problem_step(
-    problem: str, batch: int, adjoint: bool, horizon: float, run: Any = None
+    problem: str, batch: int, adjoint: bool, horizon: float, run_step: Any = None
 ) -> tuple[Callable[..., Any], tuple[Any, ...]]:
     """(loss_and_grad, its arguments) of ``problem`` at ``batch`` on the jax backend, as the
     benchmark's own FLOP count builds it (``horizon``: the policy and run problems', in s;
-    ``run``: the run spec of the ``run`` problem)."""
+    ``run_step``: the ``run`` problem's ``benchmarks.policy_floor.PolicyStep``)."""
     if problem == "run":
         import jax
 
-        from benchmarks.policy_floor import PolicyStep
-
-        policy = PolicyStep(run.spec, batch)
+        policy = run_step.with_batch(batch)
         settings = replace(policy.settings, horizon=horizon, adjoint=adjoint)
         loss, params, objective = policy.loss_and_state(settings)
         return jax.value_and_grad(loss), (params, objective.initial_states(0))
@@ -137,7 +134,7 @@ def profile(args: argparse.Namespace) -> tuple[list[dict[str, Any]], dict[str, f
 
     per_device = args.batch // args.shards
     step, arguments = problem_step(
-        args.problem, per_device, args.gradient == "adjoint", args.horizon, args.run
+        args.problem, per_device, args.gradient == "adjoint", args.horizon, args.run_step
     )
     compiled = jax.jit(step)
     for _ in range(2):
@@ -212,14 +209,17 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--config", type=Path, help="run problem: the sweep config")
     parser.add_argument("--where", nargs="*", default=[], metavar="COLUMN=VALUE")
     args = parser.parse_args(argv)
-    args.run = None
+    args.run = args.run_step = None
     if args.problem == "run":
         if args.config is None:
             parser.error("--problem run needs --config")
+        from benchmarks.policy_floor import PolicyStep
+
         args.run = select(args.config, dict(item.split("=", 1) for item in args.where))
+        args.run_step = PolicyStep(args.run.spec)
         args.shards = 1
         if args.batch is None:
-            args.batch = ColearnOptions.model_validate(args.run.spec["experiment"]["options"]).batch
+            args.batch = args.run_step.settings.batch
     if args.batch is None:
         args.batch = DEFAULT_BATCH[args.problem]
     if args.problem == "model":  # no solver inside the loss: plain backprop, one device

@@ -32,6 +32,7 @@ cannot make it cheaper), one that falls means fixed costs per step dominate.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 from typing import Any
 
@@ -68,7 +69,7 @@ COLUMNS = (
 class PolicyStep:
     """The run's policy loss on its (initial) learned design model, per ``PolicySettings``."""
 
-    def __init__(self, spec: dict[str, Any], batch: int | None = None) -> None:
+    def __init__(self, spec: dict[str, Any]) -> None:
         options = ColearnOptions.model_validate(spec["experiment"]["options"])
         if options.paradigm != "learned":
             raise PhbenchError("policy_floor needs a colearn run with paradigm learned")
@@ -79,12 +80,19 @@ class PolicyStep:
         model = options.model_choice().create(self.system, stream(seed, "model_init"))
         self.design = bind(model, model.params, self.backend)
         self.controller = options.make_controller()
-        settings = options.policy_settings(seed)
-        self.settings: PolicySettings = replace(settings, batch=batch or settings.batch)
+        self.settings: PolicySettings = options.policy_settings(seed)
         self.outer_iterations = options.rounds
         self.initial = initial_policy(
             self.controller, self.design, self.task, self.settings, seed, gain_grid=False
         )
+
+    def with_batch(self, batch: int | None) -> PolicyStep:
+        """The same step on ``batch`` initial states (None: the run's own batch)."""
+        if batch is None:
+            return self
+        other = copy.copy(self)
+        other.settings = replace(self.settings, batch=batch)
+        return other
 
     def loss_and_state(self, settings: PolicySettings) -> tuple[Any, Any, PolicyObjective]:
         """(loss(trainable, z0), the trainable parameters on the backend, the objective)."""
@@ -121,9 +129,8 @@ def native_weight_gradients() -> bool:
     return uses_native(jnp.ones((8, 64), "float32"), jnp.ones((64, 64), "float32"))
 
 
-def floor_row(spec: dict[str, Any], batch: int | None, timed: int, peak: float) -> dict[str, Any]:
-    """The row of one batch size (None: the run's): FLOPs, bound, timed steps, floor."""
-    step = PolicyStep(spec, batch)
+def floor_row(step: PolicyStep, timed: int, peak: float) -> dict[str, Any]:
+    """The row of one step at its batch: FLOPs, bound, ``timed`` timed steps, floor."""
     flops = step.costs()["flops"]
     median = float(np.median(step.step_times(timed)))
     bound = flops / (peak * 1e9)
@@ -153,8 +160,9 @@ def main(argv: list[str] | None = None) -> None:
     run = select(args.config, dict(item.split("=", 1) for item in args.where))
     machine = provenance()
     peak = machine_peak("float32")
-    rows = [floor_row(run.spec, batch, args.steps, peak) for batch in args.batches or [None]]
     step = PolicyStep(run.spec)
+    batches = args.batches or [None]
+    rows = [floor_row(step.with_batch(batch), args.steps, peak) for batch in batches]
     settings = step.settings
     notes = (
         f"Run {run.run_id} of `{args.config}` ({', '.join(args.where) or 'the only run'}): "

@@ -62,15 +62,17 @@ def grid_search(
         for kp, kd in points
     ]
     finite = [row for row in rows if np.isfinite(row["loss"])]
-    if not finite:
-        rows = _rows_over_finite_states(objective, template, points, z0)
-        finite = [row for row in rows if row["states"] > 0]
-    if not finite:
+    if finite:
+        best = min(finite, key=lambda row: row["loss"])
+        return gain_tree(template, best["kp"], best["kd"]), rows
+    rows = _rows_over_finite_states(objective, template, points, z0)
+    kept = [row for row in rows if row["states"] > 0]
+    if not kept:
         raise PhbenchError(
             f"every point of the gain grid gave a non-finite cost from every one of the "
             f"{GRID_STATES} grid states"
         )
-    best = min(finite, key=lambda row: (-row.get("states", GRID_STATES), row["loss"]))
+    best = min(kept, key=lambda row: (-row["states"], row["loss"]))
     return gain_tree(template, best["kp"], best["kd"]), rows
 
 
