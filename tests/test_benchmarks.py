@@ -294,12 +294,15 @@ def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
 
 @pytest.mark.long
 def test_soak_kills_and_restarts_the_sweep_and_checks_the_store(tmp_path: Path) -> None:
-    run_module("benchmarks.soak", "--runs", "12", "--kill-every", "4", "--max-lives", "2",
+    """The first life is killed after 2 x U(0.5, 1.5) s (2.7 s for seed 0), while the 60
+    runs take several times that from a cold start: with 12 runs, an idle 2-core machine
+    could finish the sweep before its first kill, and the test would see no kill."""
+    run_module("benchmarks.soak", "--runs", "60", "--kill-every", "2", "--max-lives", "2",
                "--out", str(tmp_path))  # fmt: skip
     [path] = tmp_path.glob("soak-*.csv")
     with path.open() as handle:
         [row] = list(csv.DictReader(handle))
-    assert (row["runs"], row["stored"]) == ("12", "12") and int(row["kills"]) >= 1
+    assert (row["runs"], row["stored"]) == ("60", "60") and int(row["kills"]) >= 1
     assert row["lost"] == row["duplicated"] == row["damaged"] == row["orphans_left"] == "0"
 
 
