@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 from benchmarks.roofline import PRODUCTS, multiply
 
@@ -385,3 +386,39 @@ def test_policy_floor_counts_the_run_s_policy_steps_at_the_machine_rate(tmp_path
     assert int(row["steps"]) == 10  # 1 outer iteration x 10 policy steps
     assert float(row["floor_s"]) == pytest.approx(10 * bound, rel=1e-2, abs=0.1)
     assert float(row["median_step_s"]) > 0 and float(row["ratio"]) > 0
+
+
+def test_sweep_estimate_records_every_shape_and_the_sweep_s_totals(tmp_path: Path) -> None:
+    options = {"controller": "pd_plus", "iters": 9, "batch": 4, "horizon": 0.2, "test": 4,
+               "eval_horizon": 0.4, "certificate": False}  # fmt: skip
+    config = tmp_path / "tiny-policy.yaml"
+    config.write_text(
+        yaml.safe_dump(
+            {
+                "name": "tiny-policy",
+                "experiment": {"kind": "policy"},
+                "base": {"system": {"name": "torsional"}, "task": "swingup",
+                         "backend": {"name": "torch", "dtype": "float64"}, "options": options},
+                "sweep": {"grid": {"base.options.eta": [1e-3, 1e-2]}, "seeds": [0, 1, 2]},
+            }
+        )
+    )  # fmt: skip
+    run_module("benchmarks.sweep_estimate", str(config), "--workers", "2", "--out", str(tmp_path))
+    [path] = tmp_path.glob("sweep-estimate-*.csv")
+    with path.open() as handle:
+        *shapes, total, wall = list(csv.DictReader(handle))
+    assert [row["shape"] for row in shapes] == ["eta=0.001", "eta=0.01"]
+    for row in shapes:
+        assert row["status"] == "ok" and int(row["runs"]) == 3
+        steps = [loop.split("x")[0] for loop in row["loops"].split()]
+        assert "9" in steps  # the policy optimization, cut short and counted whole
+        assert float(row["per_run_s"]) == pytest.approx(
+            float(row["loops_s"]) + float(row["rest_s"]), abs=0.11
+        )
+    assert (total["shape"], int(total["runs"])) == ("total", 6)
+    assert float(total["per_run_s"]) == pytest.approx(
+        3 * sum(float(row["per_run_s"]) for row in shapes), abs=0.3
+    )
+    assert wall["shape"] == "wall at 2 workers"
+    assert float(total["per_run_s"]) / 2 <= float(wall["per_run_s"]) + 0.1
+    assert float(wall["per_run_s"]) < float(total["per_run_s"])
