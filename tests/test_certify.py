@@ -138,6 +138,11 @@ def test_sublevel_components_are_split_at_the_barrier() -> None:
     assert inside.tolist() == [True, False]
     merged = component(energy, points, seed, 1.5)
     assert members(merged, points, domain, states, state_energy, 1.5).tolist() == [True, True]
+    diverged = np.array([[np.nan, 0.0], [np.inf, -np.inf], [1.0, 0.0]])
+    with np.errstate(invalid="ignore"):
+        energies = (diverged[:, 0] ** 2 - 1) ** 2 + diverged[:, 1] ** 2
+    # a diverged episode's states are in no set (no index error on the lattice either)
+    assert members(merged, points, domain, diverged, energies, 1.5).tolist() == [False, False, True]
 
 
 def test_certify_command_adds_the_table_to_stored_runs(

@@ -62,9 +62,11 @@ def largest_inside_level(values: np.ndarray, points: int, seed: int) -> float:
 
 
 def nearest_nodes(domain: Domain, points: int, coordinates: np.ndarray) -> np.ndarray:
-    """Flat index of the lattice node nearest each (q, qdot) row (B, 2n), clipped to D."""
+    """Flat index of the lattice node nearest each (q, qdot) row (B, 2n), clipped to D; a
+    row with a non-finite entry (a diverged episode) maps to an arbitrary node of D."""
     step = (domain.high - domain.low) / (points - 1)
-    index = np.clip(np.rint((coordinates - domain.low) / step), 0, points - 1).astype(int)
+    scaled = np.nan_to_num((coordinates - domain.low) / step, nan=0.0)
+    index = np.clip(np.rint(scaled), 0, points - 1).astype(int)
     return np.ravel_multi_index(tuple(index.T), (points,) * coordinates.shape[-1])
 
 
@@ -77,7 +79,7 @@ def members(
     level: float,
 ) -> np.ndarray:
     """Whether states with (q, qdot) ``coordinates`` (B, 2n) and H_d ``energies`` (B,) lie
-    in the component ``mask`` of level ``level``, (B,)."""
+    in the component ``mask`` of level ``level``, (B,); a non-finite state lies in none."""
     grown = ndimage.binary_dilation(mask.reshape((points,) * coordinates.shape[-1])).ravel()
     inside = domain.contains(coordinates)
     return inside & (energies <= level) & grown[nearest_nodes(domain, points, coordinates)]
