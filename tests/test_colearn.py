@@ -29,7 +29,7 @@ from phbench.policy.paradigms import SEED_PERTURBATION, parameter_errors, pertur
 from phbench.policy.progress import PhaseProgress
 from phbench.policy.recorder import Recorder
 from phbench.policy.records import RecordSettings, policy_of
-from phbench.policy.training import PolicySettings
+from phbench.policy.training import PolicyDivergedError, PolicySettings
 from phbench.simulate import sample_initial_states
 
 REGISTRY = default_registry()
@@ -83,6 +83,27 @@ def test_loop_records_every_phase_of_every_iteration(torch_backend) -> None:  # 
     assert len(result.episodes) == TINY_RECORDS.test
     assert len(stream.getvalue().splitlines()) == len(phases)
     assert "phi" in stream.getvalue() and "left" in stream.getvalue()
+
+
+def test_a_phi_step_with_no_finite_state_ends_the_run_diverged(
+    torch_backend,  # type: ignore[no-untyped-def]
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """As after a diverged model fit: the run keeps its records and the policy before."""
+    original = loop_module.phi_step
+
+    def diverging(controller, design, task, settings, phi, k, checkpoint):  # type: ignore[no-untyped-def]
+        if k == 2:
+            raise PolicyDivergedError("policy loss or gradient not finite in 10 steps in a row")
+        return original(controller, design, task, settings, phi, k, checkpoint)
+
+    monkeypatch.setattr(loop_module, "phi_step", diverging)
+    system = REGISTRY.system("torsional")
+    result = colearn(system, controller("pd_plus"), system.task("swingup"), torch_backend, TINY)
+    assert result.status == "diverged"
+    assert result.message == "phi-step 2: policy loss or gradient not finite in 10 steps in a row"
+    assert result.iterations["phase"].tolist() == ["warmup", "theta", "phi", "theta"]
+    assert len(result.episodes) == TINY_RECORDS.test  # the phi-step 1 policy on the plant
 
 
 @pytest.mark.long

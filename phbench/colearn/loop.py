@@ -14,7 +14,9 @@ Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
 (b) phi-step: the policy is re-optimized (``policy``, warm start) on the updated model with
     the task cost plus the dissipation regularizer; theta frozen. A step whose loss is not
     finite is taken again without the states whose closed loop on the learned model is
-    not (``PolicySettings.drop_nonfinite``; counted in the curves' ``dropped_rows``).
+    not (``PolicySettings.drop_nonfinite``; counted in the curves' ``dropped_rows``). When
+    no state keeps a finite loss for ``MAX_SKIPPED_IN_A_ROW`` steps in a row, the run ends
+    ``diverged`` with the policy of the step before, as after a diverged model fit.
 
 ``mode = "joint"`` replaces (a) + (b) by one ``joint`` phase on the same data
 (``steps.joint_step``). After Phase 0 and after every phase the records of
@@ -44,7 +46,7 @@ from phbench.policy.known_plant import initial_policy, phi_step
 from phbench.policy.progress import Reporter
 from phbench.policy.recorder import Recorder, RunResult
 from phbench.policy.records import RecordSettings, policy_of
-from phbench.policy.training import PolicySettings
+from phbench.policy.training import PolicyDivergedError, PolicySettings
 from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import System, Task
@@ -178,7 +180,10 @@ def colearn(
         if fitted.status == "diverged":
             return record.result(phi, theta, "diverged", f"theta-step {k} fit {fitted.message}")
         checkpoint = record.checkpoint(k, "phi", design)
-        trained = phi_step(controller, design, task, phi_settings, phi, k, checkpoint)
+        try:
+            trained = phi_step(controller, design, task, phi_settings, phi, k, checkpoint)
+        except PolicyDivergedError as error:  # no state of the design model's closed loop is finite
+            return record.result(phi, theta, "diverged", f"phi-step {k}: {error}")
         phi = trained.params
         record(k, "phi", design, phi, trained.losses, trained.skipped, trained.dropped, used)
     if settings.iters:

@@ -18,7 +18,8 @@ With ``randomize`` (domain randomisation) each state of a step runs on its own p
 drawn around the model (``step_batch``), while u is still computed from the model.
 
 A step whose loss or gradient is not finite changes nothing and is recorded as skipped
-(``Optimizer.skipped``); ``MAX_SKIPPED_IN_A_ROW`` skipped steps in a row stop the run.
+(``Optimizer.skipped``); ``MAX_SKIPPED_IN_A_ROW`` skipped steps in a row stop the run
+(``PolicyDivergedError``).
 With ``randomize`` or ``drop_nonfinite`` the optimizer first takes such a step again
 without the states whose own loss or gradient is not finite (``drop_rows`` of
 ``phbench.Optimizer``, counted per step in ``TrainingResult.dropped``). A drawn plant too
@@ -69,6 +70,11 @@ Array = Any
 
 #: consecutive optimizer steps with a non-finite loss or gradient after which training stops
 MAX_SKIPPED_IN_A_ROW = 10
+
+
+class PolicyDivergedError(PhbenchError):
+    """``MAX_SKIPPED_IN_A_ROW`` optimizer steps in a row had a non-finite loss or gradient
+    (with ``drop_nonfinite``: not one state of their batch kept a finite one)."""
 
 
 @dataclass(frozen=True)
@@ -349,7 +355,7 @@ def train_policy(
         if in_a_row:
             skipped.append(iteration + 1)
         if in_a_row == MAX_SKIPPED_IN_A_ROW:
-            raise PhbenchError(
+            raise PolicyDivergedError(
                 f"policy loss or gradient not finite in {MAX_SKIPPED_IN_A_ROW} steps in a "
                 f"row (steps {iteration + 2 - in_a_row}-{iteration + 1}, last loss {loss})"
             )
