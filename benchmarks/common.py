@@ -13,6 +13,7 @@ import importlib.metadata
 import os
 import platform
 import re
+import resource
 import statistics
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -116,6 +117,11 @@ def start_jax_with_cpu_devices(count: int) -> None:
         import jax
 
         jax.config.update("jax_num_cpu_devices", count)
+
+
+def peak_rss_mb() -> float:
+    """The peak resident set size of this process so far, in MiB (Linux: ru_maxrss in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def result_stem(benchmark: str, day: str, host: str) -> str:

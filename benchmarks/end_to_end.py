@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import io
 import os
-import resource
 import shlex
 import sys
 import tempfile
@@ -37,7 +36,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from benchmarks.common import provenance, write_results
+from benchmarks.common import peak_rss_mb, provenance, write_results
 from phbench.backend import SHARDS_ENV
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import make_executor
@@ -87,11 +86,6 @@ def colearn_config(args: argparse.Namespace) -> dict[str, Any]:
         },
         "sweep": {"seeds": [0]},
     }
-
-
-def peak_rss_mb() -> float:
-    """The peak resident set size of this process so far, in MiB (Linux: ru_maxrss in KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:

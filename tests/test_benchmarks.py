@@ -410,6 +410,7 @@ def test_sweep_estimate_records_every_shape_and_the_sweep_s_totals(tmp_path: Pat
     assert [row["shape"] for row in shapes] == ["eta=0.001", "eta=0.01"]
     for row in shapes:
         assert row["status"] == "ok" and int(row["runs"]) == 3
+        assert float(row["peak_rss_mb"]) > 0  # the calibration's own process
         steps = [loop.split("x")[0] for loop in row["loops"].split()]
         assert "9" in steps  # the policy optimization, cut short and counted whole
         assert float(row["per_run_s"]) == pytest.approx(
