@@ -91,16 +91,28 @@
   expect: worse
 - claim: "Paradigms, co-learned: OES spends less effort than EB-PBC"
   seed: "1134.07 vs 1711.39"
-  kind: pending
-  reason: "two_link-paradigms learned rows: 3 seeds of each controller"
+  kind: compare
+  folder: evidence/two_link-paradigms
+  compare: controller=oes,eb_pbc
+  where: {paradigm: learned}
+  metric: effort_u2
+  expect: better
 - claim: "Paradigms, co-learned: OES has a larger terminal error than EB-PBC"
   seed: "1.1773e-1 vs 1.4147e-2"
-  kind: pending
-  reason: "two_link-paradigms learned rows: 3 seeds of each controller"
+  kind: compare
+  folder: evidence/two_link-paradigms
+  compare: controller=oes,eb_pbc
+  where: {paradigm: learned}
+  metric: terminal_error
+  expect: worse
 - claim: "Paradigms: co-learned OES spends more effort than OES on the exact plant"
   seed: "1134.07 vs 1008.33 (+12.5 %)"
-  kind: pending
-  reason: "two_link-paradigms learned rows: 3 seeds of each controller"
+  kind: compare
+  folder: evidence/two_link-paradigms
+  compare: paradigm=learned,exact
+  where: {controller: oes}
+  metric: effort_u2
+  expect: worse
 - claim: "Learned pH models predict beyond the 0.15 s training horizon (torsional: Err(3 s) < 0.05)"
   seed: "qualitative (figures)"
   kind: below

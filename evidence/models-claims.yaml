@@ -100,3 +100,99 @@
   where: {model: neural_ph, paradigm: learned}
   metric: terminal_error
   expect: better
+- claim: "Two-link swing-up, neural policy: the pH model (neural_ph) gives a higher success rate than the unstructured neural ODE"
+  seed: "hypothesis: structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=neural_ph,neural_ode
+  where: {controller: neural}
+  metric: success_rate
+  expect: better
+- claim: "Two-link swing-up, neural policy: the pH model (neural_ph) spends less effort than the unstructured neural ODE"
+  seed: "hypothesis: structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=neural_ph,neural_ode
+  where: {controller: neural}
+  metric: effort_u2
+  expect: better
+- claim: "Two-link swing-up, neural policy: the pH model (neural_ph) reaches a smaller terminal error than the unstructured neural ODE"
+  seed: "hypothesis: structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=neural_ph,neural_ode
+  where: {controller: neural}
+  metric: terminal_error
+  expect: better
+- claim: "Two-link swing-up, neural policy: the Hamiltonian network (hnn) gives a higher success rate than the neural ODE"
+  seed: "hypothesis: energy structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=hnn,neural_ode
+  where: {controller: neural}
+  metric: success_rate
+  expect: better
+- claim: "Two-link swing-up, neural policy: the Hamiltonian network (hnn) spends less effort than the neural ODE"
+  seed: "hypothesis: energy structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=hnn,neural_ode
+  where: {controller: neural}
+  metric: effort_u2
+  expect: better
+- claim: "Two-link swing-up, neural policy: the Hamiltonian network (hnn) reaches a smaller terminal error than the neural ODE"
+  seed: "hypothesis: energy structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=hnn,neural_ode
+  where: {controller: neural}
+  metric: terminal_error
+  expect: better
+- claim: "Two-link swing-up, neural policy: the pH model gives a higher success rate than the Hamiltonian network"
+  seed: "hypothesis: the damping and input structure help (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=neural_ph,hnn
+  where: {controller: neural}
+  metric: success_rate
+  expect: better
+- claim: "Two-link swing-up, neural policy: the pH model spends less effort than the Hamiltonian network"
+  seed: "hypothesis: the damping and input structure help (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=neural_ph,hnn
+  where: {controller: neural}
+  metric: effort_u2
+  expect: better
+- claim: "Two-link swing-up, neural policy: the pH model reaches a smaller terminal error than the Hamiltonian network"
+  seed: "hypothesis: the damping and input structure help (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: model=neural_ph,hnn
+  where: {controller: neural}
+  metric: terminal_error
+  expect: better
+- claim: "Two-link swing-up, on the learned pH model: OES gives a higher success rate than the neural policy"
+  seed: "hypothesis: the controller's energy-shaping structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: controller=oes,neural
+  where: {model: neural_ph}
+  metric: success_rate
+  expect: better
+- claim: "Two-link swing-up, on the learned pH model: OES spends less effort than the neural policy"
+  seed: "hypothesis: the controller's energy-shaping structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: controller=oes,neural
+  where: {model: neural_ph}
+  metric: effort_u2
+  expect: better
+- claim: "Two-link swing-up, on the learned pH model: OES reaches a smaller terminal error than the neural policy"
+  seed: "hypothesis: the controller's energy-shaping structure helps (not studied in the seed)"
+  kind: compare
+  folder: evidence/models-two_link
+  compare: controller=oes,neural
+  where: {model: neural_ph}
+  metric: terminal_error
+  expect: better
