@@ -14,22 +14,33 @@ peak memory is its own. One row per shape:
   (data collection, evaluations, compilations, the loops' first steps), ``per_run_s`` =
   loops_s + rest_s, the estimated full run; ``peak_rss_mb``: the peak resident memory of
   the calibration's process (MiB), what one worker of that shape needs;
+- a calibration whose process dies (killed by the kernel's out-of-memory killer or another
+  signal, or exiting on an error) is a row too: ``status`` ``killed (signal N)`` or
+  ``died (exit N)``, ``loops`` how long it ran, ``peak_rss_mb`` the
+  process's peak as last read from ``/proc`` (read every second), no estimate;
 
 then ``total`` (the run time of the whole sweep) and ``wall at W workers`` (the runs handed
-out longest first, workers assumed not to slow each other: at most one worker per core).
+out longest first, workers assumed not to slow each other: at most one worker per core) over
+the shapes calibrated ``ok`` or ``diverged``. ``--where COLUMN=VALUE ...`` calibrates only
+the shapes whose swept values match (as in ``benchmarks.run_profile``).
 
     python -m benchmarks.sweep_estimate configs/swingup.yaml --workers 2 [--label swingup]
+        [--where name=jax]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
+import time
+from collections.abc import Callable
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
 from benchmarks.common import peak_rss_mb, provenance, write_results
+from benchmarks.run_profile import matches
 from phbench.sweep.config import load_config
 from phbench.sweep.estimate import ShapeEstimate, calibrate, schedule, shapes
 from phbench.sweep.executors import limit_threads
@@ -47,6 +58,58 @@ def calibrated(run: RunSpec, runs: int, one_thread: bool) -> tuple[ShapeEstimate
     if one_thread:
         limit_threads()
     return calibrate(run, runs), peak_rss_mb()
+
+
+def _send_result(pipe: Connection, target: Callable[..., Any], args: tuple[Any, ...]) -> None:
+    pipe.send(target(*args))
+
+
+def process_peak_mb(pid: int) -> float | None:
+    """The peak resident memory of a live process so far (MiB; Linux ``VmHWM``), else None."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return None
+    for line in status.splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return None
+
+
+def in_child(target: Callable[..., Any], *args: Any) -> tuple[Any, int, float | None]:
+    """``target(*args)`` in a fresh (spawned) process: (its result, or None when the process
+    died first; the process's exit code, negative for a signal; its peak memory as last
+    read while it ran, MiB, or None)."""
+    spawn = multiprocessing.get_context("spawn")
+    receive, send = spawn.Pipe(duplex=False)
+    child = spawn.Process(target=_send_result, args=(send, target, args))
+    child.start()
+    send.close()  # this process's copy: the pipe reads EOF once the child has exited
+    peak = None
+    result = None
+    while not receive.poll(1.0):
+        peak = process_peak_mb(child.pid or 0) or peak
+    with contextlib.suppress(EOFError):  # EOF: the child died without a result
+        result = receive.recv()
+    child.join()
+    return result, child.exitcode or 0, peak
+
+
+def killed_row(
+    run: RunSpec, runs: int, exitcode: int, peak_mb: float | None, seconds: float
+) -> dict[str, Any]:
+    """The row of a shape whose calibration process died after ``seconds`` (``exitcode`` < 0:
+    a signal)."""
+    return {
+        "shape": swept_text(run).rsplit(" seed=", 1)[0],
+        "runs": runs,
+        "status": f"killed (signal {-exitcode})" if exitcode < 0 else f"died (exit {exitcode})",
+        "loops": f"died after {seconds:.0f} s",
+        "loops_s": "",
+        "rest_s": "",
+        "per_run_s": "",
+        "peak_rss_mb": "" if peak_mb is None else round(peak_mb),
+    }
 
 
 def shape_row(shape: ShapeEstimate, peak_mb: float) -> dict[str, Any]:
@@ -70,20 +133,30 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--workers", type=int, default=1, help="workers of the wall figure")
     parser.add_argument("--label", default="", help="text added to the result file names")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    parser.add_argument("--where", nargs="*", default=[], metavar="COLUMN=VALUE")
     args = parser.parse_args(argv)
+    where = dict(item.split("=", 1) for item in args.where)
     machine = provenance()
     runs = expand(load_config(args.config), str(args.config))
     rows: list[dict[str, Any]] = []
     durations: list[float] = []
-    spawn = multiprocessing.get_context("spawn")
-    for members in shapes(runs).values():
-        with ProcessPoolExecutor(1, mp_context=spawn) as child:
-            job = child.submit(calibrated, members[0], len(members), args.workers > 1)
-            shape, peak_mb = job.result()
-        rows.append(shape_row(shape, peak_mb))
+    selected = [members for members in shapes(runs).values() if matches(members[0], where)]
+    if not selected:
+        raise SystemExit(f"--where selects no shape of {args.config}")
+    for members in selected:
+        start = time.perf_counter()
+        outcome, exitcode, last_peak = in_child(
+            calibrated, members[0], len(members), args.workers > 1
+        )
+        if outcome is None:
+            seconds = time.perf_counter() - start
+            rows.append(killed_row(members[0], len(members), exitcode, last_peak, seconds))
+        else:
+            shape, peak_mb = outcome
+            rows.append(shape_row(shape, peak_mb))
+            if shape.status != "failed":
+                durations += [shape.per_run_s] * shape.runs
         print(rows[-1], flush=True)
-        if shape.status != "failed":
-            durations += [shape.per_run_s] * shape.runs
     wall = schedule(durations, args.workers) if durations else 0.0
     blank = {"status": "", "loops": "", "loops_s": "", "rest_s": "", "peak_rss_mb": ""}
     for label, seconds in (("total", sum(durations)), (f"wall at {args.workers} workers", wall)):
@@ -91,10 +164,11 @@ def main(argv: list[str] | None = None) -> None:
             {"shape": label, "runs": len(durations), **blank, "per_run_s": round(seconds, 1)}
         )
     notes = (
-        f"`{args.config}`: {len(runs)} runs in {len(rows) - 2} shapes, each shape calibrated "
-        "once in a fresh process (one thread per library when --workers > 1, as a pool worker), "
-        "on this machine as loaded at the start (load_1m above). Failed calibrations count "
-        "in no total."
+        f"`{args.config}`: {len(runs)} runs in {len(shapes(runs))} shapes"
+        + (f", {len(selected)} of them selected by --where {' '.join(args.where)}" if where else "")
+        + "; each shape calibrated once in a fresh process (one thread per library when "
+        "--workers > 1, as a pool worker), on this machine as loaded at the start (load_1m "
+        "above). Failed and killed calibrations count in no total."
     )
     name = BENCHMARK + (f"-{args.label}" if args.label else "")
     print(write_results(args.out, name, machine, rows, COLUMNS, "A sweep's calibrated time", notes))

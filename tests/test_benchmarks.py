@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import importlib.util
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -388,10 +389,10 @@ def test_policy_floor_counts_the_run_s_policy_steps_at_the_machine_rate(tmp_path
     assert float(row["median_step_s"]) > 0 and float(row["ratio"]) > 0
 
 
-def test_sweep_estimate_records_every_shape_and_the_sweep_s_totals(tmp_path: Path) -> None:
-    options = {"controller": "pd_plus", "iters": 9, "batch": 4, "horizon": 0.2, "test": 4,
-               "eval_horizon": 0.4, "certificate": False}  # fmt: skip
-    config = tmp_path / "tiny-policy.yaml"
+def eta_sweep(folder: Path, options: dict[str, object], seeds: int) -> Path:
+    """A policy sweep file in ``folder``: torsional swing-up on torch float64, ``options``,
+    eta in {1e-3, 1e-2} x ``seeds`` seeds (2 shapes)."""
+    config = folder / "tiny-policy.yaml"
     config.write_text(
         yaml.safe_dump(
             {
@@ -399,10 +400,48 @@ def test_sweep_estimate_records_every_shape_and_the_sweep_s_totals(tmp_path: Pat
                 "experiment": {"kind": "policy"},
                 "base": {"system": {"name": "torsional"}, "task": "swingup",
                          "backend": {"name": "torch", "dtype": "float64"}, "options": options},
-                "sweep": {"grid": {"base.options.eta": [1e-3, 1e-2]}, "seeds": [0, 1, 2]},
+                "sweep": {"grid": {"base.options.eta": [1e-3, 1e-2]},
+                          "seeds": list(range(seeds))},
             }
         )
     )  # fmt: skip
+    return config
+
+
+def test_sweep_estimate_reports_a_calibration_process_that_dies() -> None:
+    from benchmarks.sweep_estimate import in_child
+
+    result, exitcode, peak_mb = in_child(os.getpid)
+    assert result > 0 and exitcode == 0  # the child's own pid, sent back
+    result, exitcode, peak_mb = in_child(os.abort)  # SIGABRT, as the OOM killer's SIGKILL
+    assert result is None and exitcode == -6
+    assert peak_mb is None or peak_mb > 0
+
+
+def test_sweep_estimate_records_a_killed_shape_and_counts_it_in_no_total(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import benchmarks.sweep_estimate as sweep_estimate
+
+    config = eta_sweep(tmp_path, {"controller": "pd_plus"}, seeds=2)
+    monkeypatch.setattr(sweep_estimate, "in_child", lambda *args: (None, -9, 2048.4))
+    sweep_estimate.main([str(config), "--where", "eta=0.01", "--out", str(tmp_path)])
+    [path] = tmp_path.glob("sweep-estimate-*.csv")
+    with path.open() as handle:
+        [killed, total, _wall] = list(csv.DictReader(handle))
+    assert (killed["shape"], killed["status"], killed["peak_rss_mb"]) == (
+        "eta=0.01", "killed (signal 9)", "2048"
+    )  # fmt: skip
+    assert killed["loops"].startswith("died after") and killed["per_run_s"] == ""
+    assert (int(total["runs"]), float(total["per_run_s"])) == (0, 0.0)
+    with pytest.raises(SystemExit, match="selects no shape"):
+        sweep_estimate.main([str(config), "--where", "eta=5", "--out", str(tmp_path)])
+
+
+def test_sweep_estimate_records_every_shape_and_the_sweep_s_totals(tmp_path: Path) -> None:
+    options = {"controller": "pd_plus", "iters": 9, "batch": 4, "horizon": 0.2, "test": 4,
+               "eval_horizon": 0.4, "certificate": False}  # fmt: skip
+    config = eta_sweep(tmp_path, options, seeds=3)
     run_module("benchmarks.sweep_estimate", str(config), "--workers", "2", "--out", str(tmp_path))
     [path] = tmp_path.glob("sweep-estimate-*.csv")
     with path.open() as handle:
