@@ -1,7 +1,11 @@
 # Paper-scale torsional swing-up: 4 controllers x 2 backends x 2 paradigms (exact plant,
 # co-learned model) x 3 seeds = 48 runs (hours; not run in tests). Paper settings: batch
 # 512, T = 3 s at dt = 0.02 s, eta = 1e-3, lambda_diss = 1, rho = 1e-3, 200 test states
-# over 5 s; NeuralPH 3 hidden layers of 300 (here one width for every network).
+# over 5 s; NeuralPH 3 hidden layers of 300 (here one width for every network). torch in
+# float64, jax in float32 as in every archived config (the float64 jax step's cost:
+# benchmarks/README.md, "The headline sweep"). The gain controllers (pd_plus, eb_pbc) take
+# 60 policy steps per phi-step, as in configs/paper/ (their training converges well inside
+# that: the `--training` tables of docs/reproducing.md).
 #   phbench sweep configs/swingup.yaml
 name: swingup
 experiment:
@@ -28,7 +32,10 @@ base:
     eval_horizon: 5.0
 sweep:
   grid:
-    base.options.controller: [oes, pd_plus, eb_pbc, neural]
-    base.backend.name: [torch, jax]
     base.options.paradigm: [exact, learned]
+  zip:
+    - base.options.controller: [oes, pd_plus, eb_pbc, neural]
+      base.options.iters: [500, 60, 60, 500]
+    - base.backend.name: [torch, jax]
+      base.backend.dtype: [float64, float32]
   seeds: [0, 1, 2]
