@@ -15,9 +15,9 @@ peak memory is its own. One row per shape:
   loops_s + rest_s, the estimated full run; ``peak_rss_mb``: the peak resident memory of
   the calibration's process (MiB), what one worker of that shape needs;
 - a calibration whose process dies (killed by the kernel's out-of-memory killer or another
-  signal, or exiting on an error) is a row too: ``status`` ``killed (signal N)`` or
-  ``died (exit N)``, ``loops`` how long it ran, ``peak_rss_mb`` the
-  process's peak as last read from ``/proc`` (read every second), no estimate;
+  signal, or exiting on an error; ``phbench.sweep.estimate.calibrate_apart``) is a row too:
+  ``status`` ``killed (signal N)`` or ``died (exit N)``, ``loops`` how long it ran,
+  ``peak_rss_mb`` the process's peak as last read from ``/proc`` (every second), no estimate;
 
 then ``total`` (the run time of the whole sweep) and ``wall at W workers`` (the runs handed
 out longest first, workers assumed not to slow each other: at most one worker per core) over
@@ -31,19 +31,13 @@ the shapes whose swept values match (as in ``benchmarks.run_profile``).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import multiprocessing
-import time
-from collections.abc import Callable
-from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-from benchmarks.common import peak_rss_mb, provenance, write_results
+from benchmarks.common import provenance, write_results
 from benchmarks.run_profile import matches
 from phbench.sweep.config import load_config
-from phbench.sweep.estimate import ShapeEstimate, calibrate, schedule, shapes
-from phbench.sweep.executors import limit_threads
+from phbench.sweep.estimate import Apart, ShapeEstimate, calibrate_apart, schedule, shapes
 from phbench.sweep.expand import expand
 from phbench.sweep.progress import swept_text
 from phbench.sweep.spec import RunSpec
@@ -52,63 +46,18 @@ BENCHMARK = "sweep-estimate"
 COLUMNS = ("shape", "runs", "status", "loops", "loops_s", "rest_s", "per_run_s", "peak_rss_mb")
 
 
-def calibrated(run: RunSpec, runs: int, one_thread: bool) -> tuple[ShapeEstimate, float]:
-    """``calibrate(run, runs)`` and this process's peak memory after it (MiB); with
-    ``one_thread`` under the pool workers' one-thread limits."""
-    if one_thread:
-        limit_threads()
-    return calibrate(run, runs), peak_rss_mb()
-
-
-def _send_result(pipe: Connection, target: Callable[..., Any], args: tuple[Any, ...]) -> None:
-    pipe.send(target(*args))
-
-
-def process_peak_mb(pid: int) -> float | None:
-    """The peak resident memory of a live process so far (MiB; Linux ``VmHWM``), else None."""
-    try:
-        status = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
-        return None
-    for line in status.splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024
-    return None
-
-
-def in_child(target: Callable[..., Any], *args: Any) -> tuple[Any, int, float | None]:
-    """``target(*args)`` in a fresh (spawned) process: (its result, or None when the process
-    died first; the process's exit code, negative for a signal; its peak memory as last
-    read while it ran, MiB, or None)."""
-    spawn = multiprocessing.get_context("spawn")
-    receive, send = spawn.Pipe(duplex=False)
-    child = spawn.Process(target=_send_result, args=(send, target, args))
-    child.start()
-    send.close()  # this process's copy: the pipe reads EOF once the child has exited
-    peak = None
-    result = None
-    while not receive.poll(1.0):
-        peak = process_peak_mb(child.pid or 0) or peak
-    with contextlib.suppress(EOFError):  # EOF: the child died without a result
-        result = receive.recv()
-    child.join()
-    return result, child.exitcode or 0, peak
-
-
-def killed_row(
-    run: RunSpec, runs: int, exitcode: int, peak_mb: float | None, seconds: float
-) -> dict[str, Any]:
-    """The row of a shape whose calibration process died after ``seconds`` (``exitcode`` < 0:
-    a signal)."""
+def killed_row(run: RunSpec, runs: int, process: Apart) -> dict[str, Any]:
+    """The row of a shape whose calibration process died before it was done."""
+    exitcode = process.exitcode
     return {
         "shape": swept_text(run).rsplit(" seed=", 1)[0],
         "runs": runs,
         "status": f"killed (signal {-exitcode})" if exitcode < 0 else f"died (exit {exitcode})",
-        "loops": f"died after {seconds:.0f} s",
+        "loops": f"died after {process.seconds:.0f} s",
         "loops_s": "",
         "rest_s": "",
         "per_run_s": "",
-        "peak_rss_mb": "" if peak_mb is None else round(peak_mb),
+        "peak_rss_mb": "" if process.peak_mb is None else round(process.peak_mb),
     }
 
 
@@ -144,16 +93,11 @@ def main(argv: list[str] | None = None) -> None:
     if not selected:
         raise SystemExit(f"--where selects no shape of {args.config}")
     for members in selected:
-        start = time.perf_counter()
-        outcome, exitcode, last_peak = in_child(
-            calibrated, members[0], len(members), args.workers > 1
-        )
-        if outcome is None:
-            seconds = time.perf_counter() - start
-            rows.append(killed_row(members[0], len(members), exitcode, last_peak, seconds))
+        shape, process = calibrate_apart(members[0], len(members), args.workers > 1)
+        if shape is None:
+            rows.append(killed_row(members[0], len(members), process))
         else:
-            shape, peak_mb = outcome
-            rows.append(shape_row(shape, peak_mb))
+            rows.append(shape_row(shape, process.peak_mb or 0.0))
             if shape.status != "failed":
                 durations += [shape.per_run_s] * shape.runs
         print(rows[-1], flush=True)

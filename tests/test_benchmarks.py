@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import csv
 import importlib.util
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -408,31 +407,23 @@ def eta_sweep(folder: Path, options: dict[str, object], seeds: int) -> Path:
     return config
 
 
-def test_sweep_estimate_reports_a_calibration_process_that_dies() -> None:
-    from benchmarks.sweep_estimate import in_child
-
-    result, exitcode, peak_mb = in_child(os.getpid)
-    assert result > 0 and exitcode == 0  # the child's own pid, sent back
-    result, exitcode, peak_mb = in_child(os.abort)  # SIGABRT, as the OOM killer's SIGKILL
-    assert result is None and exitcode == -6
-    assert peak_mb is None or peak_mb > 0
-
-
 def test_sweep_estimate_records_a_killed_shape_and_counts_it_in_no_total(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import benchmarks.sweep_estimate as sweep_estimate
+    from phbench.sweep.estimate import Apart
 
     config = eta_sweep(tmp_path, {"controller": "pd_plus"}, seeds=2)
-    monkeypatch.setattr(sweep_estimate, "in_child", lambda *args: (None, -9, 2048.4))
+    killed = Apart(None, -9, 2048.4, 12.3)
+    monkeypatch.setattr(sweep_estimate, "calibrate_apart", lambda *args: (None, killed))
     sweep_estimate.main([str(config), "--where", "eta=0.01", "--out", str(tmp_path)])
     [path] = tmp_path.glob("sweep-estimate-*.csv")
     with path.open() as handle:
-        [killed, total, _wall] = list(csv.DictReader(handle))
-    assert (killed["shape"], killed["status"], killed["peak_rss_mb"]) == (
+        [row, total, _wall] = list(csv.DictReader(handle))
+    assert (row["shape"], row["status"], row["peak_rss_mb"]) == (
         "eta=0.01", "killed (signal 9)", "2048"
     )  # fmt: skip
-    assert killed["loops"].startswith("died after") and killed["per_run_s"] == ""
+    assert (row["loops"], row["per_run_s"]) == ("died after 12 s", "")
     assert (int(total["runs"]), float(total["per_run_s"])) == (0, 0.0)
     with pytest.raises(SystemExit, match="selects no shape"):
         sweep_estimate.main([str(config), "--where", "eta=5", "--out", str(tmp_path)])

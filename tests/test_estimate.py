@@ -7,15 +7,26 @@ are spread over the workers longest first.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 import yaml
 
+import phbench.sweep.estimate as estimate_module
 from phbench.cli.main import main
 from phbench.progress import report_step, reporting
 from phbench.sweep.config import load_config
-from phbench.sweep.estimate import TIMED_STEPS, Loop, LoopTimer, calibrate, schedule, shapes
+from phbench.sweep.estimate import (
+    TIMED_STEPS,
+    Apart,
+    Loop,
+    LoopTimer,
+    calibrate,
+    run_apart,
+    schedule,
+    shapes,
+)
 from phbench.sweep.expand import expand
 
 POLICY_SWEEP = {
@@ -91,3 +102,26 @@ def test_the_cli_prints_the_estimate_and_refuses_it_without_dry_run(
     assert not (tmp_path / "results").exists()  # nothing stored
     assert main(["sweep", str(path), "--estimate", *results]) == 2
     assert "--estimate goes with --dry-run" in capsys.readouterr().err
+
+
+def test_a_call_apart_returns_its_result_or_how_its_process_died() -> None:
+    process = run_apart(os.getpid)
+    assert process.result > 0 and process.result != os.getpid() and process.exitcode == 0
+    process = run_apart(os.abort)  # SIGABRT, as the out-of-memory killer's SIGKILL
+    assert process.result is None and process.exitcode == -6
+    assert process.death() == "killed by signal 6" and process.seconds > 0
+    assert process.peak_mb is None or process.peak_mb > 0
+
+
+def test_the_cli_reports_a_calibration_killed_for_memory_and_fails(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump({**POLICY_SWEEP, "sweep": {"seeds": [0, 1]}}))
+    killed = Apart(None, -9, 2048.4, 12.3)
+    monkeypatch.setattr(estimate_module, "calibrate_apart", lambda *args, **kw: (None, killed))
+    results = ["--results", str(tmp_path / "results")]
+    assert main(["sweep", str(path), "--dry-run", "--estimate", *results]) == 1
+    out = capsys.readouterr().out
+    assert "calibration process killed by signal 9 (SIGKILL" in out
+    assert "after 12 s, peak 2048 MiB" in out and "runs:" not in out  # no total without runs

@@ -78,22 +78,27 @@ def _dry_run(args: argparse.Namespace) -> int:
 
 
 def _estimate(runs: list[RunSpec], folder: Path, workers: int) -> int:
-    from phbench.sweep.estimate import calibrate, schedule, shapes
-    from phbench.sweep.executors import limit_threads
+    from phbench.sweep.estimate import calibrate_apart, schedule, shapes
     from phbench.sweep.progress import swept_text
     from phbench.sweep.store import Store
 
     finished = Store(folder).finished() if folder.is_dir() else {}
     todo = [run for run in runs if run.run_id not in finished]
-    if workers > 1:
-        limit_threads()  # calibrate as a pool worker runs
     grouped = shapes(todo)
     print(f"calibrating {len(grouped)} shapes of the {len(todo)} runs to do", file=sys.stderr)
     durations: list[float] = []
     failed = 0
     for members in grouped.values():
-        shape = calibrate(members[0], len(members))
-        values = swept_text(shape.run).rsplit(" seed=", 1)[0]
+        values = swept_text(members[0]).rsplit(" seed=", 1)[0]
+        shape, process = calibrate_apart(members[0], len(members), one_thread=workers > 1)
+        peak = "" if process.peak_mb is None else f", peak {process.peak_mb:.0f} MiB"
+        if shape is None:
+            failed += 1
+            print(
+                f"{values}: calibration process {process.death()} after "
+                f"{process.seconds:.0f} s{peak}"
+            )
+            continue
         if shape.status == "failed":
             failed += 1
             print(f"{values}: calibration run failed: {shape.message}")
@@ -101,7 +106,7 @@ def _estimate(runs: list[RunSpec], folder: Path, workers: int) -> int:
         durations += [shape.per_run_s] * shape.runs
         print(
             f"{values}: {shape.runs} runs x {shape.per_run_s / 60:.1f} min "
-            f"(calibration {shape.calibration_s:.1f} s, {len(shape.loops)} loops)"
+            f"(calibration {shape.calibration_s:.1f} s, {len(shape.loops)} loops{peak})"
         )
     if durations:
         wall = schedule(durations, workers)

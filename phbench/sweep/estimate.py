@@ -2,7 +2,7 @@
 
 Runs that differ only in their seed do the same computation at the same cost, so the runs
 of a sweep fall into *shapes*: the spec without its seed. ``calibrate`` runs the first run
-of a shape once, in this process, with a progress sink (``phbench.progress``) that times
+of a shape once with a progress sink (``phbench.progress``) that times
 the steps of every training loop (policy optimizer steps, model-fit epochs) and asks each
 loop to stop after ``TIMED_STEPS`` steps beyond its first, whose time holds the
 compilation. The run goes on after each cut-short loop, so what is not a loop step (data
@@ -18,13 +18,26 @@ then high), the policy checkpoints' evaluations between the steps it skipped
 ``schedule`` spreads the runs over the workers longest first; workers are assumed not to
 slow each other, so it holds for at most one worker per core. With more than one worker,
 the calibration runs under the pool workers' one-thread limits (``limit_threads``).
+
+``calibrate_apart`` runs ``calibrate`` in a fresh (spawned) process of its own, as a pool
+worker runs a run: the shape's peak memory is then its own (what one worker of that shape
+needs), and a shape whose process dies (the kernel's out-of-memory killer) is reported,
+not the end of the estimate.
 """
 
 from __future__ import annotations
 
+import contextlib
 import heapq
+import multiprocessing
+import resource
+import signal
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
 
 from phbench.progress import reporting
 from phbench.sweep.spec import RunSpec, canonical_json
@@ -116,6 +129,89 @@ def calibrate(run: RunSpec, runs: int) -> ShapeEstimate:
     return ShapeEstimate(
         run, runs, outcome.status, outcome.message, outcome.wall_time_s, tuple(timer.loops)
     )
+
+
+@dataclass(frozen=True)
+class Apart:
+    """What a call in a process of its own (``run_apart``) left.
+
+    Attributes:
+        result: the call's return value, None when the process died before it returned.
+        exitcode: the process's exit code (negative: killed by that signal).
+        peak_mb: the process's peak resident memory (MiB; None when it could not be read).
+        seconds: how long the process ran (s).
+    """
+
+    result: Any
+    exitcode: int
+    peak_mb: float | None
+    seconds: float
+
+    def death(self) -> str:
+        """How the process ended without a result: its signal or its exit code."""
+        if self.exitcode == -signal.SIGKILL:
+            return "killed by signal 9 (SIGKILL, as the out-of-memory killer sends)"
+        if self.exitcode < 0:
+            return f"killed by signal {-self.exitcode}"
+        return f"exit code {self.exitcode}"
+
+
+def _call_and_send(pipe: Connection, target: Callable[..., Any], args: tuple[Any, ...]) -> None:
+    pipe.send(target(*args))
+
+
+def process_peak_mb(pid: int) -> float | None:
+    """The peak resident memory of a live process so far (MiB; Linux ``VmHWM``), else None."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return None
+    for line in status.splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return None
+
+
+def run_apart(target: Callable[..., Any], *args: Any) -> Apart:
+    """``target(*args)`` in a fresh (spawned) process; its peak memory is read every second
+    while it runs, so a process killed for memory still has one."""
+    start = time.perf_counter()
+    spawn = multiprocessing.get_context("spawn")
+    receive, send = spawn.Pipe(duplex=False)
+    child = spawn.Process(target=_call_and_send, args=(send, target, args))
+    child.start()
+    send.close()  # this process's copy: the pipe reads EOF once the child has exited
+    peak = None
+    result = None
+    while not receive.poll(1.0):
+        peak = process_peak_mb(child.pid or 0) or peak
+    with contextlib.suppress(EOFError):  # EOF: the child died without a result
+        result = receive.recv()
+    child.join()
+    return Apart(result, child.exitcode or 0, peak, time.perf_counter() - start)
+
+
+def _calibrated(run: RunSpec, runs: int, one_thread: bool) -> tuple[ShapeEstimate, float]:
+    """``calibrate(run, runs)`` and this process's peak memory after it (MiB)."""
+    if one_thread:
+        from phbench.sweep.executors import limit_threads
+
+        limit_threads()
+    shape = calibrate(run, runs)
+    return shape, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def calibrate_apart(
+    run: RunSpec, runs: int, one_thread: bool
+) -> tuple[ShapeEstimate | None, Apart]:
+    """``calibrate(run, runs)`` in a process of its own (``run_apart``; under the pool
+    workers' one-thread limits with ``one_thread``): the shape (None when the process died)
+    and the process, its peak memory the process's own when it finished."""
+    process = run_apart(_calibrated, run, runs, one_thread)
+    if process.result is None:
+        return None, process
+    shape, own_peak = process.result
+    return shape, replace(process, peak_mb=own_peak)
 
 
 def schedule(durations: list[float], workers: int) -> float:
