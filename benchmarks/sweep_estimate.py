@@ -22,7 +22,9 @@ peak memory is its own. One row per shape:
 then ``total`` (the run time of the whole sweep) and ``wall at W workers`` (the runs handed
 out longest first, workers assumed not to slow each other: at most one worker per core) over
 the shapes calibrated ``ok`` or ``diverged``. ``--where COLUMN=VALUE ...`` calibrates only
-the shapes whose swept values match (as in ``benchmarks.run_profile``).
+the shapes whose swept values match (as in ``benchmarks.run_profile``). The record is
+written again after every shape (its notes say how many of them are in), so a stopped
+benchmark keeps the shapes it calibrated.
 
     python -m benchmarks.sweep_estimate configs/swingup.yaml --workers 2 [--label swingup]
         [--where name=jax]
@@ -92,21 +94,6 @@ def main(argv: list[str] | None = None) -> None:
     selected = [members for members in shapes(runs).values() if matches(members[0], where)]
     if not selected:
         raise SystemExit(f"--where selects no shape of {args.config}")
-    for members in selected:
-        shape, process = calibrate_apart(members[0], len(members), args.workers > 1)
-        if shape is None:
-            rows.append(killed_row(members[0], len(members), process))
-        else:
-            rows.append(shape_row(shape, process.peak_mb or 0.0))
-            if shape.status != "failed":
-                durations += [shape.per_run_s] * shape.runs
-        print(rows[-1], flush=True)
-    wall = schedule(durations, args.workers) if durations else 0.0
-    blank = {"status": "", "loops": "", "loops_s": "", "rest_s": "", "peak_rss_mb": ""}
-    for label, seconds in (("total", sum(durations)), (f"wall at {args.workers} workers", wall)):
-        rows.append(
-            {"shape": label, "runs": len(durations), **blank, "per_run_s": round(seconds, 1)}
-        )
     notes = (
         f"`{args.config}`: {len(runs)} runs in {len(shapes(runs))} shapes"
         + (f", {len(selected)} of them selected by --where {' '.join(args.where)}" if where else "")
@@ -115,7 +102,35 @@ def main(argv: list[str] | None = None) -> None:
         "above). Failed and killed calibrations count in no total."
     )
     name = BENCHMARK + (f"-{args.label}" if args.label else "")
-    print(write_results(args.out, name, machine, rows, COLUMNS, "A sweep's calibrated time", notes))
+    for done, members in enumerate(selected, start=1):
+        shape, process = calibrate_apart(members[0], len(members), args.workers > 1)
+        if shape is None:
+            rows.append(killed_row(members[0], len(members), process))
+        else:
+            rows.append(shape_row(shape, process.peak_mb or 0.0))
+            if shape.status != "failed":
+                durations += [shape.per_run_s] * shape.runs
+        print(rows[-1], flush=True)
+        so_far = (
+            ""
+            if done == len(selected)
+            else f" Shapes calibrated so far: {done} of {len(selected)}."
+        )
+        table = rows + total_rows(durations, args.workers)
+        path = write_results(
+            args.out, name, machine, table, COLUMNS, "A sweep's calibrated time", notes + so_far
+        )
+    print(path)
+
+
+def total_rows(durations: list[float], workers: int) -> list[dict[str, Any]]:
+    """The rows ``total`` (the runs' estimated time) and ``wall at W workers``."""
+    wall = schedule(durations, workers) if durations else 0.0
+    blank = {"status": "", "loops": "", "loops_s": "", "rest_s": "", "peak_rss_mb": ""}
+    return [
+        {"shape": label, "runs": len(durations), **blank, "per_run_s": round(seconds, 1)}
+        for label, seconds in (("total", sum(durations)), (f"wall at {workers} workers", wall))
+    ]
 
 
 if __name__ == "__main__":
