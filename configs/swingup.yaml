@@ -1,11 +1,11 @@
 # Paper-scale torsional swing-up: 4 controllers x 2 backends x 2 paradigms (exact plant,
-# co-learned model) x 3 seeds = 48 runs (hours; not run in tests). Paper settings: batch
-# 512, T = 3 s at dt = 0.02 s, eta = 1e-3, lambda_diss = 1, rho = 1e-3, 200 test states
-# over 5 s; NeuralPH 3 hidden layers of 300 (here one width for every network). torch in
-# float64, jax in float32 as in every archived config (the float64 jax step's cost:
-# benchmarks/README.md, "The headline sweep"). The gain controllers (pd_plus, eb_pbc) take
-# 60 policy steps per phi-step, as in configs/paper/ (their training converges well inside
-# that: the `--training` tables of docs/reproducing.md).
+# co-learned model) x 3 seeds = 48 runs (not run in tests). Paper settings: batch 512,
+# T = 3 s at dt = 0.02 s, eta = 1e-3, lambda_diss = 1, rho = 1e-3, 200 test states over
+# 5 s; NeuralPH 3 hidden layers of 300 (here one width for every network). torch in
+# float64, jax in float32 as in every archived config; the gain controllers (pd_plus,
+# eb_pbc) take 60 policy steps per phi-step, as in configs/paper/. Its calibrated time,
+# and why its co-learned runs are out of reach of a 2-core CPU: benchmarks/README.md,
+# "The headline sweep".
 #   phbench sweep configs/swingup.yaml
 name: swingup
 experiment:
