@@ -138,9 +138,9 @@ def floor_row(step: PolicyStep, timed: int, peak: float) -> dict[str, Any]:
     return {
         "batch": step.settings.batch,
         "native": native_weight_gradients(),
-        "gflop": round(flops / 1e9, 2),
-        "peak_gflops": round(peak, 1),
-        "bound_s": round(bound, 4),
+        "gflop": flops / 1e9,  # unrounded: a small step's count is a few MFLOP
+        "peak_gflops": peak,
+        "bound_s": bound,
         "median_step_s": round(median, 4),
         "ratio": round(median / bound, 2),
         "steps": steps,
