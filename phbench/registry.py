@@ -21,6 +21,7 @@ import importlib
 import importlib.metadata as metadata
 import inspect
 import os
+import re
 import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -49,6 +50,14 @@ REFERENCE_BACKEND = "torch"
 #: The model plugin that a run learns unless it names one (``model:``); the one place that
 #: names it.
 DEFAULT_MODEL = "neural_ph"
+#: The distribution of phbench itself, which holds the built-in plugins.
+BUILTIN_DISTRIBUTION = "phbench"
+
+
+def distribution_key(name: str) -> str:
+    """A distribution's name as packaging compares it (``Phbench_Duffing`` ->
+    ``phbench-duffing``)."""
+    return re.sub(r"[-_.]+", "-", name).lower()
 
 
 class PluginLoadWarning(UserWarning):
@@ -202,6 +211,28 @@ class Registry:
 
     def all(self) -> list[PluginInfo]:
         return [self._plugins[kind][name] for kind in KINDS for name in self.names(kind)]
+
+    def distributions_of(self, names: Iterable[str]) -> set[str]:
+        """The distributions (``distribution_key``) that hold the plugins ``names``, of any
+        kind."""
+        wanted = set(names)
+        return {distribution_key(info.distribution) for info in self.all() if info.name in wanted}
+
+    def restricted(self, distributions: Iterable[str]) -> Registry:
+        """A registry of this one's plugins that come from ``distributions`` only (the same
+        factories and load problems; nothing is imported again)."""
+        wanted = {distribution_key(name) for name in distributions}
+        view = Registry.__new__(Registry)
+        view._manager, view._origin, view.problems = self._manager, self._origin, self.problems
+        view._plugins = {
+            kind: {
+                name: info
+                for name, info in table.items()
+                if distribution_key(info.distribution) in wanted
+            }
+            for kind, table in self._plugins.items()
+        }
+        return view
 
     def system(self, name: str, **parameters: float) -> Any:
         """Instantiate the system ``name`` with parameter overrides."""

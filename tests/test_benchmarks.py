@@ -1,7 +1,9 @@
 """Smoke tests of the benchmarks at tiny sizes (no wall-clock thresholds).
 
 The benchmark runs in a subprocess, as ``python -m benchmarks.rollout_throughput``, so that
-its thread settings and JAX's 64-bit flag do not leak into the other tests.
+its thread settings and JAX's 64-bit flag do not leak into the other tests. The benchmarks
+are whole tools run end to end (each one a child interpreter that imports and compiles
+everything again), so the module is in the ``long`` tier: ``make test-long`` and CI.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import yaml
 
 from benchmarks.roofline import PRODUCTS, multiply
 
+pytestmark = pytest.mark.long
 REPO = Path(__file__).resolve().parents[1]
 EXPECTED_COLUMNS = [
     "date",
@@ -197,7 +200,6 @@ def test_solver_steps_are_all_counted() -> None:
     assert looped_flops < counts[5]["flops"]  # the solver's loop: its body counted once
 
 
-@pytest.mark.long
 def test_peer_problem_is_the_same_loss_on_both_backends(tmp_path: Path) -> None:
     run_module(
         "benchmarks.peer_problem",
@@ -240,7 +242,6 @@ def test_kernel_profile_accounts_for_the_step(tmp_path: Path) -> None:
     assert "cores busy on average" in table.with_suffix(".md").read_text()
 
 
-@pytest.mark.long
 def test_kernel_profile_of_a_run_profiles_that_run_s_policy_step(tmp_path: Path) -> None:
     config = jax_colearn_config(tmp_path)
     run_module("benchmarks.kernel_profile", "--problem", "run", "--config", str(config),
@@ -255,7 +256,6 @@ def test_kernel_profile_of_a_run_profiles_that_run_s_policy_step(tmp_path: Path)
     assert f"of `{config}`" in notes and "horizon 0.1 s" in notes
 
 
-@pytest.mark.long
 def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
     run_module("benchmarks.suite", "--quick", "--out", str(tmp_path))
     [table] = [path for path in tmp_path.glob("*.csv") if path.name[:4].isdigit()]
@@ -293,7 +293,6 @@ def test_suite_runs_every_benchmark_into_one_table(tmp_path: Path) -> None:
     assert float(one["steady_speedup"]) == 1.0
 
 
-@pytest.mark.long
 def test_soak_kills_and_restarts_the_sweep_and_checks_the_store(tmp_path: Path) -> None:
     """The first life is killed after 2 x U(0.5, 1.5) s (2.7 s for seed 0), while the 60
     runs take several times that from a cold start: with 12 runs, an idle 2-core machine
@@ -354,7 +353,6 @@ def jax_colearn_config(folder: Path) -> Path:
     return config
 
 
-@pytest.mark.long
 def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> None:
     config = jax_colearn_config(tmp_path)
     run_module("benchmarks.run_phases", str(config), "--where", "controller=pd_plus", "seed=0",
@@ -369,7 +367,6 @@ def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> Non
     assert float(rows["estimate"]["full_s"]) >= float(rows["calibration"]["full_s"])
 
 
-@pytest.mark.long
 def test_policy_floor_counts_the_run_s_policy_steps_at_the_machine_rate(tmp_path: Path) -> None:
     config = jax_colearn_config(tmp_path)
     run_module("benchmarks.policy_floor", str(config), "--where", "controller=oes", "seed=0",

@@ -1,8 +1,10 @@
 """Model plugins through the registry: HNN and NeuralODE (and NeuralPH lightly).
 
-Shapes and finiteness of the bound dynamics, torch/jax parity in float64, seeds, the HNN's
-power balance, energy conservation and anchor, settings errors, program keys, and a tiny
-fit on step-excitation data of the planar pendulum.
+Seeds, the HNN's power balance, energy conservation and anchor, settings errors, program
+keys, and a tiny fit on step-excitation data of the planar pendulum. The shapes and
+finiteness of every built-in model's bound functions and their torch/jax parity in float64
+are the contract kit's ``model_dynamics``, ``model_structure`` and ``model_parity`` cases
+of this suite's matrix (tests/conftest.py).
 """
 
 from __future__ import annotations
@@ -62,48 +64,6 @@ def random_last_layer(model: LearnedModel, seed: int) -> LearnedModel:
 def inputs(n: int, m: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     return rng.uniform(-2.0, 2.0, size=(BATCH, 2 * n)), rng.uniform(-2.0, 2.0, size=(BATCH, m))
-
-
-@pytest.mark.parametrize("backend_name", BACKENDS)
-@pytest.mark.parametrize("system_name", SYSTEMS)
-@pytest.mark.parametrize("name", MODELS)
-def test_bound_model_shapes_and_finite_values(  # type: ignore[no-untyped-def]
-    registry, backends, name, system_name, backend_name
-) -> None:
-    model = make_model(registry, name, system_name)
-    backend = backends[backend_name]
-    bound = on_backend(model, backend)
-    assert bound.structure == model.structure
-    n, m = model.n, model.m
-    z, u = (backend.asarray(a) for a in inputs(n, m, seed=1))
-    f = backend.to_numpy(bound.dynamics(z, u))
-    assert f.shape == (BATCH, 2 * n) and np.isfinite(f).all()
-    if model.structure == "vector_field":
-        assert not hasattr(bound, "hamiltonian")
-        return
-    energy = backend.to_numpy(bound.hamiltonian(z))
-    output = backend.to_numpy(bound.passive_output(z))
-    assert energy.shape == (BATCH,) and np.isfinite(energy).all()
-    assert output.shape == (BATCH, m) and np.isfinite(output).all()
-
-
-@pytest.mark.parametrize("system_name", SYSTEMS)
-@pytest.mark.parametrize("name", MODELS)
-def test_same_numbers_on_torch_and_jax(registry, backends, name, system_name) -> None:  # type: ignore[no-untyped-def]
-    model = make_model(registry, name, system_name, seed=3)
-    if name == "neural_ode":
-        model = random_last_layer(model, seed=4)
-    z, u = inputs(model.n, model.m, seed=5)
-    results = []
-    for backend in backends.values():
-        bound = on_backend(model, backend)
-        za, ua = backend.asarray(z), backend.asarray(u)
-        values = [bound.dynamics(za, ua)]
-        if model.structure != "vector_field":
-            values += [bound.hamiltonian(za), bound.passive_output(za)]
-        results.append([backend.to_numpy(value) for value in values])
-    for torch_value, jax_value in zip(*results, strict=True):
-        np.testing.assert_allclose(torch_value, jax_value, rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", MODELS)

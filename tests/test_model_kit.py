@@ -3,8 +3,10 @@ mistake fails the check that names it, ``phbench check-plugin`` runs it, and ``p
 new-plugin --kind model`` writes a package whose own tests (the kit included) and
 ``check-plugin`` pass once installed.
 
-The kit's model cases also run over every built-in model as this suite's matrix
-(``tests/conftest.py::test_model_power_balance[torsional-neural_ph-torch]``, ...).
+The kit's model cases run over every built-in model as this suite's matrix
+(``tests/conftest.py::test_model_power_balance[torsional-neural_ph-torch]``, ...), so here
+only their listing is checked. The skeleton's install and pytest run is in the ``long``
+tier.
 """
 
 from __future__ import annotations
@@ -48,16 +50,13 @@ def builtin_registry() -> Registry:
 
 
 @pytest.mark.parametrize("name", _installed_models())
-def test_every_builtin_model_passes(builtin_registry: Registry, name: str) -> None:
-    """Every model case on every built-in plant passes (parity on both backends); a
-    vector field has no energy, so its structure and power balance are not listed."""
+def test_every_builtin_model_gets_every_model_case(builtin_registry: Registry, name: str) -> None:
+    """A model's cases are every model check on every built-in plant (their verdicts are
+    this suite's matrix, tests/conftest.py); a vector field has no energy, so its structure
+    and power balance are not listed."""
     cases = contract_cases(builtin_registry, {name})
     assert {case.check for case in cases} == MODEL_CHECKS - NOT_LISTED.get(name, set())
     assert {case.system for case in cases} == {"", *SYSTEMS}
-    results = [run_case(case, builtin_registry) for case in cases]
-    failed = [f"{r.case.test_name}: {r.reason}" for r in results if r.status == "fail"]
-    assert failed == []
-    assert [r.case.test_name for r in results if r.status == "skip"] == []
 
 
 def test_a_model_is_checked_on_the_reference_backend_unless_backends_are_named() -> None:
@@ -268,6 +267,7 @@ OWN = {"test_unforced_it_only_dissipates_and_v_is_anchored"}
 KIT_CASES = {"test_model_declaration[tiny_ph]", "test_model_power_balance[torsional-tiny_ph-torch]"}
 
 
+@pytest.mark.long
 def test_new_model_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path) -> None:
     """Write the model skeleton, pip-install it into a folder and run its pytest (its own
     test and the kit's cases, collected through the one conftest line), then

@@ -8,16 +8,18 @@ The kit itself runs over every registered plugin as this suite's matrix
 
 from __future__ import annotations
 
+import importlib.util
 import re
+import types
 from pathlib import Path
 
 import broken_plugins
 import pytest
 from distributions import install_distribution, installed_skeleton, run_phbench
 
-from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
+from phbench.registry import REFERENCE_BACKEND, Registry, default_registry, load_registry
 from phbench.results import load
-from phbench.testing import CHECKS, Case, contract_cases, run_case
+from phbench.testing import CHECKS, Case, contract_cases, matrix_registry, run_case
 from phbench.testing.cases import MODEL_SCOPES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -136,21 +138,48 @@ def test_sweep_run_fails_a_controller_that_only_a_sweep_breaks(tmp_path: Path) -
 def test_sweep_runs_one_backend_per_controller_unless_a_backend_is_checked() -> None:
     """A system or controller gets one sweep run per pairing, on the reference backend; a
     backend under test gets every pairing."""
-    registry = default_registry()
+    registry = matrix_registry(default_registry(), {"duffing"})
     sweeps = [case for case in contract_cases(registry, {"duffing"}) if case.check == "sweep_run"]
     assert {case.backend for case in sweeps} == {REFERENCE_BACKEND}
     assert sorted(case.controller for case in sweeps) == registry.names("controller")
+    registry = matrix_registry(default_registry(), {"jax"})
     sweeps = [case for case in contract_cases(registry, {"jax"}) if case.check == "sweep_run"]
     assert {case.backend for case in sweeps} == {"jax"}
     pairs = len(registry.names("system")) * len(registry.names("controller"))
     assert len(sweeps) == pairs
 
 
+def test_the_matrix_is_the_builtins_and_the_own_package_whatever_else_is_installed() -> None:
+    """An unrelated installed plugin adds no case to another package's matrix, and the
+    case list of a plugin is the same as on a registry of the built-ins and its package."""
+    installed = default_registry()
+    extra = load_registry()  # the installed plugins and an unrelated package of plants
+    extra.register(broken_plugins, "broken_plugins", "broken-plugins", "0")
+    for name in ("duffing", "oes", "torch", "neural_ph"):
+        alone = contract_cases(matrix_registry(installed, {name}), {name})
+        beside = contract_cases(matrix_registry(extra, {name}), {name})
+        assert beside == alone, name
+        assert not {case.system for case in beside} & set(broken_plugins.EXPECTED)
+    widened = contract_cases(matrix_registry(extra, {"oes"}, installed=True), {"oes"})
+    assert {case.system for case in widened} >= {"good_spring", "duffing", "planar"}
+
+
+def test_an_unknown_plugin_is_one_line_naming_the_installed_ones() -> None:
+    result = run_phbench(None, "check-plugin", "nosuch")
+    assert result.returncode == 2
+    assert len(result.stderr.splitlines()) == 1
+    message = re.fullmatch(r"error: no plugin named 'nosuch' \(known: (.*)\)\n", result.stderr)
+    assert message, result.stderr
+    known = message[1].split(", ")
+    assert known == sorted(known)
+    assert {info.name for info in default_registry().all()} == set(known)
+    assert {"colearn", "duffing", "eb_pbc", "planar", "torch", "neural_ph"} <= set(known)
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
         (("check-plugin",), "name at least one plugin"),
-        (("check-plugin", "nosuch"), "no plugin named 'nosuch' (known: colearn, duffing, eb_pbc"),
         (("new-plugin", "planar"), "a system named 'planar' is already installed"),
         (("new-plugin", "Bad-Name"), "plugin name 'Bad-Name' must be lower case"),
     ],
@@ -231,6 +260,53 @@ SKELETONS = {
 }
 
 
+#: kind -> (plugin name, the kit checks its written plugin must pass beside the built-ins,
+#: on torsional and torch): the default tier's check of the templates' code, in process; the
+#: installed package and its own pytest run are the ``long`` test below
+WRITTEN = {
+    "system": ("rotor", ("declaration", "tasks", "parameters", "power_balance", "closed_loop")),
+    "controller": ("shaper", ("controller_shapes", "controller_determinism", "closed_loop")),
+    "backend": ("relay", ("finite_gradient", "power_balance", "energy_conservation")),
+}
+
+
+def _written_plugin(tmp_path: Path, name: str, kind: str) -> types.ModuleType:
+    """The plugin module ``phbench new-plugin NAME --kind KIND`` writes, imported from the
+    written file (not installed)."""
+    result = run_phbench(None, "new-plugin", name, "--kind", kind, "--dir", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    path = tmp_path / f"phbench-{name}" / f"phbench_{name}.py"
+    spec = importlib.util.spec_from_file_location(f"phbench_{name}", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("kind", sorted(WRITTEN))
+def test_new_plugin_writes_a_plugin_that_passes_the_kit(tmp_path: Path, kind: str) -> None:
+    """The written module registers one plugin of its kind, and it passes the kit's checks
+    with a built-in plant, controller and backend."""
+    name, checks = WRITTEN[kind]
+    registry = Registry()
+    registry.load_entry_points(["torch", "torsional", "pd_plus"])
+    registry.register(_written_plugin(tmp_path, name, kind), name, f"phbench-{name}", "0.1.0")
+    assert name in registry.names(kind)  # type: ignore[arg-type]
+    plugins = {"system": "torsional", "controller": "pd_plus", "backend": "torch", kind: name}
+    results = []
+    for check in checks:
+        scope, _ = CHECKS[check]
+        case = Case(
+            check,
+            plugins["system"],
+            controller=plugins["controller"] if scope == "controller" else None,
+            backend=plugins["backend"] if scope in ("backend", "controller") else None,
+        )
+        results.append(run_case(case, registry))
+    assert [(r.case.test_name, r.status, r.reason) for r in results if r.status != "pass"] == []
+
+
+@pytest.mark.long
 @pytest.mark.parametrize("kind", sorted(SKELETONS))
 def test_new_plugin_skeleton_installs_and_passes_its_tests(tmp_path: Path, kind: str) -> None:
     """Write the skeleton of a kind, pip-install it into a folder and run its pytest: its own

@@ -1,6 +1,8 @@
 """An external Dask cluster: a ``dask scheduler`` and two ``dask worker`` processes on
 loopback. A sweep survives a worker killed mid-run and a client killed and restarted, and
-its store equals an uninterrupted local sweep's: no run lost, none stored twice."""
+its store equals an uninterrupted local sweep's: no run lost, none stored twice. A cluster
+of processes with kills and restarts: the ``long`` tier (``make test-long``, CI); the Dask
+executor's tables in the default suite are tests/test_sweep_dask.py's LocalCluster."""
 
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ from phbench.sweep.runner import run_sweep
 from phbench.sweep.store import MARKER
 
 distributed = pytest.importorskip("distributed")
+pytestmark = pytest.mark.long
 
 TESTS = Path(__file__).parent
 DELAY_S = 0.5  # of every run on the cluster's workers, so that a kill lands mid-run

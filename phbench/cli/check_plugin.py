@@ -4,7 +4,10 @@ Every case that involves a named plugin runs (a system on every backend and with
 controller, a controller on every system, a backend with everything, a learned model on
 every system: on the reference backend or the backends named with it, and its parity on
 every backend), and one table row per case says pass, fail (with the property and where it
-failed) or skip (why). Exit
+failed) or skip (why). "Every" means the built-ins and the other plugins of the named
+plugins' own distributions (``phbench.testing.cases.matrix_registry``), so the cases, their
+time and their verdicts do not depend on unrelated installed plugins; ``--all`` widens the
+matrix to every installed plugin (and, with no name, checks every one of them). Exit
 status 0 when nothing failed, 1 otherwise; an unknown name is a user error (status 2), which
 says why when an entry point of that name provides no plugin.
 """
@@ -27,7 +30,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "check-plugin", help="run the plugin contract kit and print a pass/fail table"
     )
     parser.add_argument("names", nargs="*", metavar="NAME", help="plugin names (phbench list)")
-    parser.add_argument("--all", action="store_true", help="every registered plugin")
+    parser.add_argument(
+        "--all",
+        action="store_true",
+        help="against every installed plugin, not only the built-ins and the named plugins' "
+        "own packages; with no NAME, check every installed plugin",
+    )
     parser.add_argument(
         "--check",
         action="append",
@@ -50,16 +58,20 @@ def _known(registry: Registry, name: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from phbench.testing import contract_cases, run_case
+    from phbench.testing import contract_cases, matrix_registry, run_case
 
-    registry = default_registry()
+    installed = default_registry()
     if not args.names and not args.all:
         raise PluginError("name at least one plugin (see `phbench list`) or pass --all")
     for name in args.names:
-        _known(registry, name)
-    cases = contract_cases(registry, None if args.all else args.names)
+        _known(installed, name)
+    under_test = args.names or None
+    registry = matrix_registry(installed, under_test, installed=args.all)
+    cases = contract_cases(registry, under_test)
     cases = [case for case in cases if args.check is None or case.check in args.check]
-    shown = "every plugin" if args.all else ", ".join(args.names)
+    shown = ", ".join(args.names) or "every plugin"
+    if args.names and not args.all:
+        shown += " against the built-ins and their own packages"
     print(f"checking {shown}: {len(cases)} cases", file=sys.stderr)
     start = time.perf_counter()
     results = []

@@ -6,7 +6,9 @@ One kit, three ways to run it:
   ``tests/conftest.py`` adds one test per case, e.g. ``test_closed_loop[duffing-oes-jax]``,
   over the plugins of that package (``phbench.testing.plugin``);
 - the command line: ``phbench check-plugin NAME`` prints a pass/fail table;
-- Python: ``[run_case(case, registry) for case in contract_cases(registry, {"duffing"})]``.
+- Python: ``matrix = matrix_registry(registry, {"duffing"})`` (the built-ins and duffing's
+  own package), then ``[run_case(case, matrix) for case in contract_cases(matrix,
+  {"duffing"})]``.
 
 The checks are listed in ``CHECKS`` and documented in ``docs/plugins.md``; their physics
 lives in ``phbench.testing.system_checks``, ``phbench.testing.controller_checks`` and
@@ -14,7 +16,15 @@ lives in ``phbench.testing.system_checks``, ``phbench.testing.controller_checks`
 in ``phbench.testing.sweep_run``.
 """
 
-from phbench.testing.cases import CHECKS, Case, CheckResult, contract_cases, execute, run_case
+from phbench.testing.cases import (
+    CHECKS,
+    Case,
+    CheckResult,
+    contract_cases,
+    execute,
+    matrix_registry,
+    run_case,
+)
 from phbench.testing.failures import ContractError, NotApplicableError
 
 __all__ = [
@@ -25,5 +35,6 @@ __all__ = [
     "NotApplicableError",
     "contract_cases",
     "execute",
+    "matrix_registry",
     "run_case",
 ]

@@ -6,8 +6,11 @@ plugin (``neural_ph``), a model on a system (``torsional-neural_ph``) or a model
 system and a backend (``torsional-neural_ph-torch``). ``contract_cases`` lists every case
 of the registry that involves a plugin under test, so a new system is checked on every
 backend and with every controller, a new controller on every system and a new backend with
-everything; the one-run sweep of ``sweep_run`` (``phbench.testing.sweep_run``) pairs each
-system and controller on one backend, the reference one, unless backends are named. A
+everything, "every" meaning the plugins of the registry given: ``matrix_registry`` narrows
+the installed ones to the built-ins and the packages of the plugins under test, so unrelated
+installed plugins neither add cases nor change a verdict; the one-run sweep of
+``sweep_run`` (``phbench.testing.sweep_run``) pairs each system and controller on one
+backend, the reference one, unless backends are named. A
 model's cases are those of the model named (``phbench.testing.model_checks``): on every
 system, on the reference backend unless backends are named too, and its parity on every
 backend. ``execute`` runs one case (raising ``ContractError`` or ``NotApplicableError``);
@@ -24,7 +27,7 @@ from typing import Any, Literal
 
 from phbench.backend import Backend
 from phbench.core import PortHamiltonian
-from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
+from phbench.registry import BUILTIN_DISTRIBUTION, REFERENCE_BACKEND, Registry, default_registry
 from phbench.testing import controller_checks, model_checks, system_checks
 from phbench.testing.experiment_checks import check_experiment_kind
 from phbench.testing.failures import ContractError, NotApplicableError, raised
@@ -269,9 +272,21 @@ def _execute_model(case: Case, registry: Registry) -> None:
         MODEL_CHECKS[case.check](model_checks.bound(instance.model, chosen), system, instance.label)
 
 
+def _installed(case: Case, registry: Registry) -> bool:
+    """Whether the case's system, controller and backend are the installed plugins of those
+    names (the ones a sweep looks up in ``default_registry``)."""
+    installed = default_registry()
+    named = (("system", case.system), ("controller", case.controller), ("backend", case.backend))
+    return all(
+        name in installed.names(kind)  # type: ignore[arg-type]
+        and installed.info(kind, name).factory is registry.info(kind, name).factory  # type: ignore[arg-type]
+        for kind, name in named
+    )
+
+
 def _execute_sweep(case: Case, registry: Registry, system_factory: type) -> None:
     """``sweep_run``: a sweep looks its plugins up in the installed ones."""
-    if registry is not default_registry():
+    if not _installed(case, registry):
         raise NotApplicableError("a sweep runs the installed plugins (default_registry) only")
     from phbench.testing.sweep_run import check_sweep_run
 
@@ -304,6 +319,19 @@ def involved(case: Case, registry: Registry) -> set[str]:
     if CHECKS[case.check][0] == "parity":
         names |= set(registry.names("backend"))
     return names  # type: ignore[return-value]
+
+
+def matrix_registry(
+    registry: Registry, under_test: Collection[str] | None, *, installed: bool = False
+) -> Registry:
+    """The plugins a contract matrix spans. For named plugins under test: the built-ins
+    (``BUILTIN_DISTRIBUTION``) and the plugins of the distributions that hold the named ones,
+    so a package is checked against what phbench ships and what it ships itself, with the
+    same cases whatever else is installed. Every registered plugin when ``installed`` or
+    when nothing is named."""
+    if installed or under_test is None:
+        return registry
+    return registry.restricted({BUILTIN_DISTRIBUTION, *registry.distributions_of(under_test)})
 
 
 def contract_cases(registry: Registry, under_test: Collection[str] | None = None) -> list[Case]:
