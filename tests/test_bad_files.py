@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_runner import run_cli
 from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings
 from tiny_stores import build
 
-from phbench.cli.main import main
 from phbench.errors import PhbenchError
 from phbench.model import ModelChoice
 from phbench.models import load_dataset, load_model, save_model
@@ -151,7 +151,7 @@ def command(reader: str, path: Path, store: Path) -> list[str] | None:
     return None
 
 
-def read(reader: str, path: Path, store: Path, capsys: pytest.CaptureFixture) -> tuple[int, str]:
+def read(reader: str, path: Path, store: Path) -> tuple[int, str]:
     """(exit status, error output) of reading ``path`` as ``reader``."""
     argv = command(reader, path, store)
     if argv is None:
@@ -160,9 +160,8 @@ def read(reader: str, path: Path, store: Path, capsys: pytest.CaptureFixture) ->
         except PhbenchError as error:
             return 2, f"error: {error}\n"
         return 0, ""
-    capsys.readouterr()
-    status = main(argv)
-    return status, capsys.readouterr().err
+    result = run_cli(*argv)
+    return result.returncode, result.stderr
 
 
 @pytest.mark.parametrize(
@@ -175,7 +174,7 @@ def read(reader: str, path: Path, store: Path, capsys: pytest.CaptureFixture) ->
     ],
 )
 def test_a_bad_input_file_is_one_line_naming_it(
-    reader: str, case: str, store: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+    reader: str, case: str, store: Path, tmp_path: Path
 ) -> None:
     folder = tmp_path / "in"
     if reader == "sweep-record":
@@ -184,7 +183,7 @@ def test_a_bad_input_file_is_one_line_naming_it(
     folder.mkdir(exist_ok=True)
     path = folder / FILE_NAMES[reader]
     (CASES[reader] | COMMON)[case](path)
-    status, err = read(reader, path, store, capsys)
+    status, err = read(reader, path, store)
     assert status == 2, err
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), err

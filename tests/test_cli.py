@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -9,28 +11,73 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from cli_runner import run_cli
+
+from phbench.cli.main import COMMANDS, build_parser
+
+#: The commands ``single_run`` adds, one per built-in experiment kind that declares one.
+SINGLE_RUN_COMMANDS = {"simulate", "fit-model", "train-policy", "colearn"}
+#: The console script installed beside this interpreter.
+CONSOLE_SCRIPT = Path(sys.executable).with_name("phbench")
 
 
-def phbench(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "phbench.cli.main", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        timeout=300,
-    )
+def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """A parser's sub-commands by name, in the order of its help (none: empty)."""
+    actions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return {name: sub for action in actions for name, sub in action.choices.items()}
+
+
+def command_lines(parser: argparse.ArgumentParser) -> list[list[str]]:
+    """Every command line that has a ``--help`` of its own, nested actions included
+    (``["store", "check"]``), in the order of the help texts."""
+    lines: list[list[str]] = []
+    for name, sub in subcommands(parser).items():
+        lines += [[name], *([name, *line] for line in command_lines(sub))]
+    return lines
+
+
+def test_every_command_module_adds_commands_and_the_single_run_ones_are_there() -> None:
+    subparsers = argparse.ArgumentParser().add_subparsers()
+    for module in COMMANDS:
+        before = set(subparsers.choices)
+        module.add_parser(subparsers)
+        assert set(subparsers.choices) > before, module.__name__
+    assert set(subparsers.choices) >= SINGLE_RUN_COMMANDS
+    assert list(subparsers.choices) == list(subcommands(build_parser()))
 
 
 def test_help_names_every_command() -> None:
-    result = phbench("--help")
-    assert result.returncode == 0
-    for command in ("list", "simulate"):
-        assert command in result.stdout
+    result = run_cli("--help")
+    assert result.returncode == 0, result.stderr
+    listed = re.findall(r"^ {4}(\S+)", result.stdout, flags=re.MULTILINE)
+    assert listed == list(subcommands(build_parser()))
+
+
+@pytest.mark.parametrize("line", command_lines(build_parser()), ids=" ".join)
+def test_every_command_has_its_help(line: list[str]) -> None:
+    result = run_cli(*line, "--help")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"usage: phbench {' '.join(line)} "), result.stdout
+    assert result.stderr == ""
+
+
+def test_the_console_script_exits_2_with_one_line_for_a_user_error(tmp_path: Path) -> None:
+    """The installed ``phbench`` script, in a process of its own: ``main``'s status is the
+    interpreter's exit status, and a user error is one line without a traceback."""
+    missing = tmp_path / "nowhere.yaml"
+    result = subprocess.run(
+        [str(CONSOLE_SCRIPT), "validate", str(missing)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 2
+    assert result.stderr == f"error: {missing}: no such config file\n"
 
 
 def test_list_shows_three_systems_and_two_backends() -> None:
     """The built-ins (an installed third-party plugin, e.g. examples/duffing, may join)."""
-    rows = [line.split() for line in phbench("list").stdout.splitlines()[1:]]
+    rows = [line.split() for line in run_cli("list").stdout.splitlines()[1:]]
     rows = [row for row in rows if row[2] == "phbench"]
     assert sorted(row[1] for row in rows if row[0] == "system") == [
         "planar",
@@ -44,7 +91,7 @@ def test_list_shows_three_systems_and_two_backends() -> None:
 
 @pytest.mark.parametrize("backend", ["torch", "jax"])
 def test_simulate_stores_one_run_with_its_trajectories(tmp_path: Path, backend: str) -> None:
-    result = phbench(
+    result = run_cli(
         *("simulate", "two_link", "--backend", backend, "--u", "0.5", "--horizon", "0.5"),
         *("--dt", "0.01", "--batch", "3", "--trajectories", "--results", str(tmp_path)),
     )
@@ -61,7 +108,7 @@ def test_simulate_stores_one_run_with_its_trajectories(tmp_path: Path, backend: 
 
 
 def test_simulate_default_output_stays_in_results(tmp_path: Path) -> None:
-    result = phbench("simulate", "planar", "--horizon", "0.1", cwd=tmp_path)
+    result = run_cli("simulate", "planar", "--horizon", "0.1", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert len(list((tmp_path / "results" / "simulate" / "runs").glob("*/complete.json"))) == 1
 
@@ -80,9 +127,12 @@ def test_simulate_default_output_stays_in_results(tmp_path: Path) -> None:
         (["simulate", "planar", "--name", "../outside"], "name"),
     ],
 )
-def test_user_errors_are_one_line_with_exit_code_2(args: list[str], names: str) -> None:
-    result = phbench(*args)
+def test_user_errors_are_one_line_with_exit_code_2(
+    args: list[str], names: str, tmp_path: Path
+) -> None:
+    result = run_cli(*args, cwd=tmp_path)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and names in lines[0]
     assert "Traceback" not in result.stderr
+    assert not (tmp_path / "results").exists()

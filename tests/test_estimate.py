@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from cli_runner import run_cli
 
 import phbench.sweep.estimate as estimate_module
-from phbench.cli.main import main
 from phbench.progress import report_step, reporting
 from phbench.sweep.config import load_config
 from phbench.sweep.estimate import (
@@ -89,39 +89,50 @@ def test_runs_that_differ_only_in_their_seed_are_one_shape(tmp_path: Path) -> No
     assert estimate.per_run_s > estimate.calibration_s > 0
 
 
-def test_the_cli_prints_the_estimate_and_refuses_it_without_dry_run(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_the_cli_prints_the_estimate_and_refuses_it_without_dry_run(tmp_path: Path) -> None:
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump({**POLICY_SWEEP, "sweep": {"seeds": [0, 1]}}))
     results = ["--results", str(tmp_path / "results")]
-    assert main(["sweep", str(path), "--dry-run", "--estimate", "--workers", "1", *results]) == 0
-    out = capsys.readouterr().out
-    assert out.count("2 runs x") == 1
-    assert "2 runs:" in out and "at 1 workers" in out
+    estimated = run_cli("sweep", str(path), "--dry-run", "--estimate", "--workers", "1", *results)
+    assert estimated.returncode == 0, estimated.stderr
+    assert estimated.stdout.count("2 runs x") == 1
+    assert "2 runs:" in estimated.stdout and "at 1 workers" in estimated.stdout
     assert not (tmp_path / "results").exists()  # nothing stored
-    assert main(["sweep", str(path), "--estimate", *results]) == 2
-    assert "--estimate goes with --dry-run" in capsys.readouterr().err
+    refused = run_cli("sweep", str(path), "--estimate", *results)
+    assert refused.returncode == 2
+    assert "--estimate goes with --dry-run" in refused.stderr
+
+
+#: A call that holds ``HELD_MB`` MiB past the parent's first reading of its peak memory
+#: (after 1 s) and then dies of SIGABRT, as a run the out-of-memory killer ends (SIGKILL).
+HELD_MB = 256
+HOLD_AND_ABORT = f"""
+import os, time
+held = b"x" * ({HELD_MB} << 20)
+time.sleep(1.5)
+os.abort()
+"""
 
 
 def test_a_call_apart_returns_its_result_or_how_its_process_died() -> None:
     process = run_apart(os.getpid)
     assert process.result > 0 and process.result != os.getpid() and process.exitcode == 0
-    process = run_apart(os.abort)  # SIGABRT, as the out-of-memory killer's SIGKILL
+    process = run_apart(exec, HOLD_AND_ABORT, {})
     assert process.result is None and process.exitcode == -6
-    assert process.death() == "killed by signal 6" and process.seconds > 0
-    assert process.peak_mb is None or process.peak_mb > 0
+    assert process.death() == "killed by signal 6" and process.seconds > 1.5
+    assert process.peak_mb is not None and process.peak_mb >= HELD_MB  # read before it died
 
 
 def test_the_cli_reports_a_calibration_killed_for_memory_and_fails(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump({**POLICY_SWEEP, "sweep": {"seeds": [0, 1]}}))
     killed = Apart(None, -9, 2048.4, 12.3)
     monkeypatch.setattr(estimate_module, "calibrate_apart", lambda *args, **kw: (None, killed))
     results = ["--results", str(tmp_path / "results")]
-    assert main(["sweep", str(path), "--dry-run", "--estimate", *results]) == 1
-    out = capsys.readouterr().out
+    result = run_cli("sweep", str(path), "--dry-run", "--estimate", *results)
+    assert result.returncode == 1, result.stderr
+    out = result.stdout
     assert "calibration process killed by signal 9 (SIGKILL" in out
     assert "after 12 s, peak 2048 MiB" in out and "runs:" not in out  # no total without runs

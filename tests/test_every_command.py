@@ -14,10 +14,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from cli_runner import run_cli
 from tiny_stores import CONFIGS, build
 
 from phbench.certify import CertifySettings
-from phbench.cli.main import main
 from phbench.sweep.policy_kind import PolicyOptions
 
 COMMANDS = ("summary", "report", "plot", "certify")
@@ -75,12 +75,11 @@ def check_output(command: str, folder: Path, out: str) -> None:
 @pytest.mark.parametrize("command", COMMANDS)
 @pytest.mark.parametrize("store", [*CONFIGS, "empty"])
 def test_every_command_on_every_kind_of_store(
-    stores: dict[str, Path], store: str, command: str, capsys: pytest.CaptureFixture
+    stores: dict[str, Path], store: str, command: str
 ) -> None:
     folder = stores[store]
-    capsys.readouterr()
-    status = main([command, str(folder)])
-    out, err = capsys.readouterr()
+    result = run_cli(command, str(folder))
+    status, out, err = result.returncode, result.stdout, result.stderr
     assert all(line.startswith("warning: ") for line in err.splitlines()[:-1]), err
     if store == "empty" and command != "summary":
         assert (status, err) == (2, f"error: {folder}: no finished runs\n")

@@ -8,22 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tiny_options import FIT
 
 from phbench.cli.main import main as phbench_main
 from phbench.results import load
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.runner import run_sweep
-
-TINY = {
-    "trajectories": 2,
-    "epochs": 2,
-    "batch_size": 16,
-    "potential_hidden": [4],
-    "input_hidden": [4],
-    "eval_states": 3,
-    "eval_horizon": 0.5,
-}
 
 
 def test_a_fit_sweep_of_two_widths_and_two_seeds_is_compared_by_report(
@@ -35,7 +26,7 @@ def test_a_fit_sweep_of_two_widths_and_two_seeds_is_compared_by_report(
         "base": {
             "system": {"name": "torsional"},
             "backend": {"name": "torch", "dtype": "float64"},
-            "options": {**TINY, "mass_hidden": [4]},
+            "options": {**FIT, "mass_hidden": [4]},
         },
         "sweep": {"seeds": [0, 1], "grid": {"base.options.mass_hidden": [[4], [6]]}},
     }

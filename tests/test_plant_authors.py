@@ -10,6 +10,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from cli_runner import run_cli
 from distributions import install_distribution, run_phbench
 
 from phbench import PhbenchError, Task
@@ -284,8 +285,10 @@ def test_underactuated_plant_skips_what_does_not_apply_and_trains_neural(
         ),
     ],
 )
-def test_nonphysical_parameters_are_one_line_errors(args: tuple[str, ...], message: str) -> None:
-    result = run_phbench(None, *args)
+def test_nonphysical_parameters_are_one_line_errors(
+    args: tuple[str, ...], message: str, tmp_path: Path
+) -> None:
+    result = run_cli(*args, cwd=tmp_path)
     assert result.returncode == 2
     name = args[-1].split("=")[0]
     assert result.stderr.splitlines() == [f"error: phbench simulate: --param {name}: {message}"]
@@ -313,7 +316,7 @@ def test_validate_refuses_what_a_run_would(
     body = {"name": "bad", "experiment": {"kind": kind}, "base": {"task": "swingup", **base}}
     path = tmp_path / "bad.yaml"
     path.write_text(json.dumps(body))
-    result = run_phbench(None, "validate", str(path))
+    result = run_cli("validate", str(path))
     assert result.returncode == 2
     assert len(result.stderr.splitlines()) == 1
     assert result.stderr.startswith(f"error: {path}: {where}: {message}"), result.stderr

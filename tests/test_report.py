@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import json
+import shlex
+import shutil
 import struct
 from pathlib import Path
 
@@ -12,6 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from tiny_options import COLEARN, POLICY
 
 import phbench.results as results
 from phbench.cli.main import main
@@ -19,40 +22,16 @@ from phbench.cli.plot import KIND_HELP
 from phbench.report.bootstrap import mean_interval
 from phbench.report.data import Results
 from phbench.report.figures import KIND_NAMES
-from phbench.report.result_figures import value_text
+from phbench.report.result_figures import POLICY_PHASES, value_text
 from phbench.report.style import COLUMN, DPI, TEXT, safe_stem
 from phbench.report.tables import comparison_table
 from phbench.sweep.certificates import certify_folder
-from phbench.sweep.config import parse_config
+from phbench.sweep.config import load_config, parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.figure_data import parameter_table, parameter_tree
 from phbench.sweep.runner import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
-SIZES = {
-    "iters": 2,
-    "batch": 2,
-    "horizon": 0.2,
-    "test": 8,
-    "eval_horizon": 0.4,
-    "record_states": 1,
-    "record_horizon": 0.1,
-    "hidden": 8,
-    "saved_trajectories": 4,
-    "certificate": False,
-}
-#: one co-learning run: oes, a learned model, one outer iteration, at toy sizes
-LEARNED = SIZES | {
-    "controller": "oes",
-    "rounds": 1,
-    "warmup_states": 2,
-    "warmup_epochs": 2,
-    "refit_epochs": 2,
-    "model_hidden": 8,
-    "model_batch": 64,
-    "policy_trajectories": 2,
-    "policy_horizon": 0.3,
-}
 CONTROLLER = "experiment.options.controller"
 RHO = "experiment.options.rho"
 
@@ -69,8 +48,8 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """configs/quick.yaml (2 controllers x 2 seeds) at toy sizes, on torch, with rho swept."""
     config = yaml.safe_load((ROOT / "configs" / "quick.yaml").read_text())
     config["base"]["backend"] = {"name": "torch", "dtype": "float64"}
-    config["base"]["options"] |= SIZES
-    controllers = config["sweep"].pop("zip")[0]["base.options.controller"]  # iters: SIZES
+    config["base"]["options"] |= POLICY
+    controllers = config["sweep"].pop("zip")[0]["base.options.controller"]  # iters: POLICY
     config["sweep"]["grid"] = {"base.options.controller": controllers}
     config["sweep"]["grid"]["base.options.rho"] = [0.001, 0.1]
     return sweep(config, tmp_path_factory.mktemp("quick"))
@@ -79,7 +58,7 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def learned(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One co-learning run (oes, learned model, one outer iteration) at toy sizes."""
-    options = LEARNED | {"certificate": True}
+    options = COLEARN | {"certificate": True}
     config = {
         "name": "learned",
         "experiment": {"kind": "colearn"},
@@ -157,23 +136,6 @@ def test_report_numbers_equal_pandas_on_the_store(
     assert "**" in (out / "table.md").read_text()
 
 
-def test_plot_draws_every_kind_that_applies_to_the_quick_sweep(quick: Path) -> None:
-    assert main(["plot", str(quick), "--by", "controller"]) == 0
-    kinds = check_figures(quick / "figures")
-    expected = {"phase", "potential", "damping", "distributions", "sensitivity", "front"}
-    assert set(kinds) == expected
-    assert len(kinds["phase"]) == 2 and len(kinds["damping"]) == 1  # oes only
-    assert [entry["png"] for entry in kinds["front"]] == ["front-rho.png"]
-    front = kinds["front"][0]
-    assert (front["width_in"], front["height_in"]) == (COLUMN, 2.6)
-    assert png_size(quick / "figures" / "front-rho.png") == (round(COLUMN * DPI), round(2.6 * DPI))
-    assert main(["report", str(quick)]) == 0
-    report = (quick / "report" / "report.md").read_text()
-    for entries in kinds.values():
-        for entry in entries:
-            assert f"](../figures/{entry['png']})" in report
-
-
 def test_plot_draws_the_learned_model_and_convergence(learned: Path, tmp_path: Path) -> None:
     kinds = "phase,model_error,model_fit,convergence,data_efficiency"
     assert main(["plot", str(learned), "--kind", kinds, "--out", str(tmp_path)]) == 0
@@ -186,8 +148,8 @@ def test_plot_draws_the_learned_model_and_convergence(learned: Path, tmp_path: P
     assert set(tables["model_components"]["component"]) == {"mass_inv", "potential", "input_matrix"}
     # the warm-up's step trajectories, then one outer iteration's policy rollouts more
     used = tables["iterations"].groupby("iteration")["plant_trajectories"].unique()
-    step = LEARNED["warmup_states"] * 5
-    assert [list(values) for values in used] == [[step], [step + LEARNED["policy_trajectories"]]]
+    step = COLEARN["warmup_states"] * 5
+    assert [list(values) for values in used] == [[step], [step + COLEARN["policy_trajectories"]]]
 
 
 def test_the_certificate_of_a_learned_run_is_reported_and_rebuilt_from_the_store(
@@ -298,42 +260,78 @@ def test_plot_help_lists_every_kind() -> None:
     assert KIND_HELP.split(", ") == list(KIND_NAMES)
 
 
-def test_make_demo_reports_and_plots_the_quick_sweep() -> None:
-    makefile = (ROOT / "Makefile").read_text()
-    demo = makefile.split("\ndemo:")[1].split("\n\n")[0]
-    commands = [line.strip() for line in demo.splitlines()[1:]]
-    order = [
-        "sweep configs/quick.yaml",
-        "summary results/quick",
-        "plot results/quick",
-        "report results/quick",
-    ]
-    positions = [next(i for i, c in enumerate(commands) if c.endswith(o)) for o in order]
-    assert positions == sorted(positions)
+def test_make_demo_plots_every_kind_that_applies_and_reports_them(
+    quick: Path, tmp_path: Path
+) -> None:
+    """The phbench commands of ``make demo``, run in its order on a copy of the ``quick``
+    fixture (configs/quick.yaml at toy sizes, standing for the demo's sweep, whose folder
+    is results/quick), all succeed: the plot draws every kind that applies to the sweep
+    (its groups: controller x rho) and report.md embeds every figure (so ``plot`` comes
+    before ``report``)."""
+    recipe = (ROOT / "Makefile").read_text().split("\ndemo:")[1].split("\n\n")[0]
+    commands = [shlex.split(line)[1:] for line in recipe.splitlines()[1:]]
+    assert ["sweep", "configs/quick.yaml"] in commands
+    config = load_config(ROOT / "configs" / "quick.yaml")
+    assert config.output_folder("quick.yaml", ROOT / "results") == ROOT / "results" / "quick"
+    folder = tmp_path / "quick"
+    shutil.copytree(quick, folder, ignore=shutil.ignore_patterns("figures", "report"))
+    for argv in commands:
+        if argv[0] != "sweep":
+            assert main([str(folder) if word == "results/quick" else word for word in argv]) == 0
+    kinds = check_figures(folder / "figures")
+    expected = {"phase", "potential", "damping", "distributions", "sensitivity", "front"}
+    assert set(kinds) == expected
+    assert len(kinds["phase"]) == 4 and len(kinds["damping"]) == 2  # oes only
+    assert [entry["png"] for entry in kinds["front"]] == ["front-rho.png"]
+    front = kinds["front"][0]
+    assert (front["width_in"], front["height_in"]) == (COLUMN, 2.6)
+    size = (round(COLUMN * DPI), round(2.6 * DPI))
+    assert png_size(folder / "figures" / "front-rho.png") == size
+    report = (folder / "report" / "report.md").read_text()
+    for entries in kinds.values():
+        for entry in entries:
+            assert f"](../figures/{entry['png']})" in report
 
 
-def test_a_figure_block_embeds_the_archive_figure_and_goes_stale_with_its_pixels(
+def test_a_figure_block_embeds_the_archive_figure_and_goes_stale_with_its_data(
     learned: Path, tmp_path: Path
 ) -> None:
-    """``phbench docs`` draws a ``figure`` block's PNG beside the page and embeds it; the
-    check passes on the fresh figure and fails on a missing or changed one."""
+    """``phbench docs`` draws a ``figure`` block's PNG and plotted data beside the page and
+    embeds the PNG; the check passes on the fresh figure, also with other pixels (it does
+    not depend on the rasterizer), and fails on a missing PNG or data file and on a point
+    moved by a relative 1e-6 (a relative 1e-12 is rounding, not a move)."""
     root = learned.parent
     page = tmp_path / "page.md"
     command = f"figure {learned.name} --kind data_efficiency"
     page.write_text(f"Intro.\n\n<!-- phbench {command} -->\n<!-- /phbench -->\n")
     check = ["docs", str(page), "--root", str(root), "--check"]
+    write = ["docs", str(page), "--root", str(root)]
     assert main(check) == 1
-    assert main(["docs", str(page), "--root", str(root)]) == 0
+    assert main(write) == 0
     png = tmp_path / "figures" / f"{learned.name}-data_efficiency.png"
+    data_file = png.with_suffix(".json")
     assert f"](figures/{png.name})" in page.read_text() and png_size(png)[0] > 0
     assert main(check) == 0
+    data = json.loads(data_file.read_text())
+    iterations = results.load(learned)["iterations"]
+    policy = iterations[iterations["phase"].isin(POLICY_PHASES)]
+    success = 100 * policy.groupby("plant_trajectories")["success_rate"].mean()
+    (line,) = data["axes"][0]["lines"]
+    np.testing.assert_allclose(line, np.column_stack([success.index, success]), rtol=1e-12)
     pixels = matplotlib.image.imread(png)
     pixels[0, 0] = 1.0 - pixels[0, 0]
     matplotlib.image.imsave(png, pixels)
-    assert main(check) == 1
-    png.unlink()
-    assert main(check) == 1
-    assert main(["docs", str(page), "--root", str(root)]) == 0 and main(check) == 0
+    assert main(check) == 0
+    for factor, code in ((1 + 1e-12, 0), (1 + 1e-6, 1)):
+        moved = json.loads(json.dumps(data))
+        moved["axes"][1]["lines"][0][-1][0] *= factor  # its x: trajectories, > 0
+        data_file.write_text(json.dumps(moved))
+        assert main(check) == code, factor
+    for path in (data_file, png):
+        assert main(write) == 0 and main(check) == 0
+        path.unlink()
+        assert main(check) == 1
+    assert main(write) == 0 and main(check) == 0
 
 
 def test_the_model_error_table_is_the_final_models_error_on_its_policys_closed_loop(

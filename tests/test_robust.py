@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_report import SIZES, sweep
+from test_report import sweep
+from tiny_options import POLICY
 
 import phbench.results as results
 from phbench.cli.main import main
@@ -26,7 +27,7 @@ PLANTS = 12
 
 @pytest.fixture(scope="module")
 def robust(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    options = SIZES | {"controller": "pd_plus", "robust_plants": PLANTS, "gain_grid": False}
+    options = POLICY | {"controller": "pd_plus", "robust_plants": PLANTS}
     config = {
         "name": "robust",
         "experiment": {"kind": "policy"},
@@ -54,7 +55,7 @@ def test_every_run_meets_the_same_drawn_plants_from_the_same_states(robust: Path
         values = per_run[0][f"plant_{key}"]
         if parameter.has_distribution:
             assert values.between(parameter.low, parameter.high).all() and values.nunique() > 1
-    assert len(tables["episodes"]) == 4 * SIZES["test"]  # the runs' own plant, apart
+    assert len(tables["episodes"]) == 4 * POLICY["test"]  # the runs' own plant, apart
 
 
 def test_report_and_plot_read_the_drawn_plants(robust: Path, tmp_path: Path) -> None:

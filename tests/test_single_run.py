@@ -8,10 +8,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from cli_runner import CliResult, run_cli
 from test_sweep_run import assert_same_tables
 
 import phbench.results as results
-from phbench.cli.main import build_parser, main
+from phbench.cli.main import build_parser
 from phbench.sweep.experiments import get_kind, kind_names
 
 #: Tiny options of each command, as flags (the YAML keys of its kind).
@@ -35,6 +36,13 @@ def flags(options: dict[str, object]) -> list[str]:
         else:
             words += [f"--{key}", str(value)]
     return words
+
+
+def succeeded(*args: str, env: dict[str, str] | None = None) -> CliResult:
+    """``phbench ARGS`` in this process (``env`` set on top), asserted to exit 0."""
+    result = run_cli(*args, env=env)
+    assert result.returncode == 0, result.stderr
+    return result
 
 
 def commands() -> dict[str, str]:
@@ -75,8 +83,9 @@ def test_the_flags_are_the_yaml_keys_of_the_kind(command: str) -> None:
 
 def test_train_policy_is_a_sweep_of_one_run(tmp_path: Path) -> None:
     command = tmp_path / "command"
-    args = ["train-policy", "torsional", "pd_plus", *flags(TINY_POLICY), "--results", str(command)]
-    assert main(args) == 0
+    succeeded(
+        "train-policy", "torsional", "pd_plus", *flags(TINY_POLICY), "--results", str(command)
+    )
     config = {
         "name": "train-policy",
         "experiment": {"kind": "policy"},
@@ -89,7 +98,7 @@ def test_train_policy_is_a_sweep_of_one_run(tmp_path: Path) -> None:
     path = tmp_path / "one-run.yaml"
     path.write_text(yaml.safe_dump(config))
     swept = tmp_path / "sweep"
-    assert main(["sweep", str(path), "--results", str(swept)]) == 0
+    succeeded("sweep", str(path), "--results", str(swept))
     ids = [
         sorted(p.name for p in (root / "train-policy" / "runs").iterdir())
         for root in (command, swept)
@@ -99,13 +108,11 @@ def test_train_policy_is_a_sweep_of_one_run(tmp_path: Path) -> None:
 
 
 def test_colearn_and_fit_model_store_their_tables(tmp_path: Path) -> None:
-    colearn = ["colearn", "torsional", "pd_plus", *flags(TINY_COLEARN), "--results", str(tmp_path)]
-    assert main(colearn) == 0
+    succeeded("colearn", "torsional", "pd_plus", *flags(TINY_COLEARN), "--results", str(tmp_path))
     tables = results.load(tmp_path / "colearn")
     assert tables["iterations"]["phase"].tolist() == ["warmup", "theta", "phi"]
     assert {"policy", "model"} <= set(tables["parameters"]["component"])
-    fit = ["fit-model", "torsional", *flags(TINY_FIT), "--results", str(tmp_path)]
-    assert main(fit) == 0
+    succeeded("fit-model", "torsional", *flags(TINY_FIT), "--results", str(tmp_path))
     tables = results.load(tmp_path / "fit-model")
     assert len(tables["rollout_error"]) == 21 and {"err_mean", "plain_mean"} <= set(
         tables["rollout_error"]
@@ -130,27 +137,26 @@ def test_colearn_and_fit_model_store_their_tables(tmp_path: Path) -> None:
     ],
 )
 def test_bad_values_are_one_line_errors_naming_the_key(
-    args: list[str], named: str, tmp_path: Path, capsys: pytest.CaptureFixture
+    args: list[str], named: str, tmp_path: Path
 ) -> None:
-    assert main([*args, "--results", str(tmp_path)]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
+    result = run_cli(*args, "--results", str(tmp_path))
+    assert result.returncode == 2
+    err = result.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and named in err[0], err
     assert not list(tmp_path.rglob("complete.json"))  # refused before anything ran
 
 
-def test_runs_report_their_phases_and_steps(
-    tmp_path: Path, capsys: pytest.CaptureFixture, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_runs_report_their_phases_and_steps(tmp_path: Path) -> None:
     """Every step of the loops is a line at interval 0 (PHBENCH_PROGRESS_S), labelled with
     the run; a phase ends with its own line."""
-    monkeypatch.setenv("PHBENCH_PROGRESS_S", "0")
+    every_step = {"PHBENCH_PROGRESS_S": "0"}
     policy = {**TINY_POLICY, "iters": 3}
-    assert (
-        main(["train-policy", "torsional", "pd_plus", *flags(policy), "--results", str(tmp_path)])
-        == 0
+    results_at = ("--results", str(tmp_path))
+    trained = succeeded(
+        "train-policy", "torsional", "pd_plus", *flags(policy), *results_at, env=every_step
     )
-    assert main(["fit-model", "torsional", *flags(TINY_FIT), "--results", str(tmp_path)]) == 0
-    err = capsys.readouterr().err
+    fitted = succeeded("fit-model", "torsional", *flags(TINY_FIT), *results_at, env=every_step)
+    err = trained.stderr + fitted.stderr
     [policy_id] = [p.name for p in (tmp_path / "train-policy" / "runs").iterdir()]
     steps = [line for line in err.splitlines() if f"run {policy_id} seed=0 phase 1/1 step" in line]
     assert [line.split(" step ")[1].split()[0] for line in steps] == ["1/3", "2/3", "3/3"]

@@ -14,14 +14,17 @@ from scipy.stats import bootstrap
 from phbench.cli.main import main
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import (
+    draws,
     interquartile_mean,
     mean_interval,
     paired_comparison,
+    resampled_wins,
+    wins,
 )
 from phbench.report.claims import markdown_claims
 from phbench.report.compare import comparison, markdown_comparison, parse_compare
-from phbench.report.data import Results
-from phbench.report.generated import regenerate
+from phbench.report.data import Results, load_results, shared_loads
+from phbench.report.generated import regenerate, regenerate_files
 from phbench.report.tables import caption, comparison_table, markdown_table
 from phbench.report.training import stable_from, training_table
 from phbench.seeds import PURPOSES, stream
@@ -125,6 +128,37 @@ def test_diverged_values_lose_every_comparison() -> None:
     a = np.array([[np.nan, np.nan]])
     b = np.array([[5.0, 7.0]])
     assert paired_comparison(a, b, lower_is_better=True, resamples=50).p_better == 0.0
+
+
+def with_nan(values: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """``values`` with a fifth of its entries, and all of its last row, NaN."""
+    values[rng.random(values.shape) < 0.2] = np.nan
+    values[-1] = np.nan
+    return values
+
+
+@pytest.mark.parametrize("shape", [(5, 40), (1, 7), (3, 1), (2, 2)])
+def test_the_bootstrap_by_draw_counts_equals_the_drawn_entries_bit_for_bit(
+    shape: tuple[int, int],
+) -> None:
+    """``Draws.means`` and ``resampled_wins`` against the direct formulas: gather every
+    sample's entries (X[rows][:, columns], W[columns, rows, rows]) and average, on data
+    with NaN (diverged) values, a row of NaN only and, for W, many ties."""
+    rng = np.random.default_rng(7)
+    sample = draws(shape, 300, seed=3, stream=1)
+    rows, columns = sample.rows, sample.columns
+    matrix = with_nan(rng.normal(0.0, 10.0, shape), rng)
+    drawn = matrix[rows[:, :, None], columns[:, None, :]]
+    count = (~np.isnan(drawn)).sum(axis=(1, 2))
+    total = np.where(np.isnan(drawn), 0.0, drawn).sum(axis=(1, 2))
+    with np.errstate(invalid="ignore"):
+        direct = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    np.testing.assert_array_equal(sample.means(matrix), direct)
+    a, b = (with_nan(rng.integers(0, 4, shape).astype(float), rng) for _ in range(2))
+    for lower_is_better in (True, False):
+        won = wins(a, b, lower_is_better)
+        drawn = won[columns[:, :, None, None], rows[:, None, :, None], rows[:, None, None, :]]
+        np.testing.assert_array_equal(resampled_wins(won, sample), drawn.mean(axis=(1, 2, 3)))
 
 
 def test_compare_pairs_by_seed_and_gives_a_verdict(capsys: pytest.CaptureFixture) -> None:
@@ -237,6 +271,41 @@ def test_docs_blocks_regenerate_and_check(tmp_path: Path, capsys: pytest.Capture
     assert "stale text" not in text and "| oes |" in text and "oes better" in text
     assert regenerate(page, tmp_path, write=False) == []
     assert main(["docs", str(page), "--root", str(tmp_path), "--check"]) == 0
+
+
+def test_docs_blocks_share_one_load_of_a_folder_and_leave_it_unchanged(tmp_path: Path) -> None:
+    """Within ``shared_loads`` every block of every kind reads the one ``Results`` of its
+    folder; regenerating them changes none of its tables; after the block a load reads the
+    store afresh."""
+    results = synthetic({"oes": [10, 12], "pd_plus": [14, 15]}, {"oes": [1, 1], "pd_plus": [1, 1]})
+    folder = write_store(results, tmp_path / "archive" / "demo")
+    entries = [
+        {"claim": "oes cheaper", "seed": "-", "kind": "compare", "folder": "archive/demo",
+         "compare": "controller=oes,pd_plus", "metric": "effort_u2"},
+        {"claim": "oes succeeds", "seed": "-", "kind": "success", "folder": "archive/demo",
+         "where": {"controller": "oes"}, "at_least": 0.9},
+        {"claim": "oes best", "seed": "-", "kind": "best", "folder": "archive/demo",
+         "column": "controller", "expect": "oes"},
+    ]  # fmt: skip
+    (tmp_path / "claims.yaml").write_text(yaml.safe_dump(entries))
+    commands = (
+        "report archive/demo --by controller --compact",
+        "report archive/demo --compare controller=oes,pd_plus",
+        "report archive/demo --by controller --training",
+        "claims claims.yaml",
+        "figure archive/demo --kind distributions --by controller",
+    )
+    page = tmp_path / "page.md"
+    page.write_text("".join(f"<!-- phbench {c} -->\n<!-- /phbench -->\n" for c in commands))
+    with shared_loads():
+        shared = load_results(folder)
+        before = {name: frame.copy() for name, frame in shared.tables.items()}
+        assert len(regenerate_files([page], tmp_path, write=True)) == len(commands)
+        assert load_results(folder) is shared and shared.tables.keys() == before.keys()
+        for name, frame in before.items():
+            pd.testing.assert_frame_equal(shared.tables[name], frame)
+    assert load_results(folder) is not shared
+    assert regenerate_files([page], tmp_path, write=False) == []
 
 
 def test_a_claim_on_the_success_rate_gives_the_difference_in_points(tmp_path: Path) -> None:

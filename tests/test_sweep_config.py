@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from cli_runner import run_cli
 
-from phbench.cli.main import main as phbench_main
 from phbench.errors import PhbenchError
 from phbench.sweep.config import load_config, parse_config
 from phbench.sweep.expand import expand
@@ -17,7 +15,6 @@ from phbench.sweep.spec import RUN_ID_LENGTH
 
 TESTS = Path(__file__).parent
 BROKEN = sorted((TESTS / "configs" / "broken").glob("*.yaml"))
-CLI = ["-m", "phbench.cli.main"]
 BASE = {"system": {"name": "planar"}, "options": {"horizon": 0.1, "dt": 0.05}}
 
 
@@ -31,14 +28,11 @@ def test_the_corpus_is_large() -> None:
 
 
 @pytest.mark.parametrize("path", BROKEN, ids=lambda path: path.stem)
-def test_broken_config_is_one_line_naming_the_key(
-    path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
-) -> None:
-    monkeypatch.chdir(tmp_path)
-    assert phbench_main(["sweep", str(path), "--workers", "1"]) == 2
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
+def test_broken_config_is_one_line_naming_the_key(path: Path, tmp_path: Path) -> None:
+    result = run_cli("sweep", str(path), "--workers", "1", cwd=tmp_path)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
     assert lines[0].startswith(f"error: {path}"), lines[0]
     assert expected_message(path) in lines[0]
     assert not (tmp_path / "results").exists()
@@ -47,13 +41,7 @@ def test_broken_config_is_one_line_naming_the_key(
 @pytest.mark.parametrize("name", ["yaml-syntax", "unknown-option", "negative-horizon-swept"])
 def test_broken_config_exits_2_without_traceback(name: str, tmp_path: Path) -> None:
     path = TESTS / "configs" / "broken" / f"{name}.yaml"
-    result = subprocess.run(
-        [sys.executable, *CLI, "sweep", str(path)],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        timeout=60,
-    )
+    result = run_cli("sweep", str(path), cwd=tmp_path)
     assert result.returncode == 2
     assert "Traceback" not in result.stderr
     assert result.stderr.count("\n") == 1 and expected_message(path) in result.stderr
@@ -61,9 +49,7 @@ def test_broken_config_exits_2_without_traceback(name: str, tmp_path: Path) -> N
 
 def test_missing_file_is_one_line(tmp_path: Path) -> None:
     missing = tmp_path / "nowhere.yaml"
-    result = subprocess.run(
-        [sys.executable, *CLI, "validate", str(missing)], capture_output=True, text=True
-    )
+    result = run_cli("validate", str(missing))
     assert result.returncode == 2
     assert result.stderr.strip() == f"error: {missing}: no such config file"
 
@@ -147,12 +133,7 @@ def test_shipped_example_validates(tmp_path: Path) -> None:
     path = TESTS.parent / "configs" / "quick-simulate.yaml"
     runs = expand(load_config(path), str(path))
     assert len(runs) == 8
-    result = subprocess.run(
-        [sys.executable, *CLI, "sweep", str(path), "--dry-run"],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
+    result = run_cli("sweep", str(path), "--dry-run", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     listed = [line.split()[0] for line in result.stdout.splitlines()[:-1]]
     assert listed == [run.run_id for run in runs]

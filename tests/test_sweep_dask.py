@@ -32,7 +32,7 @@ POLICY = {
         "system": {"name": "torsional"},
         "task": "swingup",
         "backend": {"name": "torch", "dtype": "float64"},
-        "options": TINY | {"gain_grid": False},  # not the gain grid's 120 rollouts
+        "options": TINY,
     },
 }
 

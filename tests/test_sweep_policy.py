@@ -6,6 +6,7 @@ import io
 from pathlib import Path
 
 import pytest
+from tiny_options import POLICY
 
 import phbench.results as results
 from phbench.errors import PhbenchError
@@ -15,17 +16,8 @@ from phbench.sweep.expand import expand
 from phbench.sweep.experiments import kind_names
 from phbench.sweep.runner import run_sweep
 
-TINY = {
-    "certificate": False,  # tests/test_certify.py covers it
-    "controller": "pd_plus",
-    "iters": 2,
-    "batch": 2,
-    "horizon": 0.2,
-    "test": 3,
-    "eval_horizon": 0.2,
-    "record_states": 1,
-    "record_horizon": 0.1,
-}
+#: the shared toy policy (no certificate, no gain grid) as a pd_plus run of 3 test episodes
+TINY = POLICY | {"controller": "pd_plus", "test": 3, "eval_horizon": 0.2}
 
 
 def config(kind: str, **options: object) -> dict:

@@ -11,11 +11,10 @@ import time
 from pathlib import Path
 
 import pandas as pd
-import pytest
 import yaml
+from cli_runner import run_cli
 
 import phbench.results as results
-from phbench.cli.main import main as phbench_main
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.runner import run_sweep
@@ -116,7 +115,8 @@ def test_killed_sweep_resumes_to_the_same_tables(tmp_path: Path) -> None:
         **os.environ,
         "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
     }
-    command = [sys.executable, "-m", "phbench.cli.main", "sweep", str(path), "--workers", "1"]
+    args = ["sweep", str(path), "--workers", "1"]
+    command = [sys.executable, "-m", "phbench.cli.main", *args]
     runs = tmp_path / "results" / "kill" / "runs"
     process = subprocess.Popen(
         command,
@@ -134,7 +134,7 @@ def test_killed_sweep_resumes_to_the_same_tables(tmp_path: Path) -> None:
     finished_before = len(list(runs.glob(f"*/{MARKER}")))
     assert 3 <= finished_before < 10
 
-    resumed = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
+    resumed = run_cli(*args, cwd=tmp_path)  # in this process, where tests/ is on sys.path
     assert resumed.returncode == 0, resumed.stderr
     assert f"{finished_before} already finished" in resumed.stderr
     reference = sweep(data, tmp_path / "reference")
@@ -143,11 +143,12 @@ def test_killed_sweep_resumes_to_the_same_tables(tmp_path: Path) -> None:
     assert not [path for path in runs.rglob("*") if path.name.endswith(".tmp")]
 
 
-def test_summary_and_csv_export(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+def test_summary_and_csv_export(tmp_path: Path) -> None:
     data = probe_config("summary", {"zip": [{"base.options.outcome": ["ok", "diverge"]}]})
     folder = sweep(data, tmp_path).folder
-    assert phbench_main(["summary", str(folder), "--csv", str(tmp_path / "csv")]) == 0
-    out = capsys.readouterr().out
+    summary = run_cli("summary", str(folder), "--csv", str(tmp_path / "csv"))
+    assert summary.returncode == 0, summary.stderr
+    out = summary.stdout
     assert "experiment.options.outcome" in out and "mean_x" in out
     assert "2 runs in" in out and "ok 1, failed 0, diverged 1" in out
     assert sorted(path.name for path in (tmp_path / "csv").iterdir()) == ["runs.csv", "values.csv"]

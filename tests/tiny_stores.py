@@ -1,9 +1,9 @@
 """Tiny sweeps of every experiment kind on torch float64 (importable as ``tiny_stores`` with
 tests/ on the path): ``build(name, root)`` runs ``CONFIGS[name]`` in-process into ``root``.
 
-``simulate``, ``fit``, ``policy`` and ``colearn`` stores at toy sizes (the option sets of
-test_report.py and test_fit_kind.py), and ``mixed``: a simulate sweep whose runs ended ok,
-diverged and failed.
+``simulate``, ``fit``, ``policy`` and ``colearn`` stores at the toy sizes of
+tests/tiny_options.py, and ``mixed``: a simulate sweep whose runs ended ok, diverged and
+failed.
 """
 
 from __future__ import annotations
@@ -11,8 +11,7 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-from test_fit_kind import TINY
-from test_report import LEARNED, SIZES
+from tiny_options import COLEARN, FIT, POLICY
 
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
@@ -28,15 +27,15 @@ CONFIGS = {
     },
     "fit": {
         "experiment": {"kind": "fit"},
-        "base": {"system": {"name": "torsional"}, "options": TINY | {"mass_hidden": [4]}},
+        "base": {"system": {"name": "torsional"}, "options": FIT | {"mass_hidden": [4]}},
     },
     "policy": {
         "experiment": {"kind": "policy"},
-        "base": {"system": {"name": "torsional"}, "options": SIZES | {"controller": "oes"}},
+        "base": {"system": {"name": "torsional"}, "options": POLICY | {"controller": "oes"}},
     },
     "colearn": {
         "experiment": {"kind": "colearn"},
-        "base": {"system": {"name": "torsional"}, "options": LEARNED},
+        "base": {"system": {"name": "torsional"}, "options": COLEARN},
     },
     # one run ok, one diverged (|H| beyond a tiny threshold), one failed (no such device)
     "mixed": {

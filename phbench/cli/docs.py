@@ -25,10 +25,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from phbench.report.generated import markdown_files, regenerate
+    from phbench.report.generated import markdown_files, regenerate_files
 
     files = args.files or markdown_files(args.root)
-    stale = [block for path in files for block in regenerate(path, args.root, not args.check)]
+    stale = regenerate_files(files, args.root, write=not args.check)
     for block in stale:
         verb = "stale" if args.check else "updated"
         print(f"{block.path}:{block.line}: {verb}: phbench {block.command}")

@@ -49,7 +49,7 @@ def archive_table(root: Path) -> pd.DataFrame:
     for folder in sorted(path.parent for path in root.glob(f"*/{MANIFEST}")):
         store = Store(folder)
         planned = len((store.manifest() or {}).get("run_ids", []))
-        runs = store.load().get("runs", pd.DataFrame())
+        runs = store.read(["runs"]).tables.get("runs", pd.DataFrame())  # only what it counts
         status = runs["status"].value_counts().to_dict() if len(runs) else {}
         rows.append(
             {

@@ -36,6 +36,7 @@ interval.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,7 +47,11 @@ LEVEL = 0.95
 
 @dataclass(frozen=True)
 class Draws:
-    """The indices of ``resamples`` bootstrap samples of an (S, E) matrix.
+    """The indices of ``resamples`` bootstrap samples of an (S, E) matrix X.
+
+    Sample r is X[rows[r]][:, columns[r]], an (S, E) matrix of drawn entries. The derived
+    indices and counts (``cached_property``) are computed once per draws and shared by
+    every matrix they resample (both sides of a paired comparison).
 
     Attributes:
         rows: (resamples, S) row (seed) indices.
@@ -56,17 +61,54 @@ class Draws:
     rows: np.ndarray
     columns: np.ndarray
 
-    def take(self, matrix: np.ndarray) -> np.ndarray:
-        """The samples of ``matrix`` (S, E): shape (resamples, S, E)."""
-        return matrix[self.rows[:, :, None], self.columns[:, None, :]]
+    @functools.cached_property
+    def _flat(self) -> np.ndarray:
+        """(resamples, S, E) indices into X.ravel() of every sample's entries."""
+        states = self.columns.shape[1]
+        return (self.rows * states)[:, :, None] + self.columns[:, None, :]
+
+    def means(self, matrix: np.ndarray) -> np.ndarray:
+        """The mean of the entries that are not NaN of every sample of ``matrix`` (S, E),
+        shape (resamples,); NaN where a sample has none. The sum of sample r adds its drawn
+        entries (0 for NaN) in the order of X[rows[r]][:, columns[r]]; their count is
+        sum_{i, e} n[r, i] F[i, e] m[r, e] with F = (X is not NaN), n = ``row_counts`` and
+        m = ``column_counts`` (exact integers)."""
+        finite = ~np.isnan(matrix)
+        total = np.take(np.where(finite, matrix, 0.0), self._flat).sum(axis=(1, 2))
+        count = ((self.row_counts @ finite.astype(float)) * self.column_counts).sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(count > 0, total / np.maximum(count, 1), np.nan)
+
+    @functools.cached_property
+    def row_counts(self) -> np.ndarray:
+        """n (resamples, S): n[r, i] = how often sample r drew row i."""
+        return _counts(self.rows)
+
+    @functools.cached_property
+    def column_counts(self) -> np.ndarray:
+        """m (resamples, E): m[r, e] = how often sample r drew column e."""
+        return _counts(self.columns)
 
 
+def _counts(indices: np.ndarray) -> np.ndarray:
+    """c (R, K) with c[r, k] = the number of entries k in row r of ``indices`` (R, K)."""
+    count, width = indices.shape
+    offsets = width * np.arange(count)[:, None]
+    return np.bincount((indices + offsets).ravel(), minlength=count * width).reshape(count, width)
+
+
+@functools.lru_cache(maxsize=1)
 def draws(shape: tuple[int, int], resamples: int, seed: int, stream: int) -> Draws:
-    """Seeds, then test states, drawn with replacement (see the module)."""
+    """Seeds, then test states, drawn with replacement (see the module). A function of its
+    arguments only: the last draws are kept (``lru_cache``, one entry) and shared,
+    read-only, by the metrics of one group, which a table resamples one after the other
+    with the same arguments."""
     rng = np.random.default_rng([seed, stream])
     count, states = shape
     rows = rng.integers(count, size=(resamples, count))
     columns = rng.integers(states, size=(resamples, states))
+    rows.setflags(write=False)
+    columns.setflags(write=False)
     return Draws(rows, columns)
 
 
@@ -106,7 +148,7 @@ def mean_interval(
     if matrix.size == 0:
         return float("nan"), float("nan")
     sample = draws(matrix.shape, resamples, seed, stream)
-    return percentile_interval(_nanmean(sample.take(matrix), axis=(1, 2)))
+    return percentile_interval(sample.means(matrix))
 
 
 def interquartile_mean(values: np.ndarray) -> float:
@@ -143,7 +185,7 @@ class Paired:
     verdict: str
 
 
-def _wins(a: np.ndarray, b: np.ndarray, lower_is_better: bool) -> np.ndarray:
+def wins(a: np.ndarray, b: np.ndarray, lower_is_better: bool) -> np.ndarray:
     """W[e, i, j] = 1 when A's seed i beats B's seed j on state e, 1/2 on a tie, else 0
     (NaN, a diverged value, loses to any finite value and ties with NaN)."""
     worst = np.inf if lower_is_better else -np.inf
@@ -151,6 +193,25 @@ def _wins(a: np.ndarray, b: np.ndarray, lower_is_better: bool) -> np.ndarray:
     b = np.where(np.isnan(b), worst, b).T[:, None, :]
     better = a < b if lower_is_better else a > b
     return better + 0.5 * (a == b)
+
+
+def resampled_wins(won: np.ndarray, sample: Draws) -> np.ndarray:
+    """The probability of improvement of every bootstrap sample, shape (resamples,).
+
+    With W = ``won`` (E, S, S, from ``wins``), sample r draws states c_1..c_E and seeds
+    s_1..s_S; its value is the mean of W[c_e, s_i, s_j] over all (e, i, j). With the draw
+    counts n = ``row_counts`` (R, S) and m = ``column_counts`` (R, E) that mean is
+
+        sum_{c, k, l} m[r, c] n[r, k] W[c, k, l] n[r, l] / (E S S),
+
+    computed exactly: W's entries are 0, 1/2 or 1 and the counts integers, so every partial
+    sum is a multiple of 1/2 of at most E S S, held exactly in float64 in any order of
+    summation, and the quotient equals the mean of the drawn entries bit for bit.
+    """
+    states, seeds, _ = won.shape
+    n, m = sample.row_counts, sample.column_counts
+    per_seeds = (m @ won.reshape(states, seeds * seeds)).reshape(-1, seeds, seeds)
+    return np.einsum("ri,rij,rj->r", n, per_seeds, n) / (states * seeds * seeds)
 
 
 def _ratio(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -172,16 +233,14 @@ def paired_comparison(
         raise ValueError(f"paired matrices must share a non-empty shape, got {a.shape}, {b.shape}")
     sample = draws(a.shape, resamples, seed, stream)
     mean_a, mean_b = (_nanmean(m, axis=(0, 1)) for m in (a, b))
-    boot_a, boot_b = (_nanmean(sample.take(m), axis=(1, 2)) for m in (a, b))
-    wins = _wins(a, b, lower_is_better)
-    columns, rows = sample.columns, sample.rows
-    boot_wins = wins[columns[:, :, None, None], rows[:, None, :, None], rows[:, None, None, :]]
+    boot_a, boot_b = sample.means(a), sample.means(b)
+    won = wins(a, b, lower_is_better)
     difference = boot_a - boot_b
     low, high = percentile_interval(difference)
     good_low, good_high = (low, high) if not lower_is_better else (-high, -low)
     verdict = "better" if good_low > 0 else "worse" if good_high < 0 else "no difference"
     ratio_lo, ratio_hi = percentile_interval(_ratio(boot_a, boot_b))
-    p_lo, p_hi = percentile_interval(boot_wins.mean(axis=(1, 2, 3)))
+    p_lo, p_hi = percentile_interval(resampled_wins(won, sample))
     return Paired(
         mean_a=float(mean_a),
         mean_b=float(mean_b),
@@ -191,7 +250,7 @@ def paired_comparison(
         ratio=float(_ratio(np.asarray(mean_a), np.asarray(mean_b))),
         ratio_lo=ratio_lo,
         ratio_hi=ratio_hi,
-        p_better=float(wins.mean()),
+        p_better=float(won.mean()),
         p_better_lo=p_lo,
         p_better_hi=p_hi,
         verdict=verdict,

@@ -30,14 +30,24 @@ Every entry has ``claim`` (the text) and ``seed`` (the seed's number or statemen
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+import pandas as pd
 
 from phbench.errors import PhbenchError
 from phbench.inputs import read_yaml
 from phbench.report.bootstrap import RESAMPLES
 from phbench.report.compare import CompareSpec, comparison, parse_compare
-from phbench.report.data import load_results, resolve_column, short_name, value_text
+from phbench.report.data import (
+    Results,
+    load_results,
+    resolve_column,
+    shared_loads,
+    short_name,
+    value_text,
+)
 from phbench.report.metrics import metrics_table
 from phbench.report.tables import METRICS, comparison_table
 
@@ -60,6 +70,40 @@ def read_claims(path: Path) -> list[dict[str, Any]]:
     return entries
 
 
+class _Tables:
+    """The tables that the claims of one file are checked on, each computed once: several
+    claims read one table (a metric each of one comparison, a group each of one ``by``).
+    It lives for one ``markdown_claims`` call; the checks select rows from the shared
+    frames and never modify them."""
+
+    def __init__(self, root: Path, resamples: int) -> None:
+        self.root, self.resamples = root, resamples
+        self._memo: dict[tuple[Any, ...], pd.DataFrame] = {}
+
+    def results(self, folder: str) -> Results:
+        """The results of ``folder`` (under the root)."""
+        return load_results(self.root / folder)
+
+    def comparison(self, folder: str, by: list[str], spec: CompareSpec) -> pd.DataFrame:
+        """``comparison`` of ``spec`` in ``folder`` by ``by``."""
+        key = ("comparison", folder, tuple(by), spec)
+        return self._once(
+            key, lambda: comparison(self.results(folder), by, spec, resamples=self.resamples)
+        )
+
+    def groups(
+        self, folder: str, table_of: Callable[..., pd.DataFrame], by: list[str]
+    ) -> pd.DataFrame:
+        """``table_of(results, by, resamples=...)`` of ``folder`` (one row per group)."""
+        key = (table_of, folder, tuple(by))
+        return self._once(key, lambda: table_of(self.results(folder), by, resamples=self.resamples))
+
+    def _once(self, key: tuple[Any, ...], make: Callable[[], pd.DataFrame]) -> pd.DataFrame:
+        if key not in self._memo:
+            self._memo[key] = make()
+        return self._memo[key]
+
+
 def _where(results: Any, entry: dict[str, Any]) -> dict[str, str]:
     """Full column -> wanted text value of the entry's ``where``."""
     where = entry.get("where") or {}
@@ -79,12 +123,12 @@ def _points(row: Any, label: str) -> str:
     return f"{label} = {mid:+.1f} points [{low:+.1f}, {high:+.1f}], {int(row['seeds'])} seeds"
 
 
-def _compare(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
-    results = load_results(root / entry["folder"])
+def _compare(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+    results = tables.results(entry["folder"])
     spec = parse_compare(results, entry["compare"])
     where = _where(results, entry)
     by = [*where, spec.column]
-    table = _select(comparison(results, by, spec, resamples=resamples), where)
+    table = _select(tables.comparison(entry["folder"], by, spec), where)
     rows = table[table["metric"] == entry["metric"]]
     if len(rows) != 1:
         raise PhbenchError(f"claim {entry['claim']!r}: {len(rows)} comparison rows match")
@@ -102,18 +146,17 @@ def _compare(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, st
     return ours, "reproduced" if row["verdict"] == expected else "opposite"
 
 
-def _group_row(entry: dict[str, Any], root: Path, table_of: Any, resamples: int) -> Any:
+def _group_row(entry: dict[str, Any], tables: _Tables, table_of: Callable[..., Any]) -> Any:
     """The one row of ``table_of(results, by, resamples=...)`` in the entry's ``where``."""
-    results = load_results(root / entry["folder"])
-    where = _where(results, entry)
-    table = _select(table_of(results, list(where), resamples=resamples), where)
+    where = _where(tables.results(entry["folder"]), entry)
+    table = _select(tables.groups(entry["folder"], table_of, list(where)), where)
     if len(table) != 1:
         raise PhbenchError(f"claim {entry['claim']!r}: {len(table)} groups match its where")
     return table.iloc[0]
 
 
-def _success(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
-    row = _group_row(entry, root, comparison_table, resamples)
+def _success(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+    row = _group_row(entry, tables, comparison_table)
     ours = (
         f"success {100 * row['success_rate']:.1f} % [{100 * row['success_rate_lo']:.1f}, "
         f"{100 * row['success_rate_hi']:.1f}], {int(row['seeds'])} seeds"
@@ -122,19 +165,19 @@ def _success(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, st
     return ours, "reproduced" if reached else "not reproduced"
 
 
-def _below(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
-    row, metric = _group_row(entry, root, metrics_table, resamples), entry["metric"]
+def _below(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+    row, metric = _group_row(entry, tables, metrics_table), entry["metric"]
     mean, low, high = (row[f"{metric}_{part}"] for part in ("mean", "lo", "hi"))
     ours = f"{metric} {mean:.3g} [{low:.3g}, {high:.3g}], {int(row['seeds'])} seeds"
     return ours, "reproduced" if high < float(entry["level"]) else "not reproduced"
 
 
-def _best(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
-    results = load_results(root / entry["folder"])
+def _best(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+    results = tables.results(entry["folder"])
     where = _where(results, entry)
     column = resolve_column(results.runs, entry["column"])
     by = [*where, column]
-    table = _select(comparison_table(results, by, resamples=resamples), where)
+    table = _select(tables.groups(entry["folder"], comparison_table, by), where)
     expected = value_text(entry["expect"])
     values = table[column].map(value_text)
     if expected not in set(values) or len(table) < 2:
@@ -143,7 +186,7 @@ def _best(entry: dict[str, Any], root: Path, resamples: int) -> tuple[str, str]:
     ranked = table.assign(value=values).sort_values("success_rate", ascending=False, kind="stable")
     best, rival = ranked.iloc[0], ranked[ranked["value"] != expected].iloc[0]
     spec = CompareSpec(column, expected, rival["value"])
-    compared = _select(comparison(results, by, spec, resamples=resamples), where)
+    compared = _select(tables.comparison(entry["folder"], by, spec), where)
     row = compared[compared["metric"] == "success_rate"].iloc[0]
     name = short_name(column)
     ours = f"highest at {name}={best['value']} ({100 * best['success_rate']:.1f} %); " + _points(
@@ -157,12 +200,16 @@ CHECKS = {"compare": _compare, "success": _success, "below": _below, "best": _be
 
 
 def markdown_claims(path: Path, root: Path, resamples: int = RESAMPLES) -> str:
-    """The claims table in Markdown (see the module)."""
+    """The claims table in Markdown (see the module); each folder is read and each table
+    computed once for all the claims (``shared_loads``, ``_Tables``)."""
     lines = ["| claim | seed | ours [95 % CI] | verdict |", "|---|---|---|---|"]
-    for entry in read_claims(path):
-        if entry["kind"] == "pending":
-            ours, verdict = f"not in the archive yet: {entry.get('reason', '')}".strip(), "pending"
-        else:
-            ours, verdict = CHECKS[entry["kind"]](entry, root, resamples)
-        lines.append(f"| {entry['claim']} | {entry['seed']} | {ours} | {verdict} |")
+    tables = _Tables(root, resamples)
+    with shared_loads():
+        for entry in read_claims(path):
+            if entry["kind"] == "pending":
+                reason = f"not in the archive yet: {entry.get('reason', '')}".strip()
+                ours, verdict = reason, "pending"
+            else:
+                ours, verdict = CHECKS[entry["kind"]](entry, tables)
+            lines.append(f"| {entry['claim']} | {entry['seed']} | {ours} | {verdict} |")
     return "\n".join(lines) + "\n"

@@ -6,10 +6,18 @@ named in full (``experiment.options.rho``) or by a short name: ``NAME`` matches 
 ``.NAME`` (``controller`` -> ``experiment.options.controller``). The default is the sweep's
 swept columns without ``seed`` (so seeds are pooled), or the controller when nothing was
 swept.
+
+``load_results`` reads a folder's tables afresh on every call, except inside a
+``shared_loads()`` block, where each folder is read once and the same ``Results`` returned
+to every caller until the block ends (``phbench docs`` regenerates dozens of tables from a
+dozen folders). Consumers derive new frames and never modify a ``Results`` in place.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,8 +92,40 @@ class Results:
         return Results(self.folder, self.tables | {"episodes": drawn}, self.swept)
 
 
+#: folder -> its Results while a ``shared_loads`` block runs (None outside one)
+_SHARED: ContextVar[dict[Path, Results] | None] = ContextVar("shared_loads", default=None)
+
+
+@contextmanager
+def shared_loads() -> Iterator[None]:
+    """Within the block, ``load_results`` of one folder (the same path) reads its store once
+    and returns that ``Results`` object again on every later call; the memo is dropped when
+    the block ends, so a later call reads the store afresh. A nested block shares the
+    outer one's memo. Callers must not modify the shared ``Results`` or its tables."""
+    if _SHARED.get() is not None:
+        yield
+        return
+    token = _SHARED.set({})
+    try:
+        yield
+    finally:
+        _SHARED.reset(token)
+
+
 def load_results(folder: Path) -> Results:
-    """The finished runs of the sweep in ``folder``; an error when there are none."""
+    """The finished runs of the sweep in ``folder``; an error when there are none. Inside a
+    ``shared_loads`` block, read once per folder (see there)."""
+    memo = _SHARED.get()
+    if memo is None:
+        return _read_results(folder)
+    key = Path(folder)
+    if key not in memo:
+        memo[key] = _read_results(key)
+    return memo[key]
+
+
+def _read_results(folder: Path) -> Results:
+    """The ``Results`` of ``folder``'s store, read now."""
     store = Store(Path(folder))
     if not store.root.is_dir():
         raise PhbenchError(f"{folder}: no such results folder")

@@ -2,26 +2,40 @@
 
 A block ``<!-- phbench figure FOLDER --kind KIND [--by COLUMNS] -->`` in a Markdown file
 stands for the figures of kind ``KIND`` that ``phbench plot FOLDER --kind KIND --by
-COLUMNS`` draws (its PNGs, ``phbench.report.style.save``). They are kept next to the
-Markdown file as ``figures/<FOLDER's name>-<stem>.png`` and the block's text embeds each
-with its title and caption:
+COLUMNS`` draws. Each is kept next to the Markdown file as
+``figures/<FOLDER's name>-<stem>.png`` (``phbench.report.style.save``, 300 dpi) with the
+data it plots beside it, ``figures/<FOLDER's name>-<stem>.json`` (``figure_data``), and the
+block's text embeds each with its title and caption:
 
     ![title](figures/models-torsional-data_efficiency.png)
 
     *title.* caption
 
-A figure is stale when its file is missing or its pixels differ from a fresh drawing
-(pixels, not bytes: the PNG's compression may differ between zlib builds where the drawing
-does not), so a rerun that moves a single point fails ``phbench docs --check``.
+A figure is stale when its PNG or its data file is missing or its data differ from a fresh
+drawing's (``same_data``: every number within a relative 1e-9, or an absolute 1e-12 near
+0, every text equal), so a rerun that moves a single plotted point fails
+``phbench docs --check``. The data, not the
+pixels, are compared: pixels depend on the matplotlib and FreeType builds that rasterize
+the text (a glyph's anti-aliasing differs between them where the figure does not), and a
+tolerance on pixels loose enough for that would pass a point moved by less than a few
+pixels. So ``--check`` never renders a figure, and ``phbench docs`` writes the PNG and its
+data only when they are stale: a PNG is a rendering of the data beside it.
+
+``figure_data`` records, in JSON: the figure's size, the texts of its legends and, per axes,
+its title, axis labels and scales, every line's (x, y) points, every collection's offsets,
+path vertices and colour values (markers, bands, error bars, contours), every image's array
+and every text with its position. Non-finite numbers are written as JSON's ``NaN`` and
+``Infinity`` extensions (Python's ``json`` reads them back).
 """
 
 from __future__ import annotations
 
 import argparse
-import shutil
-import tempfile
+import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +44,8 @@ from phbench.report.style import safe_stem
 
 #: where a Markdown file's figures live, relative to its folder
 FIGURE_FOLDER = "figures"
+#: relative and absolute tolerances of "the same plotted number"
+RTOL, ATOL = 1e-9, 1e-12
 
 
 class _Parser(argparse.ArgumentParser):
@@ -45,58 +61,160 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-@dataclass(frozen=True)
-class FigureBlock:
-    """What a figure block generates: its Markdown and its PNGs (name -> freshly drawn file)."""
+def _numbers(values: Any) -> Any:
+    """An array (masked entries NaN) as nested lists of floats; None for None."""
+    if values is None:
+        return None
+    return np.ma.filled(np.ma.asarray(values, dtype=float), np.nan).tolist()
 
-    text: str
-    pngs: dict[str, Path]
+
+def _legend_texts(legend: Any) -> list[str]:
+    return [text.get_text() for text in legend.get_texts()] if legend is not None else []
 
 
-def draw(words: list[str], root: Path, scratch: Path) -> FigureBlock:
+def _collection_data(collection: Any) -> dict[str, Any]:
+    return {
+        "offsets": _numbers(collection.get_offsets()),
+        "paths": [_numbers(path.vertices) for path in collection.get_paths()],
+        "array": _numbers(collection.get_array()),
+    }
+
+
+def _axes_data(ax: Any) -> dict[str, Any]:
+    return {
+        "title": ax.get_title(),
+        "xlabel": ax.get_xlabel(),
+        "ylabel": ax.get_ylabel(),
+        "xscale": ax.get_xscale(),
+        "yscale": ax.get_yscale(),
+        "lines": [_numbers(line.get_xydata()) for line in ax.lines],
+        "collections": [_collection_data(collection) for collection in ax.collections],
+        "images": [_numbers(image.get_array()) for image in ax.images],
+        "texts": [[text.get_text(), *_numbers(text.get_position())] for text in ax.texts],
+        "legend": _legend_texts(ax.get_legend()),
+    }
+
+
+def figure_data(fig: Any) -> dict[str, Any]:
+    """What a matplotlib figure plots, independent of how it is rendered (see the module)."""
+    return {
+        "size_in": _numbers(fig.get_size_inches()),
+        "legends": [_legend_texts(legend) for legend in fig.legends],
+        "axes": [_axes_data(ax) for ax in fig.axes],
+    }
+
+
+def same_data(left: Any, right: Any) -> bool:
+    """Whether two figures' data (``figure_data``, or JSON read back) agree: the same keys,
+    lengths and texts, numbers a and b with |a - b| <= max(RTOL max(|a|, |b|), ATOL) (NaN
+    equal to NaN)."""
+    if isinstance(left, dict):
+        return (
+            isinstance(right, dict)
+            and left.keys() == right.keys()
+            and all(same_data(left[key], right[key]) for key in left)
+        )
+    if isinstance(left, list):
+        return (
+            isinstance(right, list) and len(left) == len(right) and all(map(same_data, left, right))
+        )
+    if isinstance(left, float) and isinstance(right, float):
+        both_nan = math.isnan(left) and math.isnan(right)
+        return both_nan or math.isclose(left, right, rel_tol=RTOL, abs_tol=ATOL)
+    return type(left) is type(right) and left == right
+
+
+@dataclass
+class BlockFigure:
+    """One figure of a block: its files' stem beside the Markdown file, its title and
+    caption, and the matplotlib figure (open until ``refresh`` closes or saves it)."""
+
+    name: str
+    title: str
+    caption: str
+    figure: Any
+
+
+def draw(words: list[str], root: Path) -> list[BlockFigure]:
     """Draw the block ``figure FOLDER --kind KIND [--by COLUMNS]`` (``words`` after
-    ``figure``; FOLDER under ``root``) into ``scratch``; an error if it draws nothing."""
-    from phbench.report.data import grouping, load_results
-    from phbench.report.figures import check_kinds, plot
+    ``figure``; FOLDER under ``root``); an error if it draws nothing. Call inside
+    ``plt.rc_context(RC)``."""
+    from phbench.report.context import Context
+    from phbench.report.data import grouping, groups, load_results
+    from phbench.report.figures import check_kinds, draw_kind
 
     args = _parser().parse_args(words)
-    kinds = check_kinds([args.kind])
+    (kind,) = check_kinds([args.kind])
     results = load_results(root / args.folder)
-    entries, skipped = plot(results, grouping(results, args.by), kinds, scratch)
-    if not entries:
-        raise PhbenchError(f"docs block 'figure {' '.join(words)}': drew nothing ({skipped})")
-    lines, pngs = [], {}
-    for entry in entries:
-        name = safe_stem(f"{args.folder.name}-{entry['png']}")
-        pngs[name] = scratch / entry["png"]
+    by = grouping(results, args.by)
+    drawn, why = draw_kind(Context(results, by, groups(results, by)), kind)
+    if not drawn:
+        raise PhbenchError(f"docs block 'figure {' '.join(words)}': drew nothing ({why})")
+    return [
+        BlockFigure(
+            safe_stem(f"{args.folder.name}-{safe_stem(figure.stem)}"),
+            figure.title,
+            figure.caption,
+            figure.figure,
+        )
+        for figure in drawn
+    ]
+
+
+def _text(figures: list[BlockFigure]) -> str:
+    """The block's Markdown: each figure's image link, then its title and caption."""
+    lines = []
+    for figure in figures:
         lines += [
-            f"![{entry['title']}]({FIGURE_FOLDER}/{name})",
+            f"![{figure.title}]({FIGURE_FOLDER}/{figure.name}.png)",
             "",
-            f"*{entry['title']}.* {entry['caption']}",
+            f"*{figure.title}.* {figure.caption}",
             "",
         ]
-    return FigureBlock("\n".join(lines), pngs)
+    return "\n".join(lines)
 
 
-def same_pixels(left: Path, right: Path) -> bool:
-    """Whether two PNG files hold the same image (shape and every pixel value)."""
-    import matplotlib.image
+def _dumps(value: Any, indent: str = "") -> str:
+    """``value`` as JSON, a list of numbers or texts on one line (a plotted point a line)."""
+    inner = indent + " "
+    if isinstance(value, dict) and value:
+        items = [f"{inner}{json.dumps(key)}: {_dumps(item, inner)}" for key, item in value.items()]
+        return "{\n" + ",\n".join(items) + f"\n{indent}}}"
+    if isinstance(value, list) and any(isinstance(item, dict | list) for item in value):
+        return "[\n" + ",\n".join(inner + _dumps(item, inner) for item in value) + f"\n{indent}]"
+    return json.dumps(value)
 
-    if not (left.is_file() and right.is_file()):
-        return False
-    a, b = matplotlib.image.imread(left), matplotlib.image.imread(right)
-    return a.shape == b.shape and bool(np.array_equal(a, b))
+
+def _read_data(path: Path) -> Any:
+    """The data file's JSON, or None when it is missing or not JSON."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _is_stale(figure: BlockFigure, folder: Path, data: dict[str, Any]) -> bool:
+    committed = _read_data(folder / f"{figure.name}.json")
+    return not (folder / f"{figure.name}.png").is_file() or not same_data(data, committed)
 
 
 def refresh(words: list[str], root: Path, markdown: Path, write: bool) -> tuple[str, bool]:
     """(the block's fresh text, whether a committed figure is stale) for the block in
-    ``markdown``; with ``write`` the stale figures are replaced by the fresh ones."""
+    ``markdown``; with ``write`` each stale figure's PNG and data are written anew."""
+    import matplotlib.pyplot as plt
+
+    from phbench.report.style import RC, save
+
     folder = markdown.parent / FIGURE_FOLDER
-    with tempfile.TemporaryDirectory() as scratch:
-        block = draw(words, root, Path(scratch))
-        stale = [name for name, png in block.pngs.items() if not same_pixels(png, folder / name)]
-        if write and stale:
-            folder.mkdir(parents=True, exist_ok=True)
-            for name in stale:
-                shutil.copyfile(block.pngs[name], folder / name)
-    return block.text, bool(stale)
+    stale = False
+    with plt.rc_context(RC):
+        figures = draw(words, root)
+        for figure in figures:
+            data = figure_data(figure.figure)
+            figure_stale = _is_stale(figure, folder, data)
+            if write and figure_stale:
+                save(figure.figure, folder, figure.name, pdf=False)
+                (folder / f"{figure.name}.json").write_text(_dumps(data) + "\n")
+            plt.close(figure.figure)
+            stale = stale or figure_stale
+    return _text(figures), stale

@@ -87,6 +87,16 @@ def axis_labels(fig: Any) -> list[list[str]]:
     return [pair for pair in pairs if any(pair)]
 
 
+def draw_kind(context: Context, kind: FigureKind) -> tuple[list[Drawn], str | None]:
+    """(the figures of ``kind``, None) or ([], ``kind: why`` it drew none: what it needs, or
+    the error that stopped it). Call inside ``plt.rc_context(RC)`` for the fonts."""
+    try:
+        drawn = kind.draw(context)
+    except PhbenchError as error:
+        return [], f"{kind.name}: {error}"
+    return drawn, None if drawn else f"{kind.name}: needs {kind.needs}"
+
+
 def plot(
     results: Results, by: list[str], kinds: list[FigureKind], out: Path, draft: bool = False
 ) -> tuple[list[dict[str, Any]], list[str]]:
@@ -98,13 +108,8 @@ def plot(
     entries, skipped = [], []
     with plt.rc_context(RC):
         for kind in kinds:
-            try:
-                drawn = kind.draw(context)
-            except PhbenchError as error:
-                skipped.append(f"{kind.name}: {error}")
-                continue
-            if not drawn:
-                skipped.append(f"{kind.name}: needs {kind.needs}")
+            drawn, why = draw_kind(context, kind)
+            skipped += [why] if why else []
             for figure in drawn:
                 width, height = figure.figure.get_size_inches()
                 png, pdf = save(figure.figure, out, figure.stem, draft)

@@ -27,15 +27,18 @@ docs can drift from the archive that made it. The commands:
 - ``report FOLDER --model-error [--by COLUMNS]``: the final learned models' errors
   (``phbench.report.model_error``);
 - ``--resamples N --seed S``: the bootstrap (defaults 1000 and 0, as ``phbench report``);
-- ``figure FOLDER --kind KIND [--by COLUMNS]``: a ``phbench plot`` figure, its PNG kept in
-  ``figures/`` beside the Markdown file (``phbench.report.figure_blocks``).
+- ``figure FOLDER --kind KIND [--by COLUMNS]``: a ``phbench plot`` figure, its PNG and the
+  data it plots (JSON, which the check compares) kept in ``figures/`` beside the Markdown
+  file (``phbench.report.figure_blocks``).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import re
 import shlex
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -122,8 +125,11 @@ class Stale:
     command: str
 
 
-def regenerate(path: Path, root: Path, write: bool) -> list[Stale]:
-    """The stale blocks of one Markdown file; rewritten in place when ``write``."""
+def regenerate(
+    path: Path, root: Path, write: bool, render_text: Callable[[str, Path], str] = render
+) -> list[Stale]:
+    """The stale blocks of one Markdown file; rewritten in place when ``write``. The text of
+    a block other than a figure is ``render_text(command, root)``."""
     text = read_text(path, "Markdown")
     stale: list[Stale] = []
 
@@ -133,7 +139,7 @@ def regenerate(path: Path, root: Path, write: bool) -> list[Stale]:
         if words[:1] == ["figure"]:
             fresh, figures_stale = refresh(words[1:], root, path, write)
         else:
-            fresh = render(match["command"], root)
+            fresh = render_text(match["command"], root)
         if fresh != match["text"] or figures_stale:
             line = text.count("\n", 0, match.start()) + 1
             stale.append(Stale(path, line, match["command"]))
@@ -143,6 +149,20 @@ def regenerate(path: Path, root: Path, write: bool) -> list[Stale]:
     if write and updated != text:
         path.write_text(updated)
     return stale
+
+
+def regenerate_files(files: list[Path], root: Path, write: bool) -> list[Stale]:
+    """The stale blocks of every file of ``files`` (rewritten in place when ``write``), in
+    file order. For this call only (an archive changed afterwards is read again), each
+    results folder is read once for all of them (``shared_loads``) and a command that
+    several blocks share (a table in README.md and in docs/reproducing.md) rendered once:
+    its text is a function of the command and the archive, so each of those blocks is
+    still compared with what the archive regenerates."""
+    from phbench.report.data import shared_loads
+
+    render_once = functools.cache(render)
+    with shared_loads():
+        return [block for path in files for block in regenerate(path, root, write, render_once)]
 
 
 def markdown_files(root: Path) -> list[Path]:

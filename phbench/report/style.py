@@ -134,14 +134,17 @@ def safe_stem(text: str) -> str:
     return stem or "figure"
 
 
-def save(fig: Any, folder: Path, stem: str, draft: bool = False) -> tuple[Path, Path | None]:
-    """Write ``fig`` as ``folder/stem.png`` (DPI) and ``.pdf``, or with ``draft`` as a PNG
-    at ``DRAFT_DPI`` only; close it; (png, pdf or None)."""
+def save(
+    fig: Any, folder: Path, stem: str, draft: bool = False, pdf: bool = True
+) -> tuple[Path, Path | None]:
+    """Write ``fig`` as ``folder/stem.png`` (DPI) and, with ``pdf``, ``.pdf``, or with
+    ``draft`` as a PNG at ``DRAFT_DPI`` only; close it; (png, pdf or None)."""
     folder.mkdir(parents=True, exist_ok=True)
-    png, pdf = folder / f"{safe_stem(stem)}.png", folder / f"{safe_stem(stem)}.pdf"
-    for path in (png,) if draft else (png, pdf):
+    png, document = folder / f"{safe_stem(stem)}.png", folder / f"{safe_stem(stem)}.pdf"
+    pdf = pdf and not draft
+    for path in (png, document) if pdf else (png,):
         if path.resolve().parent != folder.resolve():
             raise PhbenchError(f"{path}: outside the figure folder {folder}")
         fig.savefig(path, dpi=DRAFT_DPI if draft else DPI)
     plt.close(fig)
-    return png, None if draft else pdf
+    return png, document if pdf else None
