@@ -26,7 +26,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt examples/duffing/pyproject.to
 	touch $@
 
 test: setup
-	$(PY) -m pytest -n 2 --durations=15
+	$(PY) -m pytest -n 2 --durations=25
 
 # The tests marked `long` (end-to-end smoke runs of whole tools), which the default suite
 # leaves out to stay short; CI runs them after `make test`.

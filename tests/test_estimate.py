@@ -44,6 +44,7 @@ POLICY_SWEEP = {
             "test": 4,
             "eval_horizon": 0.4,
             "certificate": False,
+            "gain_grid": False,  # not 120 gain points on 256 states in every calibration
         },
     },
     "sweep": {"grid": {"base.options.eta": [1e-3, 1e-2]}, "seeds": [0, 1, 2]},
