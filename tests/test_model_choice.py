@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from tiny_options import COLEARN
 
 from phbench.cli.main import main as phbench_main
 from phbench.results import load
@@ -20,25 +21,8 @@ from phbench.sweep.executors import InProcess
 from phbench.sweep.expand import expand
 from phbench.sweep.runner import run_sweep
 
-TINY_COLEARN = {
-    "rounds": 1,
-    "warmup_states": 4,
-    "warmup_epochs": 2,
-    "refit_epochs": 1,
-    "model_hidden": 8,
-    "model_batch": 32,
-    "policy_trajectories": 2,
-    "policy_horizon": 0.3,
-    "hidden": 8,
-    "iters": 2,
-    "batch": 4,
-    "horizon": 0.2,
-    "test": 4,
-    "eval_horizon": 0.4,
-    "record_states": 2,
-    "record_horizon": 0.1,
-    "saved_trajectories": 2,
-}
+#: the shared toy co-learning run with a warm-up of 4 states, 4 test episodes
+TINY_COLEARN = COLEARN | {"warmup_states": 4, "test": 4}
 
 
 def colearn_config(name: str, options: dict, grid: dict) -> dict:

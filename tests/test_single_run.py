@@ -10,19 +10,18 @@ import pytest
 import yaml
 from cli_runner import CliResult, run_cli
 from test_sweep_run import assert_same_tables
+from tiny_options import COLEARN, FIT, POLICY
 
 import phbench.results as results
 from phbench.cli.main import build_parser
 from phbench.sweep.experiments import get_kind, kind_names
 
-#: Tiny options of each command, as flags (the YAML keys of its kind).
-TINY_POLICY = {"iters": 2, "batch": 2, "horizon": 0.2, "test": 3, "eval_horizon": 0.2}
-TINY_POLICY |= {"record_states": 1, "record_horizon": 0.1, "certificate": False}
-TINY_POLICY |= {"gain_grid": False}  # not the gain grid's 120 rollouts
-TINY_COLEARN = TINY_POLICY | {"rounds": 1, "iters": 1, "warmup_epochs": 1, "refit_epochs": 1}
-TINY_COLEARN |= {"warmup_states": 2, "model_hidden": 4, "policy_trajectories": 2}
-TINY_FIT = {"trajectories": 4, "epochs": 2, "mass_hidden": [8], "potential_hidden": [8]}
-TINY_FIT |= {"input_hidden": [8], "eval_states": 4, "eval_horizon": 0.2}
+#: The shared toy options of each command, as flags (the YAML keys of its kind); the
+#: controller is the command's argument, not a flag.
+TINY_POLICY = POLICY | {"test": 3, "eval_horizon": 0.2}
+TINY_COLEARN = {key: value for key, value in COLEARN.items() if key != "controller"}
+TINY_COLEARN |= {"iters": 1, "warmup_epochs": 1, "refit_epochs": 1, "model_hidden": 4}
+TINY_FIT = FIT | {"eval_horizon": 0.2}  # 21 rollout-error points at dt = 0.01
 
 
 def flags(options: dict[str, object]) -> list[str]:
