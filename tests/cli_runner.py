@@ -7,10 +7,11 @@ files it writes, its one-line errors, its ``--help`` and argparse usage errors (
 
 Keep a real subprocess (``subprocess.run([sys.executable, "-m", "phbench.cli.main", ...])``,
 ``distributions.run_phbench``) for a test about the process itself: the exit status of a
-real interpreter, a process that is killed or signalled, entry points installed in a
-separate site folder on PYTHONPATH (``run_phbench(site, ...)``: found only by a fresh
-interpreter), the installed console script itself, or a command that must not leave state
-in the test process (modules it imports, process-wide caches).
+real interpreter, a process that is killed or signalled, the installed console script
+itself, or a command that must not leave state in the test process (process-wide caches).
+A throwaway distribution installed in a site folder (``distributions.install_distribution``)
+is found in process with ``site=``: the folder is put first on ``sys.path`` while the command
+runs, and the modules imported from it are forgotten afterwards.
 
 What differs from a fresh process: the registry (``phbench.registry.default_registry``) is
 the test process's own, reloaded only when ``env`` changes the plugin-loading variables;
@@ -21,6 +22,7 @@ into an exit status propagates to the test (a process would print a traceback an
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import warnings
@@ -51,13 +53,18 @@ class CliResult:
 
 
 def run_cli(
-    *args: str, env: Mapping[str, str] | None = None, cwd: Path | str | None = None
+    *args: str,
+    env: Mapping[str, str] | None = None,
+    cwd: Path | str | None = None,
+    site: Path | None = None,
 ) -> CliResult:
     """``phbench ARGS`` in this process: ``main(list(args))`` with its output and its
-    warnings captured, ``env`` set on top of ``os.environ`` and ``cwd`` the working folder
-    while it runs (both restored afterwards, whatever the command changed)."""
+    warnings captured, ``env`` set on top of ``os.environ``, ``cwd`` the working folder and
+    ``site`` (a folder of installed distributions) first on ``sys.path`` while it runs (all
+    restored afterwards, whatever the command changed)."""
     stdout, stderr = StringIO(), StringIO()
     with (
+        _site_folder(site),
         _environment(env or {}),
         _working_folder(cwd),
         _warnings_printed(),
@@ -101,6 +108,28 @@ def _restore_environment(saved: Mapping[str, str]) -> None:
     for name, value in saved.items():
         if os.environ.get(name) != value:
             os.environ[name] = value
+
+
+@contextmanager
+def _site_folder(site: Path | None) -> Iterator[None]:
+    """``site`` first on ``sys.path`` (its entry points found by a fresh default registry);
+    afterwards the path, the modules imported from ``site`` and the registry as before."""
+    if site is None:
+        yield
+        return
+    folder = str(Path(site).resolve())
+    sys.path.insert(0, folder)
+    importlib.invalidate_caches()
+    default_registry.cache_clear()
+    try:
+        yield
+    finally:
+        sys.path.remove(folder)
+        for name, module in list(sys.modules.items()):
+            if str(getattr(module, "__file__", None) or "").startswith(folder + os.sep):
+                del sys.modules[name]
+        importlib.invalidate_caches()
+        default_registry.cache_clear()
 
 
 @contextmanager

@@ -46,6 +46,7 @@ TINY = ColearnSettings(
     refit=TrainSettings(epochs=1, batch_size=32),
     policy=TINY_POLICY,
     records=TINY_RECORDS,
+    gain_grid=False,  # not 120 gain points on 256 states per run (tests/test_policy.py has it)
 )
 
 

@@ -245,7 +245,7 @@ def test_underactuated_plant_skips_what_does_not_apply_and_trains_neural(
     site: Path, tmp_path: Path
 ) -> None:
     env = only(*CONTROLLERS, "torch")
-    kit = run_phbench(site, "check-plugin", "two_springs", *PER_CALL_CHECKS, env=env)
+    kit = run_cli("check-plugin", "two_springs", *PER_CALL_CHECKS, env=env, site=site)
     assert kit.returncode == 0, kit.stdout + kit.stderr
     skipped = [line for line in kit.stdout.splitlines() if " skip " in f" {line} "]
     for name in ("oes", "pd_plus", "eb_pbc"):
@@ -254,14 +254,14 @@ def test_underactuated_plant_skips_what_does_not_apply_and_trains_neural(
         assert all("needs a fully actuated plant (m = n)" in line for line in reasons)
     for name in ("oes", "pd_plus", "eb_pbc"):
         path = config(tmp_path, f"springs-{name}", "two_springs", "hold", [name])
-        refused = run_phbench(site, "validate", str(path), env=env)
+        refused = run_cli("validate", str(path), env=env, site=site)
         assert refused.returncode == 2
         assert refused.stderr.splitlines() == [
             f"error: {path}: sweep.zip.0.base.options.controller: controller {name!r} needs a "
             "fully actuated plant (m = n), got n = 2, m = 1"
         ]
     path = config(tmp_path, "springs-neural", "two_springs", "hold", ["neural"])
-    swept = run_phbench(site, "sweep", str(path), "--results", str(tmp_path), env=env)
+    swept = run_cli("sweep", str(path), "--results", str(tmp_path), env=env, site=site)
     assert swept.returncode == 0, swept.stderr
     runs = load(tmp_path / "springs-neural")["runs"]
     assert runs["status"].tolist() == ["ok"]
