@@ -223,7 +223,7 @@ def test_best_marks_respect_success() -> None:
     cheap = next(line for line in text.splitlines() if line.startswith("| cheap"))
     good = next(line for line in text.splitlines() if line.startswith("| good"))
     assert "**" not in cheap  # lower effort, lower success: not the best on effort
-    assert good.count("**") == 2 * 3  # effort mean, IQM, success (the errors tie)
+    assert good.count("**") == 2 * 4  # effort mean, IQM, success, seeds (the errors tie)
     assert "3 training seeds per group" in caption(table)
     one = comparison_table(synthetic({"x": [1]}, {"x": [1.0]}), [CONTROLLER], resamples=50)
     assert "smoke test" in caption(one) and "no seed-to-seed spread" in caption(one)

@@ -25,7 +25,11 @@ Claims are listed in a UTF-8 YAML file (``phbench.inputs.read_yaml``), a list of
   when we find no difference at 95 %;
 - ``kind: pending``: not in the archive yet; ``reason`` says why.
 
-Every entry has ``claim`` (the text) and ``seed`` (the seed's number or statement).
+Every entry has ``claim`` (the text) and ``seed`` (the seed's number or statement). Beside
+the verdict, the seed reliability of the runs the claim reads
+(``phbench.report.reliability``): for a comparison each side's runs that reached the
+success level, of all its runs (``oes 3/3; eb_pbc 2/3 (seed 2 below)``), for a success
+claim the group's, for ``best`` the compared values'; none for a model metric (``below``).
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ import pandas as pd
 from phbench.errors import PhbenchError
 from phbench.inputs import read_yaml
 from phbench.report.bootstrap import RESAMPLES
-from phbench.report.compare import CompareSpec, comparison, parse_compare
+from phbench.report.compare import CompareSpec, comparison, parse_compare, side_text
 from phbench.report.data import (
     Results,
     load_results,
@@ -49,6 +53,7 @@ from phbench.report.data import (
     value_text,
 )
 from phbench.report.metrics import metrics_table
+from phbench.report.reliability import count_text
 from phbench.report.tables import METRICS, comparison_table
 
 KINDS = ("compare", "success", "below", "best", "pending")
@@ -104,6 +109,16 @@ class _Tables:
         return self._memo[key]
 
 
+#: (ours, the seed reliability, the verdict) of one claim
+Checked = tuple[str, str, str]
+NO_RELIABILITY = "–"
+
+
+def _group_reliability(row: Any) -> str:
+    """``3/5 (seeds 1, 4 below)``: a comparison-table row's runs at the success level."""
+    return count_text(int(row["reliable_runs"]), int(row["runs"]), row["seeds_below"])
+
+
 def _where(results: Any, entry: dict[str, Any]) -> dict[str, str]:
     """Full column -> wanted text value of the entry's ``where``."""
     where = entry.get("where") or {}
@@ -123,7 +138,7 @@ def _points(row: Any, label: str) -> str:
     return f"{label} = {mid:+.1f} points [{low:+.1f}, {high:+.1f}], {int(row['seeds'])} seeds"
 
 
-def _compare(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+def _compare(entry: dict[str, Any], tables: _Tables) -> Checked:
     results = tables.results(entry["folder"])
     spec = parse_compare(results, entry["compare"])
     where = _where(results, entry)
@@ -141,9 +156,10 @@ def _compare(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
             f"{row['ratio_hi']:.3g}], {int(row['seeds'])} seeds"
         )
     expected = entry.get("expect", "better")
+    seeds = f"{side_text(spec.a, row, 'a')}; {side_text(spec.b, row, 'b')}"
     if row["verdict"] == "no difference":
-        return ours, "not reproduced"
-    return ours, "reproduced" if row["verdict"] == expected else "opposite"
+        return ours, seeds, "not reproduced"
+    return ours, seeds, "reproduced" if row["verdict"] == expected else "opposite"
 
 
 def _group_row(entry: dict[str, Any], tables: _Tables, table_of: Callable[..., Any]) -> Any:
@@ -155,24 +171,24 @@ def _group_row(entry: dict[str, Any], tables: _Tables, table_of: Callable[..., A
     return table.iloc[0]
 
 
-def _success(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+def _success(entry: dict[str, Any], tables: _Tables) -> Checked:
     row = _group_row(entry, tables, comparison_table)
     ours = (
         f"success {100 * row['success_rate']:.1f} % [{100 * row['success_rate_lo']:.1f}, "
         f"{100 * row['success_rate_hi']:.1f}], {int(row['seeds'])} seeds"
     )
     reached = row["success_rate"] >= float(entry["at_least"])
-    return ours, "reproduced" if reached else "not reproduced"
+    return ours, _group_reliability(row), "reproduced" if reached else "not reproduced"
 
 
-def _below(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+def _below(entry: dict[str, Any], tables: _Tables) -> Checked:
     row, metric = _group_row(entry, tables, metrics_table), entry["metric"]
     mean, low, high = (row[f"{metric}_{part}"] for part in ("mean", "lo", "hi"))
     ours = f"{metric} {mean:.3g} [{low:.3g}, {high:.3g}], {int(row['seeds'])} seeds"
-    return ours, "reproduced" if high < float(entry["level"]) else "not reproduced"
+    return ours, NO_RELIABILITY, "reproduced" if high < float(entry["level"]) else "not reproduced"
 
 
-def _best(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
+def _best(entry: dict[str, Any], tables: _Tables) -> Checked:
     results = tables.results(entry["folder"])
     where = _where(results, entry)
     column = resolve_column(results.runs, entry["column"])
@@ -193,7 +209,8 @@ def _best(entry: dict[str, Any], tables: _Tables) -> tuple[str, str]:
         row, f"{name} {expected} − {rival['value']}"
     )
     verdicts = {"better": "reproduced", "worse": "opposite"}
-    return ours, verdicts.get(row["verdict"], "not reproduced")
+    seeds = f"{side_text(expected, row, 'a')}; {side_text(rival['value'], row, 'b')}"
+    return ours, seeds, verdicts.get(row["verdict"], "not reproduced")
 
 
 CHECKS = {"compare": _compare, "success": _success, "below": _below, "best": _best}
@@ -202,14 +219,17 @@ CHECKS = {"compare": _compare, "success": _success, "below": _below, "best": _be
 def markdown_claims(path: Path, root: Path, resamples: int = RESAMPLES) -> str:
     """The claims table in Markdown (see the module); each folder is read and each table
     computed once for all the claims (``shared_loads``, ``_Tables``)."""
-    lines = ["| claim | seed | ours [95 % CI] | verdict |", "|---|---|---|---|"]
+    lines = [
+        "| claim | seed | ours [95 % CI] | seeds ≥ 95 % success | verdict |",
+        "|---|---|---|---|---|",
+    ]
     tables = _Tables(root, resamples)
     with shared_loads():
         for entry in read_claims(path):
             if entry["kind"] == "pending":
                 reason = f"not in the archive yet: {entry.get('reason', '')}".strip()
-                ours, verdict = reason, "pending"
+                ours, seeds, verdict = reason, NO_RELIABILITY, "pending"
             else:
-                ours, verdict = CHECKS[entry["kind"]](entry, tables)
-            lines.append(f"| {entry['claim']} | {entry['seed']} | {ours} | {verdict} |")
+                ours, seeds, verdict = CHECKS[entry["kind"]](entry, tables)
+            lines.append(f"| {entry['claim']} | {entry['seed']} | {ours} | {seeds} | {verdict} |")
     return "\n".join(lines) + "\n"

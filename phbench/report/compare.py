@@ -14,7 +14,10 @@ improvement P(A better than B) and the verdict.
 Columns of the comparison table (``compare.csv``): the other ``--by`` columns, ``metric``,
 ``seeds`` (paired seeds), ``unpaired_seeds``, ``episodes`` (test states per seed),
 ``mean_a``, ``mean_b``, ``difference`` (A - B) with ``_lo``/``_hi``, ``ratio`` (A / B)
-with ``_lo``/``_hi``, ``p_better`` with ``_lo``/``_hi``, ``verdict``.
+with ``_lo``/``_hi``, ``p_better`` with ``_lo``/``_hi``, ``verdict``, and each side's seed
+reliability over all its runs in the group, failed ones included (``reached_a``, ``runs_a``,
+``below_a``: the seeds whose runs did not reach the success level; the same for B;
+``phbench.report.reliability``).
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ import pandas as pd
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES, paired_comparison
 from phbench.report.data import SEED, Results, groups, resolve_column, short_name, value_text
-from phbench.report.tables import METRICS, evaluated, metric_matrix, run_episodes
+from phbench.report.reliability import SUCCESS_LEVEL, Reliability, count_text, reliability
+from phbench.report.tables import METRICS, evaluated, metric_matrix, run_episodes, run_seeds
 
 
 @dataclass(frozen=True)
@@ -133,10 +137,12 @@ def comparison(
     runs = results.runs.set_index("run_id")
     rows = []
     for stream, group in enumerate(groups(results, rest)):
-        ok = [r for r in group.run_ids if runs.loc[r, "status"] != "failed"]
-        side = {
-            key: [r for r in ok if value_text(runs.loc[r, spec.column]) == value]
+        every = {
+            key: tuple(r for r in group.run_ids if value_text(runs.loc[r, spec.column]) == value)
             for key, value in (("a", spec.a), ("b", spec.b))
+        }
+        side = {
+            key: [r for r in ids if runs.loc[r, "status"] != "failed"] for key, ids in every.items()
         }
         if not side["a"] or not side["b"]:
             continue
@@ -149,6 +155,7 @@ def comparison(
         _check_same_states([*a_runs, *b_runs])
         unpaired = len(set(a_seeds) ^ set(b_seeds))
         key = dict(zip(rest, group.values, strict=True))
+        reliable = {name: _side_reliability(results, ids) for name, ids in every.items()}
         for metric in METRICS:
             a, b = metric_matrix(a_runs, metric), metric_matrix(b_runs, metric)
             result = paired_comparison(
@@ -163,6 +170,7 @@ def comparison(
                     "episodes": a.shape[1],
                 }
                 | asdict(result)
+                | _reliability_columns(reliable)
             )
     if not rows:
         raise PhbenchError(
@@ -170,6 +178,30 @@ def comparison(
             f"{spec.b} on a common seed"
         )
     return pd.DataFrame(rows)
+
+
+def _side_reliability(results: Results, run_ids: tuple[str, ...]) -> Reliability:
+    """The seed reliability of one side's runs in a group (failed runs included)."""
+    return reliability(run_episodes(results, run_ids), run_seeds(results, run_ids))
+
+
+def _reliability_columns(reliable: dict[str, Reliability]) -> dict[str, object]:
+    """``reached_a``, ``runs_a``, ``below_a`` (seeds, space-separated) and the same for B."""
+    columns: dict[str, object] = {}
+    for name, side in reliable.items():
+        columns |= {
+            f"reached_{name}": side.reached,
+            f"runs_{name}": side.runs,
+            f"below_{name}": " ".join(str(seed) for seed in side.below),
+        }
+    return columns
+
+
+def side_text(name: str, row: pd.Series, side: str) -> str:
+    """``oes 2/3 (seed 2 below)``: one side's runs that reached the success level."""
+    return f"{name} " + count_text(
+        int(row[f"reached_{side}"]), int(row[f"runs_{side}"]), row[f"below_{side}"]
+    )
 
 
 def _number(value: float, rate: bool) -> str:
@@ -195,9 +227,10 @@ def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -
         f"{a} / {b} [95 % CI]",
         f"P({a} better) [95 % CI]",
         "verdict",
+        f"seeds ≥ {100 * SUCCESS_LEVEL:.0f} % success",
     ]
     names = {metric.name: metric for metric in METRICS}
-    lines = [header, ["---"] * len(rest) + ["---"] + ["---:"] * 6 + ["---"]]
+    lines = [header, ["---"] * len(rest) + ["---"] + ["---:"] * 6 + ["---", "---"]]
     for _, row in table.iterrows():
         metric = names[row["metric"]]
         rate = metric.rate
@@ -215,6 +248,7 @@ def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -
                 _interval(row["ratio"], row["ratio_lo"], row["ratio_hi"], False),
                 _interval(row["p_better"], row["p_better_lo"], row["p_better_hi"], False),
                 verdict,
+                f"{side_text(a, row, 'a')}; {side_text(b, row, 'b')}" if rate else "",
             ]
         )
     text = "\n".join("| " + " | ".join(cells) + " |" for cells in lines)
@@ -223,7 +257,9 @@ def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -
         f"\n\nPaired by training seed and test state ({episodes} test states per seed); 95 % "
         "intervals by bootstrap over the seeds, then the test states, the same draws for "
         f"both sides. P({a} better): the chance that {a} beats {b} on a random test state "
-        "for a random seed of each (lower effort and error, higher success)."
+        "for a random seed of each (lower effort and error, higher success). Seeds ≥ "
+        f"{100 * SUCCESS_LEVEL:.0f} % success: each side's runs whose own test states "
+        "succeed that often, of all its runs in the group (failed runs included)."
     )
     if int(table["unpaired_seeds"].max()) > 0:
         note += " Seeds that only one side has were left out."

@@ -10,7 +10,11 @@ plant (the ``episodes`` table; units as in ``phbench.policy.evaluation``):
   the 95 % interval of the mean ``lo``, ``hi``, ``iqm`` (interquartile mean) and
   ``median``, over the episodes that did not diverge;
 - ``success_rate`` with ``lo``, ``hi``: the fraction of all episodes with |q_T - q*| <
-  0.05 rad (a diverged episode is never a success).
+  0.05 rad (a diverged episode is never a success);
+- ``reliable_runs`` of ``runs``, ``reliability`` with ``lo``, ``hi`` and ``seeds_below``:
+  the runs (training seeds) whose own test episodes succeed at least 95 % of the time, their
+  fraction with its exact binomial 95 % interval, and the seeds of the others
+  (``phbench.report.reliability``).
 
 Intervals: ``phbench.report.bootstrap`` (seeds, then test episodes; the group's index is the
 random stream); a group of one seed has intervals over its test episodes only, and the
@@ -32,6 +36,7 @@ import pandas as pd
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES, episode_matrix, interquartile_mean, mean_interval
 from phbench.report.data import SEED, Results, groups, short_name, value_text
+from phbench.report.reliability import SUCCESS_LEVEL, reliability
 
 
 @dataclass(frozen=True)
@@ -110,6 +115,12 @@ def seeds_of(results: Results, run_ids: tuple[str, ...]) -> int:
     return int(runs[SEED].nunique()) if SEED in runs else len(run_ids)
 
 
+def run_seeds(results: Results, run_ids: tuple[str, ...]) -> list[int]:
+    """The training seed of each run (its position when the runs table has no seed)."""
+    runs = results.runs.set_index("run_id").loc[list(run_ids)]
+    return [int(seed) for seed in runs[SEED]] if SEED in runs else list(range(len(run_ids)))
+
+
 EVALUATION_COLUMNS: tuple[str, ...] = ("effort_u2", "terminal_error", "success", "diverged")
 
 
@@ -154,6 +165,14 @@ def comparison_table(
             if not metric.rate:
                 for name in STATISTICS[1:]:
                     row[f"{prefix}_{name}"] = _statistic(matrix.ravel(), name)
+        reliable = reliability(parts, run_seeds(results, group.run_ids))
+        row |= {
+            "reliable_runs": reliable.reached,
+            "reliability": reliable.rate,
+            "reliability_lo": reliable.low,
+            "reliability_hi": reliable.high,
+            "seeds_below": " ".join(str(seed) for seed in reliable.below),
+        }
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -236,6 +255,7 @@ COMPACT: tuple[str, ...] = (
     "effort_u2_iqm",
     "terminal_error_mean",
     "success_rate",
+    "reliability",
 )
 
 
@@ -274,7 +294,24 @@ def _columns(compact: bool = False) -> list[Column]:
                         True,
                     )
                 )
+    columns.append(
+        Column(
+            "reliability",
+            f"seeds ≥ {100 * SUCCESS_LEVEL:.0f} % success {ci}",
+            f"seeds $\\geq$ {100 * SUCCESS_LEVEL:.0f}\\,\\% success {latex_ci}",
+            _reliability_cell,
+            False,
+        )
+    )
     return [column for column in columns if not compact or column.key in COMPACT]
+
+
+def _reliability_cell(row: pd.Series) -> str:
+    """``2/3 [9.4, 99.2] %`` (runs reaching the success level, of the group's runs)."""
+    return (
+        f"{int(row['reliable_runs'])}/{int(row['runs'])} "
+        f"[{100 * row['reliability_lo']:.1f}, {100 * row['reliability_hi']:.1f}] %"
+    )
 
 
 def table_cells(
@@ -332,7 +369,10 @@ def caption(table: pd.DataFrame) -> str:
     return (
         f"{count_range(seeds)} training seeds per group (column seeds), each scored on the "
         f"same {state_text} test states; 95 % intervals by bootstrap over the seeds, then the "
-        "test states. Bold: the best value among the groups with the highest success rate." + single
+        "test states. Bold: the best value among the groups with the highest success rate. "
+        f"Seeds ≥ {100 * SUCCESS_LEVEL:.0f} % success: the runs whose own test states succeed "
+        "that often, of the group's runs (a failed run never does), with the exact binomial "
+        "95 % interval." + single
     )
 
 
