@@ -23,8 +23,10 @@
   theta- or joint phase; ``model_error``).
 - ``data_efficiency``: per group, the policy on the true plant (success rate, mean effort)
   against the true-plant trajectories its design model had been fitted to
-  (``plant_trajectories`` of ``iterations``), means over the group's runs: what the data
-  buys each model class.
+  (``plant_trajectories`` of ``iterations``): the mean success rate and the median effort
+  over the group's runs, a run whose test episodes diverged at a point left out of that
+  median and counted (an x with the count): what the data buys each model class, which
+  one diverged seed (effort up to 1e19) cannot flatten.
 """
 
 from __future__ import annotations
@@ -281,6 +283,27 @@ def convergence(context: Context) -> list[Drawn]:
     ]
 
 
+def _effort_medians(mine: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
+    """Per ``plant_trajectories``: the median effort over the runs whose test episodes did
+    not diverge there (a diverged closed loop's effort, up to 1e19, is left out, not
+    averaged in), and how many runs were left out."""
+    effort = mine["effort_u2"].to_numpy(dtype=float)
+    rates = mine["diverged_rate"] if "diverged_rate" in mine else pd.Series(0.0, mine.index)
+    diverged = (rates.fillna(0.0).to_numpy(dtype=float) > 0) | ~np.isfinite(effort)
+    medians = mine[~diverged].groupby("plant_trajectories")["effort_u2"].median()
+    return medians, mine[diverged].groupby("plant_trajectories").size()
+
+
+def _mark_left_out(ax: Any, medians: pd.Series, left_out: pd.Series, look: Look) -> None:
+    """An x at each point where runs were left out, labelled with their count."""
+    for x, count in left_out.items():
+        y = medians.get(x, np.nan)
+        if not np.isfinite(y):
+            continue  # every run diverged there: no median to mark
+        ax.plot([x], [y], linestyle="none", marker="x", color=look.colour)
+        ax.annotate(str(int(count)), (x, y), textcoords="offset points", xytext=(3, 3))
+
+
 def data_efficiency(context: Context) -> list[Drawn]:
     iterations = context.results.table("iterations")
     present = _iterated(context)
@@ -288,24 +311,30 @@ def data_efficiency(context: Context) -> list[Drawn]:
         return []
     policy = iterations[iterations["phase"].isin(POLICY_PHASES)]
     fig, axes = figure(COLUMN, 3.2, columns=2, sharex=True)
-    panels = (("success_rate", "success [%]", 100.0), ("effort_u2", EFFORT_LABEL, 1.0))
-    for ax, (column, label, scale) in zip(axes[0], panels, strict=True):
-        for group in present:
-            mine = policy[policy["run_id"].isin(group.run_ids)]
-            series = scale * mine.groupby("plant_trajectories")[column].mean()
-            look = context.look(group)
-            ax.plot(series.index, series.to_numpy(), label=group.label, **look.line(True))
-        ax.set_ylabel(label)
+    success, effort = axes[0]
+    for group in present:
+        mine = policy[policy["run_id"].isin(group.run_ids)]
+        look = context.look(group)
+        rates = 100.0 * mine.groupby("plant_trajectories")["success_rate"].mean()
+        success.plot(rates.index, rates.to_numpy(), label=group.label, **look.line(True))
+        medians, left_out = _effort_medians(mine)
+        effort.plot(medians.index, medians.to_numpy(), **look.line(True))
+        _mark_left_out(effort, medians, left_out, look)
+    success.set_ylabel("success [%]")
+    effort.set_ylabel(r"median over runs of mean effort $\int |u|^2 dt$")
+    for ax in axes[0]:
         ax.set_xlabel("true-plant trajectories")
-    _log_if_wide(axes[0, 1], np.concatenate([line.get_ydata() for line in axes[0, 1].lines]))
-    legend_below(fig, axes[0, 0])
+    _log_if_wide(effort, np.concatenate([line.get_ydata() for line in effort.lines]))
+    legend_below(fig, success)
     return [
         Drawn(
             "data_efficiency",
             "Data efficiency",
             "The policy on the true plant after the warm-up and each outer iteration, against "
             "the true-plant trajectories (step- and policy-excited) its design model had been "
-            "fitted to; means over each group's runs.",
+            "fitted to: the mean success rate and the median effort over each group's runs. A "
+            "run whose test episodes diverged at a point is left out of that point's median, "
+            "marked x with the number left out.",
             fig,
         )
     ]
