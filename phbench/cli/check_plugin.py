@@ -71,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     cases = [case for case in cases if args.check is None or case.check in args.check]
     shown = ", ".join(args.names) or "every plugin"
     if args.names and not args.all:
-        shown += " against the built-ins and their own packages"
+        own = "its own package" if len(args.names) == 1 else "their own packages"
+        shown += f" against the built-ins and {own}"
     print(f"checking {shown}: {len(cases)} cases", file=sys.stderr)
     start = time.perf_counter()
     results = []
