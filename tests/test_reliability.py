@@ -3,6 +3,7 @@ exact binomial interval, in the comparison table, the paired comparison and the 
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 import pytest
 from scipy.stats import binomtest
@@ -62,3 +63,29 @@ def test_the_table_and_the_comparison_count_the_seeds_at_the_level() -> None:
     assert set(compared["reached_a"]) == {4} and set(compared["below_b"]) == {"1 3"}
     printed = markdown_comparison(compared, [CONTROLLER], spec)
     assert "oes 4/4; pd_plus 2/4 (seeds 1, 3 below)" in printed
+
+
+def test_the_performance_profile_is_the_fraction_of_runs_at_each_score() -> None:
+    """At s = 95 % the success profile is the seed reliability; a run counts at every
+    effort above its own mean effort."""
+    import matplotlib.pyplot as plt
+
+    from phbench.report.context import Context
+    from phbench.report.data import groups
+    from phbench.report.result_figures import profiles
+
+    results = synthetic(
+        {"oes": [10, 12, 11, 13], "pd_plus": [14, 15, 13, 16]},
+        {"oes": [1.0] * 4, "pd_plus": [1.0, 0.5, 1.0, 0.5]},
+    )
+    [drawn] = profiles(Context(results, [CONTROLLER], groups(results, [CONTROLLER])))
+    success, effort = drawn.figure.axes[:2]
+    lines = {line.get_label().split(" (")[0]: line for line in success.lines[:2]}
+    for name, reliable in (("oes", 1.0), ("pd_plus", 0.5)):
+        levels, fractions = lines[name].get_data()
+        assert fractions[np.searchsorted(levels, SUCCESS_LEVEL)] == reliable
+        assert fractions[0] == 1.0  # every run has a success rate >= 0
+    _, fractions = effort.lines[0].get_data()
+    assert fractions[0] == 0.0 and fractions[-1] == 1.0  # no run below the least, all at most
+    assert set(np.diff(fractions)) <= {0.0, 0.25, 0.5, 0.75}  # 4 runs: steps of 1/4
+    plt.close(drawn.figure)

@@ -279,7 +279,15 @@ def test_make_demo_plots_every_kind_that_applies_and_reports_them(
         if argv[0] != "sweep":
             assert main([str(folder) if word == "results/quick" else word for word in argv]) == 0
     kinds = check_figures(folder / "figures")
-    expected = {"phase", "potential", "damping", "distributions", "sensitivity", "front"}
+    expected = {
+        "phase",
+        "potential",
+        "damping",
+        "distributions",
+        "profiles",
+        "sensitivity",
+        "front",
+    }
     assert set(kinds) == expected
     assert len(kinds["phase"]) == 4 and len(kinds["damping"]) == 2  # oes only
     assert [entry["png"] for entry in kinds["front"]] == ["front-rho.png"]

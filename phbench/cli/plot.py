@@ -13,7 +13,7 @@ from pathlib import Path
 from phbench.cli.report import add_folder_and_by, split_list
 
 KIND_HELP = (
-    "phase, potential, damping, distributions, model_error, model_fit, convergence, "
+    "phase, potential, damping, distributions, profiles, model_error, model_fit, convergence, "
     "data_efficiency, training, robustness, sensitivity, front, certificate"
 )
 

@@ -46,6 +46,7 @@ KINDS: tuple[FigureKind, ...] = (
     FigureKind("potential", "a passive controller's parameters", control_figures.shaped_potentials),
     FigureKind("damping", "a learned damping K* (oes)", control_figures.damping_snapshots),
     FigureKind("distributions", "test episodes", result_figures.distributions),
+    FigureKind("profiles", "test episodes", result_figures.profiles),
     FigureKind("model_error", "a design model that is not the plant", model_figures.model_error),
     FigureKind("model_fit", "a 1-link design model that is not the plant", model_figures.model_fit),
     FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),

@@ -3,6 +3,10 @@
 - ``distributions``: box plots per group of the effort int |u|^2 dt and the terminal error
   |z_T - z*| of the test episodes that did not diverge (log axis when a panel spans more
   than a factor ``LOG_SPAN``); whiskers at 1.5 IQR, outliers as points.
+- ``profiles``: performance profiles over runs: per group, the fraction of its runs whose
+  test-state success rate is at least s, for s in [0, 1], and whose mean effort is at most
+  e (log axis once the efforts span a decade; the reliable-evaluation literature's score
+  distributions, per training seed).
 - ``sensitivity``: for every numeric swept column but the seed, the success rate and the
   mean effort against its value (log axis when the values span a factor ``LOG_X_SPAN``),
   one line per group of the other grouping columns, with the 95 % bootstrap intervals of
@@ -39,8 +43,9 @@ import pandas as pd
 
 from phbench.report.context import Context, Drawn
 from phbench.report.data import SEED, Group, groups, short_name
+from phbench.report.reliability import SUCCESS_LEVEL
 from phbench.report.style import COLUMN, Look, figure, legend, legend_below, looks
-from phbench.report.tables import comparison_table, evaluated
+from phbench.report.tables import comparison_table, evaluated, run_episodes
 
 LOG_SPAN = 100.0
 LOG_X_SPAN = 10.0
@@ -82,6 +87,70 @@ def distributions(context: Context) -> list[Drawn]:
             "Effort and terminal error per group",
             "Test episodes on the true plant that did not diverge, all runs of each group "
             "(boxes: quartiles, line: median, whiskers: 1.5 IQR).",
+            fig,
+        )
+    ]
+
+
+def _run_scores(results: Any, group: Group) -> tuple[np.ndarray, np.ndarray]:
+    """(success rate, mean effort) of each run of ``group`` over its test episodes; a failed
+    run scores 0 and an infinite effort, the mean effort is over the episodes that did not
+    diverge (infinite when every one did)."""
+    frames = run_episodes(results, group.run_ids)
+    success = np.array([frame["success"].mean() if len(frame) else 0.0 for frame in frames])
+    effort = np.full(len(frames), np.inf)
+    for index, frame in enumerate(frames):
+        kept = frame.loc[~frame["diverged"].astype(bool), "effort_u2"] if len(frame) else []
+        if len(kept):
+            effort[index] = float(np.mean(kept))
+    return success, effort
+
+
+def _profile(ax: Any, scores: np.ndarray, grid: np.ndarray, above: bool, **style: Any) -> None:
+    """The fraction of ``scores`` >= each grid value (``above``) or <= it, as a step line."""
+    if above:
+        fraction = (scores[None, :] >= grid[:, None]).mean(axis=1)
+    else:
+        fraction = (scores[None, :] <= grid[:, None]).mean(axis=1)
+    ax.step(grid, fraction, where="post", **style)
+
+
+def profiles(context: Context) -> list[Drawn]:
+    if not evaluated(context.results):
+        return []
+    scored = [(group, *_run_scores(context.results, group)) for group in context.groups]
+    if not scored:
+        return []
+    fig, axes = figure(COLUMN, 2.6, columns=2)
+    success_ax, effort_ax = axes[0]
+    levels = np.linspace(0.0, 1.0, 201)
+    finite = np.concatenate([effort[np.isfinite(effort)] for _, _, effort in scored])
+    low, high = (finite.min(), finite.max()) if finite.size else (1.0, 10.0)
+    wide = low > 0 and high / low >= LOG_X_SPAN  # a log axis once efforts span a decade
+    efforts = np.geomspace(low, high, 201) if wide else np.linspace(0.0, high, 201)
+    for group, success, effort in scored:
+        style = context.look(group).line(label=f"{group.label} ({len(success)} runs)")
+        _profile(success_ax, success, levels, True, **style)
+        _profile(effort_ax, effort, efforts, False, **context.look(group).line())
+    success_ax.axvline(SUCCESS_LEVEL, color="grey", linewidth=0.8, linestyle=":")
+    success_ax.set_xlabel("test-state success rate s")
+    success_ax.set_ylabel("fraction of runs with success >= s")
+    effort_ax.set_xlabel(r"mean effort $\int |u|^2 dt$ e")
+    effort_ax.set_ylabel("fraction of runs with effort <= e")
+    if wide:
+        effort_ax.set_xscale("log")
+    for ax in (success_ax, effort_ax):
+        ax.set_ylim(-0.03, 1.03)
+    legend_below(fig, success_ax)
+    return [
+        Drawn(
+            "profiles",
+            "Performance profiles over runs",
+            "Per group, the fraction of its runs (training seeds) whose test-state success rate "
+            f"is at least s (dotted: the {100 * SUCCESS_LEVEL:.0f} % success level of the seed "
+            "reliability), and whose mean effort over the test episodes that did not diverge "
+            "is at most e; a failed run, or one whose every episode diverged, never counts. "
+            "One failed seed moves a curve by one step instead of swamping a mean.",
             fig,
         )
     ]
