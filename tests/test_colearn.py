@@ -86,6 +86,22 @@ def test_loop_records_every_phase_of_every_iteration(torch_backend) -> None:  # 
     assert "phi" in stream.getvalue() and "left" in stream.getvalue()
 
 
+def test_a_phase_line_says_what_it_counts() -> None:
+    """[k/K] only with outer iterations, ``left`` only while phases are left, and ``nothing
+    to train`` for a phase without a loss (a controller of constants only)."""
+    stream = io.StringIO()
+    colearning = PhaseProgress(phases=2, iterations=1, stream=stream)
+    colearning("theta", 1, 0.5)
+    colearning("phi", 1, 0.25)
+    single = PhaseProgress(phases=1, iterations=0, stream=stream)
+    single("phi", 0, None)
+    theta, phi, fixed = stream.getvalue().splitlines()
+    assert theta.startswith("[1/1] theta") and "loss" in theta and " left ~" in theta
+    assert phi.startswith("[1/1] phi") and "left" not in phi
+    assert fixed.startswith("phi") and "nothing to train" in fixed and "loss" not in fixed
+    assert "[0/0]" not in fixed and "left" not in fixed
+
+
 def test_a_phi_step_with_no_finite_state_ends_the_run_diverged(
     torch_backend,  # type: ignore[no-untyped-def]
     monkeypatch: pytest.MonkeyPatch,

@@ -222,6 +222,10 @@ def test_arm_with_a_fixed_gain_controller_passes_the_kit_and_sweeps(
     tables = load(tmp_path / "arm")
     runs = tables["runs"]
     assert runs["status"].tolist() == ["ok"] * 3, runs["error"].tolist()
+    fixed_run = runs.loc[runs["experiment.options.controller"] == "pdg_fixed", "run_id"].item()
+    lines = [line for line in swept.stderr.splitlines() if fixed_run[:8] in line]
+    [phase] = [line for line in lines if " phi " in f"{line} " and " step " not in line]
+    assert "nothing to train" in phase and "nan" not in phase, lines  # its gains are constants
     certificates = tables["certificates"].merge(runs[["run_id", "experiment.options.controller"]])
     fixed = certificates[certificates["experiment.options.controller"] == "pdg_fixed"]
     assert fixed["check"].tolist() == ["passivity"]

@@ -159,6 +159,7 @@ def test_runs_report_their_phases_and_steps(tmp_path: Path) -> None:
     [policy_id] = [p.name for p in (tmp_path / "train-policy" / "runs").iterdir()]
     steps = [line for line in err.splitlines() if f"run {policy_id} seed=0 phase 1/1 step" in line]
     assert [line.split(" step ")[1].split()[0] for line in steps] == ["1/3", "2/3", "3/3"]
-    assert any(f"run {policy_id} seed=0 [0/0] phi" in line for line in err.splitlines())
+    [phase] = [line for line in err.splitlines() if line.startswith(f"run {policy_id} seed=0 phi")]
+    assert "loss" in phase and "[0/0]" not in phase and "left" not in phase  # one phase, done
     epochs = [line for line in err.splitlines() if "phase 1/1 step" in line and "/2 loss" in line]
     assert [line.split(" step ")[1].split()[0] for line in epochs] == ["1/2", "2/2"]

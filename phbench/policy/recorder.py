@@ -123,8 +123,8 @@ class Recorder:
         seconds = time.perf_counter() - self.start
         used = {"plant_trajectories": plant_trajectories}
         self.iterations.append(key | {"loss": loss, "seconds": seconds} | used | summary)
-        if self.report is not None:
-            self.report(phase, iteration, loss)
+        if self.report is not None:  # an empty curve: nothing was trained
+            self.report(phase, iteration, None if frame.empty else loss)
 
     def checkpoint(self, iteration: int, phase: str, design: PortHamiltonian) -> Checkpoint:
         """The ``train_policy`` callback that scores the policy designed on ``design`` on
