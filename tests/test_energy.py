@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+import pandas as pd
+import pytest
 
 from phbench import PortHamiltonian
 from phbench.backend import time_grid
@@ -38,3 +40,22 @@ def test_energy_decreases_with_damping(make_ph: MakePH, backend_name: str) -> No
     dissipated = np.trapezoid(dissipation, ts, axis=0)
     assert np.all(lost > 0.0)
     np.testing.assert_allclose(lost, dissipated, rtol=1e-4)
+
+
+def test_energy_drift_is_relative_to_the_largest_energy_not_to_h0() -> None:
+    """From rest at H(0) ~ 0 a constant input's work is no drift of 1e12: the change is
+    measured against max |H(t)|, so the ratio stays in [0, 2]; the absolute change is kept."""
+    from phbench.sweep.simulate_kind import episode_table
+
+    times = 5
+    energies = {0: [1e-12, 0.5, 1.0, 2.0, 3.0], 1: [4.0, 4.0, 3.9, 4.0, 4.0]}
+    rows = [
+        {"trajectory": k, "t": 0.1 * i, "q1": 0.0, "p1": 0.0, "H": h}
+        for k, values in energies.items()
+        for i, h in zip(range(times), values, strict=True)
+    ]
+    table = episode_table(pd.DataFrame(rows), n=1).set_index("trajectory")
+    assert table.loc[0, "max_abs_energy_change"] == pytest.approx(3.0)
+    assert table.loc[0, "energy_drift"] == pytest.approx(1.0)  # 3 J gained, 3 J reached
+    assert table.loc[1, "energy_drift"] == pytest.approx(0.1 / 4.0)
+    assert (table["energy_drift"] <= 2.0).all()

@@ -2,11 +2,12 @@
 
 Each run draws ``batch`` initial states from the task (seeded by the run's seed), rolls the
 system out under the constant input ``u`` and returns an ``episodes`` table (one row per
-initial state: H(0), H(T), the largest relative energy change over the horizon, and the
-final state) and, with ``trajectories: true``, the full trajectory table. With
-``plants: sampled`` every initial state runs on its own plant drawn from the system's
-distribution, all in one batched call (``phbench.programs.plant_batch``). A non-finite
-state or an energy beyond ``divergence_threshold`` marks the run ``diverged``.
+initial state: H(0), H(T), the largest energy change over the horizon, absolute and
+relative to the largest |H| the trajectory reaches, and the final state) and, with
+``trajectories: true``, the full trajectory table. With ``plants: sampled`` every initial
+state runs on its own plant drawn from the system's distribution, all in one batched call
+(``phbench.programs.plant_batch``). A non-finite state or an energy beyond
+``divergence_threshold`` marks the run ``diverged``.
 """
 
 from __future__ import annotations
@@ -65,8 +66,12 @@ class SimulateOptions(ExperimentOptions):
 
 
 def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
-    """One row per trajectory: H0, HT, max |H(t) - H(0)| (absolute and relative to |H0|),
-    max |H|, whether every H is finite, and the final state.
+    """One row per trajectory: H0, HT, max_t |H(t) - H(0)| (``max_abs_energy_change``, J)
+    and ``energy_drift`` = max_t |H(t) - H(0)| / max_t |H(t)|, max |H|, whether every H is
+    finite, and the final state. The drift is relative to the largest energy the trajectory
+    reaches, a scale that does not vanish with H(0) (a state at rest near H = 0 pushed by a
+    constant input gains energy: relative to |H(0)| that read as a drift of 44.6), so it
+    lies in [0, 2] and reads as the contract kit's ``energy_conservation`` ratio.
 
     ``trajectories`` is ``phbench.simulate.trajectory_table``'s: sorted by trajectory, then
     t, the same times for every trajectory.
@@ -75,14 +80,15 @@ def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
     batch = len(np.unique(ids))
     energy = trajectories["H"].to_numpy(dtype=float).reshape(batch, -1)
     change = np.abs(energy - energy[:, :1]).max(axis=1)
+    largest = np.abs(energy).max(axis=1)
     table = pd.DataFrame(
         {
             "trajectory": ids.reshape(batch, -1)[:, 0],
             "H0": energy[:, 0],
             "HT": energy[:, -1],
             "max_abs_energy_change": change,
-            "energy_drift": change / np.clip(np.abs(energy[:, 0]), 1e-12, None),
-            "max_abs_H": np.abs(energy).max(axis=1),
+            "energy_drift": change / np.clip(largest, 1e-12, None),
+            "max_abs_H": largest,
             "finite": np.isfinite(energy).all(axis=1),
         }
     )
@@ -91,7 +97,8 @@ def episode_table(trajectories: pd.DataFrame, n: int) -> pd.DataFrame:
     return table
 
 
-@experiment("simulate", options=SimulateOptions, version="1", command="simulate")
+# version 2: energy_drift relative to max |H(t)|, not |H(0)|
+@experiment("simulate", options=SimulateOptions, version="2", command="simulate")
 def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     """Constant-input rollouts from the task's initial states; energy drift per episode."""
     from phbench.core import PortHamiltonian
