@@ -50,3 +50,25 @@ def test_a_fit_sweep_of_two_widths_and_two_seeds_is_compared_by_report(
     table = capsys.readouterr().out
     assert "err_final mean [95 % CI]" in table
     assert "| [4] | 2 | 2 |" in table and "| [6] | 2 | 2 |" in table
+
+
+def test_a_metric_past_the_evaluated_horizon_is_absent() -> None:
+    """err_1s of a 0.5 s evaluation is no metric (it was the 0.5 s value under another
+    name); within the horizon it is Err at 1 s."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from phbench.sweep.fit_kind import FitOptions, study_metrics
+
+    def study(horizon: float) -> SimpleNamespace:
+        times = np.round(np.arange(0.0, horizon + 1e-9, 0.01), 10)
+        errors = pd.DataFrame({"t": times, "err_mean": times / 10, "plain_mean": times})
+        fit = SimpleNamespace(best_val_loss=0.1, seconds=1.0)
+        return SimpleNamespace(rollout_error=errors, fit=fit, component_error=pd.DataFrame())
+
+    short = study_metrics(study(0.5), FitOptions.model_validate(FIT | {"eval_horizon": 0.5}))
+    assert "err_1s" not in short and short["err_final"] == pytest.approx(0.05)
+    assert short["err_step_horizon"] == pytest.approx(0.015)  # 0.15 s, within the horizon
+    long = study_metrics(study(1.5), FitOptions.model_validate(FIT | {"eval_horizon": 1.5}))
+    assert long["err_1s"] == pytest.approx(0.1) and long["err_final"] == pytest.approx(0.15)

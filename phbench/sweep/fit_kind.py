@@ -15,9 +15,10 @@ Plain(t) per time, mean and 2.5/97.5 % quantiles over the rollouts), ``component
 (M^-1, grad V, g, D per grid point, raw and aligned; pH models only). Metrics
 (``metric.*``, compared by ``phbench report``): ``err_step_horizon`` (Err at the data's
 step horizon, the end of what the model was trained on), ``err_1s``, ``err_final`` (at
-``eval_horizon``), ``plain_final``, ``best_val_loss``, ``fit_s`` and ``<component>_error``
-(relative RMS, aligned) for M^-1, grad V and g (pH models only). A diverged fit marks the run
-``diverged``.
+``eval_horizon``; a metric whose time lies past ``eval_horizon`` is absent, not the last
+value: ``err_1s`` of a 0.5 s evaluation), ``plain_final``, ``best_val_loss``, ``fit_s``
+and ``<component>_error`` (relative RMS, aligned) for M^-1, grad V and g (pH models
+only). A diverged fit marks the run ``diverged``.
 """
 
 from __future__ import annotations
@@ -121,15 +122,24 @@ class FitOptions(ExperimentOptions):
         )
 
 
+#: how far past the last evaluated time (s) a metric's time may lie (the time grid's rounding)
+HORIZON_TOLERANCE_S = 1e-9
+
+
 def study_metrics(study: Any, options: FitOptions) -> dict[str, float]:
     """The run's summary numbers (see the module)."""
     from phbench.models.evaluation import component_summary
     from phbench.models.study import error_at
 
     errors = study.rollout_error
-    metrics = {
-        "err_step_horizon": error_at(errors, options.step_horizon),
-        "err_1s": error_at(errors, 1.0),
+    reached = float(errors["t"].max())
+    at_horizons = {"err_step_horizon": options.step_horizon, "err_1s": 1.0}
+    metrics = {  # a horizon past the evaluated rollouts is no metric (not the last value)
+        name: error_at(errors, horizon)
+        for name, horizon in at_horizons.items()
+        if horizon <= reached + HORIZON_TOLERANCE_S
+    }
+    metrics |= {
         "err_final": error_at(errors, options.eval_horizon),
         "plain_final": error_at(errors, options.eval_horizon, "plain_mean"),
         "best_val_loss": float(study.fit.best_val_loss),
