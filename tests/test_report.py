@@ -355,3 +355,18 @@ def test_the_model_error_table_is_the_final_models_error_on_its_policys_closed_l
     cells = dict(zip(header.split("|"), row.split("|"), strict=True))
     assert cells[" err_policy mean [95 % CI] "].strip() == f"{expected['policy']:.4g}"
     assert cells[" err_step mean [95 % CI] "].strip() == f"{expected['step']:.4g}"
+
+
+def test_the_report_states_success_in_the_task_s_radius_and_the_plant_s_units() -> None:
+    """Per system and task: its own success radius in its coordinates' unit (rad for the
+    pendulums); a plant that is not installed gets the radius in words."""
+    from phbench.report.document import success_criteria
+
+    runs = pd.DataFrame(
+        {"system.name": ["torsional", "two_link", "elsewhere"], "task": ["swingup"] * 3}
+    )
+    text = success_criteria(Results(Path("."), {"runs": runs}, []))
+    assert text == (
+        "‖q_T − q*‖ below the task's success radius (elsewhere, swingup); "
+        "< 0.05 rad (torsional, swingup); < 0.05 rad (two_link, swingup)"
+    )

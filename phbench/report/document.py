@@ -59,13 +59,35 @@ def figure_entries(figures: Path) -> list[dict[str, Any]]:
     ]
 
 
-def _definitions(resamples: int, seed: int) -> str:
+def success_criteria(results: Results) -> str:
+    """What success means for the runs' tasks, in their plants' units: ``‖q_T − q*‖ < 0.05
+    rad`` (``task.success_radius`` and ``System.coordinate_units``), one clause per
+    system and task when they differ; the radius alone for a plant not installed here."""
+    from phbench.registry import default_registry
+
+    pairs = results.runs[["system.name", "task"]].drop_duplicates().itertuples(index=False)
+    clauses = []
+    for system, task in sorted(pairs):
+        try:
+            factory = default_registry().info("system", str(system)).factory
+            radius = factory().task(str(task)).success_radius
+        except PhbenchError:
+            clauses.append(f"below the task's success radius ({system}, {task})")
+            continue
+        units = sorted(set(factory.coordinate_units()))
+        unit = units[0] if len(units) == 1 else "in each coordinate's unit"
+        clauses.append(f"< {radius:g} {unit} ({system}, {task})")
+    return "‖q_T − q*‖ " + "; ".join(clauses)
+
+
+def _definitions(results: Results, resamples: int, seed: int) -> str:
     return (
         "Every episode is a test state of the task run in closed loop on the TRUE plant. "
         "Effort: ∫₀ᵀ |u|² dt; terminal error: ‖z_T − z*‖ (periodic angles wrapped); both over "
-        "the episodes that did not diverge (`div. ep.` counts those). Success: ‖q_T − q*‖ < "
-        "0.05 rad, over every episode (a diverged one is never a success). IQM: the mean of "
-        "the middle 50 % of the episodes. 95 % CI: percentile bootstrap of the mean, "
+        f"the episodes that did not diverge (`div. ep.` counts those). Success: "
+        f"{success_criteria(results)}, over every episode (a diverged one is never a "
+        "success). IQM: the mean of the middle 50 % of the episodes. 95 % CI: percentile "
+        "bootstrap of the mean, "
         f"{resamples} resamples (training seeds with replacement, then the test states with "
         f"replacement; bootstrap seed {seed}). Bold: the highest success rate, and the lowest "
         "effort and error among the groups with the highest success rate. `failed` runs "
@@ -98,7 +120,7 @@ def report_markdown(
         else "",
         "",
         markdown,
-        _definitions(resamples, seed) if "episodes" in table else "",
+        _definitions(results, resamples, seed) if "episodes" in table else "",
         *(["## Paired comparison", "", compared] if compared else []),
         *certificate_section(results, by),
         "## Figures",
