@@ -72,14 +72,16 @@ def test_a_worker_that_does_not_see_the_results_folder_runs_unclaimed(tmp_path: 
 
 
 def test_two_sweeps_at_once_compute_each_run_once(tmp_path: Path) -> None:
-    config = yaml.safe_load((ROOT / "configs" / "quick-simulate.yaml").read_text())
-    config["base"]["backend"] = {"name": "torch", "dtype": "float64"}
-    config["base"]["options"] |= {"batch": 64, "horizon": 1.0, "dt": 0.002}
-    path = tmp_path / "quick-simulate.yaml"
+    """Two ``phbench sweep`` processes on one folder at once: each run is claimed by one of
+    them. The runs are probes that sleep 0.5 s (long enough for the sweeps to overlap,
+    without the CPU a real run of that length takes)."""
+    config = probe_config("two-at-once", {"seeds": list(range(8))}, sleep=0.5)
+    path = tmp_path / "two-at-once.yaml"
     path.write_text(yaml.safe_dump(config))
     command = [sys.executable, "-m", "phbench.cli.main", "sweep", str(path)]
     command += ["--results", str(tmp_path), "--workers", "1"]
-    env = os.environ | {"OMP_NUM_THREADS": "1"}
+    tests = str(Path(__file__).parent)  # the probe kind's module
+    env = os.environ | {"OMP_NUM_THREADS": "1", "PYTHONPATH": tests}
     sweeps = [
         subprocess.Popen(
             command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
@@ -90,9 +92,9 @@ def test_two_sweeps_at_once_compute_each_run_once(tmp_path: Path) -> None:
     assert [process.returncode for process in sweeps] == [0, 0], logs
     computed = [set(re.findall(r"^run (\w+) ok ", log, re.M)) for log in logs]
     assert not computed[0] & computed[1], "a run was computed by both sweeps"
-    runs = {p.name for p in (tmp_path / "quick-simulate" / "runs").iterdir()}
+    runs = {p.name for p in (tmp_path / "two-at-once" / "runs").iterdir()}
     assert computed[0] | computed[1] == runs and len(runs) == 8
-    assert not list((tmp_path / "quick-simulate" / "runs").glob(f"*/{CLAIM}"))
+    assert not list((tmp_path / "two-at-once" / "runs").glob(f"*/{CLAIM}"))
 
 
 def session_processes(session: int) -> list[int]:

@@ -1,5 +1,6 @@
 """Executors agree: the same sweeps run in this process, on a pool of 2 processes and on a
-Dask LocalCluster of 2 workers give bit-identical tables (timing and provenance aside)."""
+Dask LocalCluster of 2 workers give bit-identical tables (timing and provenance aside). The
+Dask case is in the ``long`` tier (a cluster of processes, as tests/test_sweep_cluster.py)."""
 
 from __future__ import annotations
 
@@ -54,19 +55,23 @@ class Lent:
         return self.executor.run(runs, sweep)
 
 
-def test_executors_give_bit_identical_tables(tmp_path: Path) -> None:
+#: the executors compared with the in-process one; the Dask LocalCluster (2 worker
+#: processes that import everything) is in the ``long`` tier with the other clusters
+EXECUTORS = {"pool": lambda: ProcessPool(2), "dask": lambda: Dask(2)}
+
+
+@pytest.mark.parametrize("name", ["pool", pytest.param("dask", marks=pytest.mark.long)])
+def test_executors_give_bit_identical_tables(tmp_path: Path, name: str) -> None:
     configs = [parse_config(data, f"{data['name']}.yaml") for data in (SIMULATE, POLICY)]
-    executors = {"in-process": InProcess(), "pool": ProcessPool(2), "dask": Dask(2)}
     tables = {}
-    for name, executor in executors.items():
+    for label, executor in (("in-process", InProcess()), (name, EXECUTORS[name]())):
         with executor:
             for config in configs:
                 report = run_sweep(
-                    config, "t.yaml", Lent(executor), tmp_path / name, stream=io.StringIO()
+                    config, "t.yaml", Lent(executor), tmp_path / label, stream=io.StringIO()
                 )
-                assert report.counts["ok"] == report.total, (name, config.name)
-                tables[name, config.name] = results.load(report.folder)
-    assert tables["dask", "simulate"]["runs"]["provenance.host"].notna().all()
+                assert report.counts["ok"] == report.total, (label, config.name)
+                tables[label, config.name] = results.load(report.folder)
+    assert tables[name, "simulate"]["runs"]["provenance.host"].notna().all()
     for config in configs:
-        for name in ("pool", "dask"):
-            assert_same_tables(tables["in-process", config.name], tables[name, config.name])
+        assert_same_tables(tables["in-process", config.name], tables[name, config.name])
