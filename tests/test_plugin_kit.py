@@ -15,6 +15,7 @@ from pathlib import Path
 
 import broken_plugins
 import pytest
+from cli_runner import run_cli
 from distributions import install_distribution, installed_skeleton, run_phbench
 
 from phbench.registry import REFERENCE_BACKEND, Registry, default_registry, load_registry
@@ -273,7 +274,7 @@ WRITTEN = {
 def _written_plugin(tmp_path: Path, name: str, kind: str) -> types.ModuleType:
     """The plugin module ``phbench new-plugin NAME --kind KIND`` writes, imported from the
     written file (not installed)."""
-    result = run_phbench(None, "new-plugin", name, "--kind", kind, "--dir", str(tmp_path))
+    result = run_cli("new-plugin", name, "--kind", kind, "--dir", str(tmp_path))
     assert result.returncode == 0, result.stderr
     path = tmp_path / f"phbench-{name}" / f"phbench_{name}.py"
     spec = importlib.util.spec_from_file_location(f"phbench_{name}", path)

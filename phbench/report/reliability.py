@@ -21,9 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from phbench.report.bootstrap import LEVEL
+
 #: the fraction of a run's test episodes that must succeed for the run to count as reliable
 SUCCESS_LEVEL = 0.95
-LEVEL = 0.95
 
 
 @dataclass(frozen=True)
@@ -61,12 +62,18 @@ def binomial_interval(reached: int, runs: int, level: float = LEVEL) -> tuple[fl
     return low, high
 
 
-def reaches_level(episodes: pd.DataFrame) -> bool:
-    """Whether one run's test episodes (its ``episodes`` rows) succeed often enough; a run
-    without episodes (failed) does not."""
+def run_success_rate(episodes: pd.DataFrame) -> float:
+    """The fraction of one run's test episodes (its ``episodes`` rows) that succeed; 0 for a
+    run without episodes (failed)."""
     if not len(episodes):
-        return False
-    return bool(np.mean(episodes["success"].to_numpy(dtype=float)) >= SUCCESS_LEVEL)
+        return 0.0
+    return float(np.mean(episodes["success"].to_numpy(dtype=float)))
+
+
+def reaches_level(episodes: pd.DataFrame) -> bool:
+    """Whether one run's test episodes succeed often enough (``SUCCESS_LEVEL``); a failed
+    run's do not."""
+    return bool(len(episodes)) and run_success_rate(episodes) >= SUCCESS_LEVEL
 
 
 def reliability(frames: list[pd.DataFrame], seeds: list[int]) -> Reliability:

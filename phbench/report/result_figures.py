@@ -43,7 +43,7 @@ import pandas as pd
 
 from phbench.report.context import Context, Drawn
 from phbench.report.data import SEED, Group, groups, short_name
-from phbench.report.reliability import SUCCESS_LEVEL
+from phbench.report.reliability import SUCCESS_LEVEL, run_success_rate
 from phbench.report.style import COLUMN, Look, figure, legend, legend_below, looks
 from phbench.report.tables import comparison_table, evaluated, run_episodes
 
@@ -97,7 +97,7 @@ def _run_scores(results: Any, group: Group) -> tuple[np.ndarray, np.ndarray]:
     run scores 0 and an infinite effort, the mean effort is over the episodes that did not
     diverge (infinite when every one did)."""
     frames = run_episodes(results, group.run_ids)
-    success = np.array([frame["success"].mean() if len(frame) else 0.0 for frame in frames])
+    success = np.array([run_success_rate(frame) for frame in frames])
     effort = np.full(len(frames), np.inf)
     for index, frame in enumerate(frames):
         kept = frame.loc[~frame["diverged"].astype(bool), "effort_u2"] if len(frame) else []
