@@ -143,6 +143,10 @@ class Backend(ABC):
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         """A compiled version of fn where the backend compiles (jax.jit); else fn."""
 
+    @abstractmethod
+    def stop_gradient(self, x: Array) -> Array:
+        """x in value, with zero derivative (torch ``detach``, ``jax.lax.stop_gradient``)."""
+
     def no_graph(self) -> contextlib.AbstractContextManager[Any]:
         """A context that records no autodiff graph, for forward-only work: a rollout then
         keeps no graph of the whole trajectory (``grad`` inside it still works). By default

@@ -53,6 +53,10 @@ class ControllerSettings:
         kp, kd: initial per-joint gains of the gain controllers (``pd_plus``, ``eb_pbc``).
         energy_scale: the energy unit of the added potential of ``oes``, in units of the
             spread of H over the task's initial states (``input_scales``).
+        time_horizon: the training horizon T (s) of a time-dependent law (``oes`` with
+            K*(t, z)): its time input is t for t <= T and held at T beyond, so a law trained
+            on [0, T] and evaluated longer keeps the gains it learned at T instead of
+            extrapolating its network in t (``held_time``). None: t enters unbounded.
     """
 
     hidden: int = 64
@@ -61,6 +65,7 @@ class ControllerSettings:
     kp: float = 1.0
     kd: float = 1.0
     energy_scale: float = 2.0
+    time_horizon: float | None = None
 
     def __post_init__(self) -> None:
         if self.hidden < 1:
@@ -75,6 +80,8 @@ class ControllerSettings:
             raise PhbenchError(f"energy scale must be positive, got {self.energy_scale!r}")
         if not (self.kp > 0 and self.kd > 0):
             raise PhbenchError(f"initial gains must be positive, got kp={self.kp}, kd={self.kd}")
+        if self.time_horizon is not None and not self.time_horizon > 0:
+            raise PhbenchError(f"time horizon must be positive, got {self.time_horizon!r}")
 
 
 class Controller(ABC):
@@ -135,6 +142,13 @@ class Controller(ABC):
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.settings!r})"
 
+    def scalar_parameters(self) -> tuple[str, ...]:
+        """Top-level keys of the trainable parameter tree that are scalar parameters (a gain
+        or a constant damping per channel, not network weights), trained at the run's
+        scalar learning rate (the seed's 0.1) instead of the network one. Default: both
+        log-gains of a controller with ``gain_parameters``, nothing otherwise."""
+        return ("log_kp", "log_kd") if self.gain_parameters else ()
+
     @abstractmethod
     def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
         """The initial parameters: a nested dict/list of numpy arrays."""
@@ -173,6 +187,21 @@ def split_constants(controller: Controller, params: Any) -> tuple[Any, Any]:
 # -- helpers shared by the plugins ------------------------------------------------------
 SCALE_SAMPLES = 1024
 SCALE_SEED = 0
+
+
+def constants_on(controller: Controller, params: Any, ph: PortHamiltonian, task: Task) -> Any:
+    """``params`` with its fixed constants (``Controller.constants``) computed again on the
+    model ``ph``, the trained parameters unchanged: the constants ``init_params`` sets on
+    ``ph`` (deterministic: ``input_scales`` draws from ``SCALE_SEED``). The co-learning
+    loop calls it after every model update, so that a controller's units follow the
+    current model instead of the warm-up one (a near-singular warm-up M^-1 once gave a
+    momentum scale 70x too large for the whole run)."""
+    if not controller.constants:
+        return params
+    fresh = controller.init_params(np.random.default_rng(SCALE_SEED), ph, task)
+    trained, _ = split_constants(controller, params)
+    _, constants = split_constants(controller, fresh)
+    return {**trained, **constants}
 
 
 def input_scales(ph: PortHamiltonian, task: Task) -> dict[str, np.ndarray]:
@@ -267,6 +296,16 @@ def state_features(
     if t is not None:
         parts.append(t * xp.ones_like(z[:, :1]))
     return xp.concat(parts, axis=-1)
+
+
+def held_time(xp: Any, t: Array, z: Array, horizon: float | None) -> Array:
+    """The time input (B, 1) of a law trained on [0, T]: min(t, T) for every row of z
+    (B, 2n); t itself when ``horizon`` T is None. Beyond T the input is constant, so the
+    law's gradient in t is zero there."""
+    times = t * xp.ones_like(z[:, :1])
+    if horizon is None:
+        return times
+    return xp.where(times > horizon, xp.full_like(times, horizon), times)
 
 
 def state_width(periodic: tuple[bool, ...], with_time: bool) -> int:

@@ -17,7 +17,7 @@ Initialisation: W_k, b_k ~ U(-1/sqrt(d_{k-1}), 1/sqrt(d_{k-1})) (PyTorch's defau
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -82,6 +82,24 @@ def softplus(xp: Any, x: Array) -> Array:
     positive = x > 0
     magnitude = xp.where(positive, x, -x)
     return xp.where(positive, x, xp.zeros_like(x)) + xp.log(1.0 + xp.exp(-magnitude))
+
+
+def softplus_with_slope_floor(
+    xp: Any, x: Array, stop_gradient: Callable[[Array], Array], floor: float
+) -> Array:
+    """softplus(x) in value, with derivative sigmoid(x) + floor * sigmoid(-x) >= floor.
+
+    Written as softplus(x) + floor * (r - stop_gradient(r)), r = x - softplus(x) = -softplus(-x),
+    whose derivative is sigmoid(-x): the added term is exactly 0 in value, and the derivative
+    is softplus' own where x >> 0 (sigmoid(-x) -> 0) and ``floor`` where softplus is
+    saturated (x << 0, sigmoid(x) -> 0). A positive output (a damping gain above its
+    floor) driven deep into saturation then still gets a gradient of order ``floor`` and
+    can grow again when the loss asks for it; plain softplus passes e^x (5.6e-9 at x = -19).
+    ``stop_gradient``: the backend's (``Backend.stop_gradient``).
+    """
+    value = softplus(xp, x)
+    rest = x - value
+    return value + floor * (rest - stop_gradient(rest))
 
 
 def mlp_apply(

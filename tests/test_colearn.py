@@ -211,7 +211,8 @@ def same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> bool:
 
 @pytest.mark.parametrize("backend_name", ["torch", pytest.param("jax", marks=pytest.mark.long)])
 def test_loop_bookkeeping(backend_name: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Each iteration adds its policy-excited windows to the pool; theta-step: phi frozen;
+    """Each iteration adds its policy-excited windows to the pool; theta-step: phi's trained
+    parameters frozen, its constants (the controller's units) those of the refitted model;
     phi-step: theta frozen (bit for bit); both steps do move; the final rows score the
     warm-up and the final model on the same closed-loop data."""
     backend = REGISTRY.backend(backend_name)
@@ -237,9 +238,14 @@ def test_loop_bookkeeping(backend_name: str, monkeypatch: pytest.MonkeyPatch) ->
     per_iteration = TINY.policy_trajectories * windows_per_rollout
     assert pools == [k * per_iteration for k in range(1, TINY.iters + 1)]
     assert [phase for phase, _, _ in seen] == ["warmup", "theta", "phi", "theta", "phi"]
+    trained = {key: value for key, value in seen[0][2].items() if not key.startswith("scales")}
+    assert len(trained) < len(seen[0][2])  # oes has constants
     for (before, theta_0, phi_0), (after, theta_1, phi_1) in itertools.pairwise(seen):
         if after == "theta":
-            assert same(phi_0, phi_1), f"a theta-step changed phi (after {before})"
+            kept = {key: phi_1[key] for key in trained}
+            assert same({key: phi_0[key] for key in trained}, kept), (
+                f"a theta-step moved phi (after {before})"
+            )
             assert not same(theta_0, theta_1), "the theta-step did not move theta"
         else:
             assert same(theta_0, theta_1), "a phi-step changed theta"

@@ -20,21 +20,69 @@ def test_docs_tables_equal_what_the_archive_regenerates() -> None:
     )
 
 
+def config_of(name: str) -> Path:
+    """configs/paper/NAME.yaml, or for a study beyond the paper's tables configs/NAME.yaml."""
+    paper = ROOT / "configs" / "paper" / f"{name}.yaml"
+    return paper if paper.is_file() else ROOT / "configs" / f"{name}.yaml"
+
+
+def plain_spec(spec: dict) -> str:
+    """A resolved spec as canonical JSON without its None values (as a runs row keeps it)."""
+    from phbench.sweep.spec import canonical_json
+
+    def drop_none(value: object) -> object:
+        if isinstance(value, dict):
+            return {k: drop_none(v) for k, v in value.items() if v is not None}
+        return value
+
+    return canonical_json(drop_none(spec))
+
+
 def test_every_archived_run_is_a_run_of_its_config() -> None:
-    """The archive stays valid: each finished run of evidence/NAME is a run that
-    configs/paper/NAME.yaml (or, for a study beyond the paper's tables, configs/NAME.yaml)
-    expands to with today's code (same run id), so a change of an
-    options model or a version that would orphan it, and rerun the whole archive, fails
-    here (``ExperimentOptions.LATER_OPTIONS``)."""
+    """The archive stays valid: each finished run of evidence/NAME has the resolved spec of
+    a run that its config expands to today, and its run id is the hash of that spec under
+    the code versions that made it (``provenance.versions``). A folder made by an earlier
+    version of its experiment kind is marked as such in the archive table
+    (``phbench.report.archive``, column ``kind version``) until it is rerun; an options
+    change that would orphan its runs fails here (``ExperimentOptions.LATER_OPTIONS``)."""
+    import json
+
+    import pandas as pd
+
+    from phbench.sweep.certificates import spec_of
     from phbench.sweep.config import load_config
     from phbench.sweep.expand import expand
+    from phbench.sweep.spec import run_hash
     from phbench.sweep.store import Store
 
     folders = [path for path in sorted((ROOT / "evidence").iterdir()) if (path / "runs").is_dir()]
     assert folders
     for folder in folders:
-        paper = ROOT / "configs" / "paper" / f"{folder.name}.yaml"
-        config = paper if paper.is_file() else ROOT / "configs" / f"{folder.name}.yaml"
+        config = config_of(folder.name)
+        planned = {
+            plain_spec(run.spec): run.spec for run in expand(load_config(config), str(config))
+        }
+        finished = Store(folder).finished()
+        assert finished, folder.name
+        for run_id in finished:
+            row = pd.read_parquet(folder / "runs" / run_id / "runs.parquet").iloc[0]
+            spec = planned.get(plain_spec(spec_of(row)))  # a row keeps no None value
+            assert spec is not None, f"{folder.name}/{run_id}: not a run of {config}"
+            versions = json.loads(row["provenance.versions"])
+            assert run_hash(spec, versions) == run_id, f"{folder.name}/{run_id}: its id"
+
+
+def test_every_rerun_in_progress_is_a_run_of_todays_code() -> None:
+    """evidence/next/NAME holds the reruns of a folder whose kind changed, committed as
+    they finish and moved to evidence/NAME when complete: every run there has the run id
+    its config gives with today's code."""
+    from phbench.sweep.config import load_config
+    from phbench.sweep.expand import expand
+    from phbench.sweep.store import Store
+
+    staging = ROOT / "evidence" / "next"
+    for folder in sorted(path for path in staging.glob("*") if (path / "runs").is_dir()):
+        config = config_of(folder.name)
         planned = {run.run_id for run in expand(load_config(config), str(config))}
         archived = set(Store(folder).finished())
-        assert archived and archived <= planned, f"{folder.name}: {sorted(archived - planned)}"
+        assert archived <= planned, f"next/{folder.name}: {sorted(archived - planned)}"

@@ -51,7 +51,10 @@ def test_every_option_has_a_description(kind: str) -> None:
 def test_later_options_at_their_default_stay_out_of_the_spec(kind: str) -> None:
     later = get_kind(kind).options.LATER_OPTIONS
     models = {"model", "model_options"} if kind == "colearn" else set()
-    assert later == {"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"} | models
+    optimizer = {"optimizer", "scalar_lr", "weight_decay"}
+    assert later == {"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"} | (
+        models | optimizer
+    )
     config = with_options()
     config["experiment"]["kind"] = kind
     plain = only_run(config)
@@ -63,6 +66,9 @@ def test_later_options_at_their_default_stay_out_of_the_spec(kind: str) -> None:
         "adjoint": False,
         "robust_plants": 0,
         "randomize": False,
+        "optimizer": "adam",
+        "scalar_lr": 0.1,
+        "weight_decay": 1e-4,
     } | ({"model": "neural_ph", "model_options": {}} if models else {})
     config["base"]["options"] |= defaults
     assert only_run(config).run_id == plain.run_id  # the same run, written out or not

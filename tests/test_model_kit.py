@@ -25,11 +25,11 @@ from phbench import LearnedModel, constant_matrix, hookimpl
 from phbench.cli.templates import skeleton
 from phbench.registry import REFERENCE_BACKEND, Registry, default_registry
 from phbench.testing import CHECKS, Case, contract_cases, run_case
-from phbench.testing.cases import ENERGY_CHECKS, MODEL_SCOPES
+from phbench.testing.cases import ENERGY_CHECKS, MASS_CHECKS, MODEL_SCOPES
 
 #: the built-in model plugins, and the checks a model without energy does not get
 BUILTIN_MODELS = ("neural_ph", "hnn", "neural_ode")
-NOT_LISTED = {"neural_ode": ENERGY_CHECKS}
+NOT_LISTED = {"neural_ode": ENERGY_CHECKS | MASS_CHECKS, "hnn": MASS_CHECKS}
 #: the built-in plants every model is checked on here (the suite's matrix adds the example)
 SYSTEMS = ("planar", "torsional", "two_link")
 MODEL_CHECKS = {check for check, (scope, _) in CHECKS.items() if scope in MODEL_SCOPES}
@@ -53,7 +53,7 @@ def builtin_registry() -> Registry:
 def test_every_builtin_model_gets_every_model_case(builtin_registry: Registry, name: str) -> None:
     """A model's cases are every model check on every built-in plant (their verdicts are
     this suite's matrix, tests/conftest.py); a vector field has no energy, so its structure
-    and power balance are not listed."""
+    and power balance are not listed, and only a model with M^-1 gets its conditioning."""
     cases = contract_cases(builtin_registry, {name})
     assert {case.check for case in cases} == MODEL_CHECKS - NOT_LISTED.get(name, set())
     assert {case.system for case in cases} == {"", *SYSTEMS}

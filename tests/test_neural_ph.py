@@ -203,11 +203,16 @@ def test_model_file_without_spring_settings_loads_as_the_earlier_model(registry,
 
     system = registry.system("torsional")
     legacy = NeuralPHSettings(
-        mass_hidden=(8,), spring=False, raw_angles=True, coordinate_scale=1.0, scalar_gain=1.0
+        mass_hidden=(8,),
+        spring=False,
+        raw_angles=True,
+        coordinate_scale=1.0,
+        scalar_gain=1.0,
+        mass_factor="square",
     )
     params = init_params(system, legacy, seed=0)
-    fields = {k: v for k, v in asdict(legacy).items() if k not in ("spring", "raw_angles")}
-    fields = {k: v for k, v in fields.items() if k not in ("coordinate_scale", "scalar_gain")}
+    later = ("spring", "raw_angles", "coordinate_scale", "scalar_gain", "mass_factor")
+    fields = {k: v for k, v in asdict(legacy).items() if k not in (*later, "initial_mass_inv")}
     arrays = flatten_tree(params) | {
         "__settings__": np.asarray(json.dumps(fields)),
         "__system__": np.asarray(system.name),
@@ -217,7 +222,8 @@ def test_model_file_without_spring_settings_loads_as_the_earlier_model(registry,
     settings = choice.settings
     assert choice == ModelChoice(NeuralPH, legacy)
     q = np.linspace(-7.0, 7.0, 5)[:, None]
-    np.testing.assert_array_equal(
-        NeuralPH(system, settings, loaded).potential(np, q),
-        NeuralPH(system, legacy, params).potential(np, q),
-    )
+    for function in ("potential", "mass_inv"):
+        np.testing.assert_array_equal(
+            getattr(NeuralPH(system, settings, loaded), function)(np, q),
+            getattr(NeuralPH(system, legacy, params), function)(np, q),
+        )

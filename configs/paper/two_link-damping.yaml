@@ -24,5 +24,5 @@ base:
     eval_horizon: 5.0
 sweep:
   grid:
-    base.options.damping: [tz, z, constant]
+    base.options.damping: [constant, tz, z]
   seeds: [0, 1, 2]

@@ -10,7 +10,9 @@ Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
 
 (a) theta-step: ``policy_trajectories`` initial states rolled out on the TRUE plant under
     the current policy for ``policy_horizon`` s join the policy-excited pool; the model is
-    refitted (``refit``, warm start) on the mixture of ``steps.mixture``; phi frozen;
+    refitted (``refit``, warm start) on the mixture of ``steps.mixture``; phi frozen, its
+    fixed constants (the controller's units, ``Controller.constants``) computed again on
+    the refitted model (``phbench.controller.constants_on``);
 (b) phi-step: the policy is re-optimized (``policy``, warm start) on the updated model with
     the task cost plus the dissipation regularizer; theta frozen. A step whose loss is not
     finite is taken again without the states whose closed loop on the learned model is
@@ -19,10 +21,11 @@ Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
     ``diverged`` with the policy of the step before, as after a diverged model fit.
 
 ``mode = "joint"`` replaces (a) + (b) by one ``joint`` phase on the same data
-(``steps.joint_step``). After Phase 0 and after every phase the records of
-``phbench.policy.recorder`` are taken; the policy is always evaluated on the true plant.
-At the end (phase ``final``), the warm-up model and the final model are scored on the same
-closed-loop data of the final policy: what policy-aware data bought the model.
+(``steps.joint_step``), the constants computed on the model it starts from. After Phase 0
+and after every phase the records of ``phbench.policy.recorder`` are taken; the policy is
+always evaluated on the true plant. At the end (phase ``final``), the warm-up model and the
+final model are scored on the same closed-loop data of the final policy: what policy-aware
+data bought the model.
 
 The exact and perturbed paradigms train the policy once on a known plant
 (``phbench.policy.known_plant.train_on_plant``) and record the same tables, so every
@@ -36,7 +39,7 @@ from typing import Literal
 
 from phbench.backend import Backend
 from phbench.colearn.steps import bind, concatenate, joint_step, mixture, windows
-from phbench.controller import Controller
+from phbench.controller import Controller, constants_on
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.model import ModelChoice
@@ -158,6 +161,7 @@ def colearn(
         pool = cut if pool is None else concatenate([pool, cut])
         data = mixture(step, pool, settings.mix, stream(settings.seed, "mixture", k))
         if settings.mode == "joint":
+            phi = constants_on(controller, phi, design, task)  # the units of the current model
             tree, losses = joint_step(
                 model.with_params(theta),
                 controller,
@@ -176,6 +180,7 @@ def colearn(
         fitted = fit(model.with_params(theta), data, backend, settings.refit)
         theta = fitted.params
         design = bind(model, theta, backend)
+        phi = constants_on(controller, phi, design, task)
         record(k, "theta", design, phi, fitted.history, plant_trajectories=used)
         if fitted.status == "diverged":
             return record.result(phi, theta, "diverged", f"theta-step {k} fit {fitted.message}")

@@ -17,7 +17,22 @@ Columns of the episode table (units for torque inputs):
   ``task.success_radius`` (0.05 by default);
 - ``diverged``: the closed loop blew up (a non-finite final state or effort, or
   |z_T| > 1e3): such episodes are counted (``diverged_rate``), never silently averaged in
-  unnoticed.
+  unnoticed;
+- ``step_sensitive`` (with ``step_check``, the default): the same episode integrated again
+  at dt / 2 changes a metric by more than the stated tolerance: its success or
+  divergence flips, its effort_u2 or effort_l1 moves by more than ``STEP_EFFORT_TOLERANCE``
+  (2 %) of its value, or its position error by more than ``STEP_ERROR_TOLERANCE`` (a tenth)
+  of the task's success radius; ``success_half_step`` and ``effort_u2_half_step`` are
+  that integration's. The table's metrics are those at dt. A single sensitive episode
+  may be a trajectory that is itself sensitive (a pendulum passing near its upright
+  state); the run's metrics depend on the integrator (a closed loop too stiff for rk4 at
+  dt, e.g. a damping gain grown large) when halving dt moves its success rate by more
+  than ``STEP_SUCCESS_TOLERANCE`` (1 point) or its mean effort_u2 by more than
+  ``STEP_EFFORT_TOLERANCE`` (``summarize``: ``step_success_change``,
+  ``step_effort_change``), and such a run says so in its message
+  (``phbench.sweep.policy_kind.step_note``). rk4 at the paper's dt = 0.02 itself moves
+  the two-link swing-up's mean effort by 0.2-1.0 % when halved (the archived policies,
+  benchmarks/results/archive-reevaluation-*.md), hence 2 %, not 1 %.
 
 ``evaluate_on_sampled_plants`` scores the same controller over many plants drawn from the
 system's parameter distribution (one plant per test state, one batched call), with
@@ -44,6 +59,12 @@ TEST_SEED = 2_000_003
 #: The plant draws of ``evaluate_on_sampled_plants``: fixed, like ``TEST_SEED``.
 PLANTS_SEED = 2_000_029
 BLOW_UP = 1e3
+#: ``step_sensitive`` and a run's flag: relative change of an effort when dt is halved.
+STEP_EFFORT_TOLERANCE = 2e-2
+#: ``step_sensitive``: change of its position error, in units of the task's success radius.
+STEP_ERROR_TOLERANCE = 0.1
+#: A run's flag: change of its success rate (a share) when dt is halved.
+STEP_SUCCESS_TOLERANCE = 1e-2
 #: How many compiled episode rollouts ``compiled_rollout`` keeps (oldest dropped first).
 ROLLOUT_CACHE = 8
 _rollouts: dict[tuple[Any, ...], tuple[tuple[Any, ...], Any]] = {}
@@ -88,6 +109,66 @@ def compiled_rollout(
     return compiled
 
 
+def final_states(
+    controller: Controller,
+    params: Any,
+    plant: PortHamiltonian,
+    design: PortHamiltonian,
+    task: Task,
+    z0: Array,
+    horizon: float,
+    dt: float,
+    method: Method,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(z_T (B, 2n), effort integrals (B, 2): int |u|^2 dt, int |u|_1 dt) of the closed loop
+    from z0 (B, 2n), as numpy arrays."""
+    backend, xp = plant.backend, plant.xp
+    rollout = compiled_rollout(controller, plant, design, task, horizon, dt, method)
+    x0 = xp.concat([z0, xp.zeros_like(z0[:, :2])], axis=-1)
+    final = backend.to_numpy(rollout(x0, tree_map(backend.asarray, params)))
+    return final[:, : 2 * plant.n], final[:, 2 * plant.n :]
+
+
+def episode_metrics(
+    plant: PortHamiltonian, task: Task, z_final: np.ndarray, integrals: np.ndarray, horizon: float
+) -> dict[str, np.ndarray]:
+    """The metric columns of episodes ending at z_final (B, 2n) with effort integrals
+    ``integrals`` (B, 2) (see the module)."""
+    backend, n = plant.backend, plant.n
+    error = backend.to_numpy(state_error(plant, backend.asarray(z_final), task))
+    position_error = np.linalg.norm(error[:, :n], axis=-1)
+    finite = np.isfinite(z_final).all(axis=-1) & np.isfinite(integrals).all(axis=-1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        diverged = ~finite | (np.linalg.norm(np.nan_to_num(z_final), axis=-1) > BLOW_UP)
+    return {
+        "effort_u2": integrals[:, 0],
+        "effort_l1": integrals[:, 1],
+        "mean_abs_u": integrals[:, 1] / (horizon * plant.m),
+        "terminal_error": np.linalg.norm(error, axis=-1),
+        "position_error": position_error,
+        "success": (position_error < task.success_radius) & ~diverged,
+        "diverged": diverged,
+    }
+
+
+def step_sensitive(
+    coarse: dict[str, np.ndarray], fine: dict[str, np.ndarray], task: Task
+) -> np.ndarray:
+    """Per episode, whether the metrics at dt (``coarse``) and dt / 2 (``fine``) differ by
+    more than the tolerances of the module (a non-finite metric on one side only counts
+    as a difference)."""
+    flips = (coarse["success"] != fine["success"]) | (coarse["diverged"] != fine["diverged"])
+    with np.errstate(invalid="ignore", over="ignore"):
+        moved = np.zeros_like(flips)
+        for key in ("effort_u2", "effort_l1"):
+            scale = np.maximum(np.abs(fine[key]), np.finfo(float).tiny)
+            moved |= ~(np.abs(coarse[key] - fine[key]) <= STEP_EFFORT_TOLERANCE * scale)
+        radius = STEP_ERROR_TOLERANCE * task.success_radius
+        moved |= ~(np.abs(coarse["position_error"] - fine["position_error"]) <= radius)
+    both_diverged = coarse["diverged"] & fine["diverged"]
+    return flips | (moved & ~both_diverged)
+
+
 def evaluate_controller(
     controller: Controller,
     params: Any,
@@ -100,40 +181,31 @@ def evaluate_controller(
     horizon: float = 5.0,
     dt: float = 0.02,
     method: Method = "rk4",
+    step_check: bool = True,
 ) -> Any:
-    """The episode table (pandas) of ``controller`` with numpy ``params`` on ``plant``."""
+    """The episode table (pandas) of ``controller`` with numpy ``params`` on ``plant``;
+    with ``step_check``, also integrated at dt / 2 for the ``step_sensitive`` column."""
     import pandas as pd
 
     design = model if model is not None else plant
-    backend, xp, n = plant.backend, plant.xp, plant.n
-    rollout = compiled_rollout(controller, plant, design, task, horizon, dt, method)
+    backend = plant.backend
     z0 = sample_initial_states(plant, task, count, seed)
-    x0 = xp.concat([z0, xp.zeros_like(z0[:, :2])], axis=-1)
-    final = rollout(x0, tree_map(backend.asarray, params))
-    z_final = final[:, : 2 * n]
-    error = backend.to_numpy(state_error(plant, z_final, task))
+    settings = (controller, params, plant, design, task, z0, horizon)
+    z_final, integrals = final_states(*settings, dt, method)
+    metrics = episode_metrics(plant, task, z_final, integrals, horizon)
     start = backend.to_numpy(z0)
     qdot0 = backend.to_numpy(plant.velocity(z0))
-    integrals = backend.to_numpy(final[:, 2 * n :])
     columns: dict[str, Any] = {"episode": np.arange(count)}
-    for i in range(n):
+    for i in range(plant.n):
         columns[f"q0_{i + 1}"] = start[:, i]
-    for i in range(n):
+    for i in range(plant.n):
         columns[f"qdot0_{i + 1}"] = qdot0[:, i]
-    position_error = np.linalg.norm(error[:, :n], axis=-1)
-    final_state = backend.to_numpy(z_final)
-    finite = np.isfinite(final_state).all(axis=-1) & np.isfinite(integrals).all(axis=-1)
-    with np.errstate(invalid="ignore", over="ignore"):
-        diverged = ~finite | (np.linalg.norm(np.nan_to_num(final_state), axis=-1) > BLOW_UP)
-    columns |= {
-        "effort_u2": integrals[:, 0],
-        "effort_l1": integrals[:, 1],
-        "mean_abs_u": integrals[:, 1] / (horizon * plant.m),
-        "terminal_error": np.linalg.norm(error, axis=-1),
-        "position_error": position_error,
-        "success": (position_error < task.success_radius) & ~diverged,
-        "diverged": diverged,
-    }
+    columns |= metrics
+    if step_check:
+        fine = episode_metrics(plant, task, *final_states(*settings, dt / 2, method), horizon)
+        columns["step_sensitive"] = step_sensitive(metrics, fine, task)
+        columns["success_half_step"] = fine["success"]
+        columns["effort_u2_half_step"] = fine["effort_u2"]
     return pd.DataFrame(columns)
 
 
@@ -180,9 +252,34 @@ def evaluate_on_sampled_plants(
     return episodes
 
 
+def step_dependent(summary: dict[str, float]) -> bool:
+    """Whether a run's metrics (``summarize``) depend on the evaluation step: halving it
+    moved the success rate or the mean effort_u2 by more than the tolerances."""
+    return (
+        summary.get("step_success_change", 0.0) > STEP_SUCCESS_TOLERANCE
+        or summary.get("step_effort_change", 0.0) > STEP_EFFORT_TOLERANCE
+    )
+
+
 def summarize(episodes: Any) -> dict[str, float]:
     """Means of the effort and error columns, median terminal error, success and
-    divergence rates."""
+    divergence rates; where the step was checked, the share of step-sensitive episodes
+    and the change of the success rate (absolute) and of the mean effort_u2 (relative)
+    when the step is halved (non-finite: inf)."""
+    checked = {}
+    if "step_sensitive" in episodes:
+        half_effort = np.float64(episodes["effort_u2_half_step"].mean())
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            change = np.abs(np.float64(episodes["effort_u2"].mean()) - half_effort) / half_effort
+        # no effort at either step (a law that never acts) does not change
+        effort_change = 0.0 if half_effort == 0 and change != change else float(change)
+        checked = {
+            "step_sensitive_rate": float(episodes["step_sensitive"].mean()),
+            "step_success_change": abs(
+                float(episodes["success"].mean()) - float(episodes["success_half_step"].mean())
+            ),
+            "step_effort_change": effort_change if np.isfinite(effort_change) else np.inf,
+        }
     return {
         "effort_u2": float(episodes["effort_u2"].mean()),
         "effort_l1": float(episodes["effort_l1"].mean()),
@@ -192,7 +289,7 @@ def summarize(episodes: Any) -> dict[str, float]:
         "position_error": float(episodes["position_error"].mean()),
         "success_rate": float(episodes["success"].mean()),
         "diverged_rate": float(episodes["diverged"].mean()),
-    }
+    } | checked
 
 
 def closed_loop_states(

@@ -48,7 +48,8 @@ class RunResult:
             steps with a non-finite loss or gradient, which changed nothing).
         convergence: the policy on the true plant at the checkpoints of every policy
             optimization (``PolicySettings.checkpoints``): ``iteration``, ``phase``,
-            ``step`` and the ``summarize`` columns; empty without checkpoints.
+            ``step`` and the ``summarize`` columns (at the evaluation step only, without
+            the half-step check); empty without checkpoints.
         status: ``ok``, or ``diverged`` when a model fit diverged.
         message: why it diverged.
     """
@@ -132,7 +133,7 @@ class Recorder:
 
         def score(step: int, params: Any) -> None:
             _, summary = evaluate_policy(
-                self.controller, params, self.plant, design, self.task, self.settings
+                self.controller, params, self.plant, design, self.task, self.settings, False
             )
             self.convergence.append(
                 {"iteration": iteration, "phase": phase, "step": step} | summary

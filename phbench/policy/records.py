@@ -173,8 +173,10 @@ def evaluate_policy(
     design: PortHamiltonian,
     task: Task,
     settings: RecordSettings,
+    step_check: bool = True,
 ) -> tuple[pd.DataFrame, dict[str, float]]:
-    """(episode table, summary) of the controller, designed on ``design``, on the plant."""
+    """(episode table, summary) of the controller, designed on ``design``, on the plant;
+    ``step_check``: also at half the step (``evaluate_controller``)."""
     with plant.backend.no_graph():
         episodes = evaluate_controller(
             controller,
@@ -185,5 +187,6 @@ def evaluate_policy(
             count=settings.test,
             horizon=settings.eval_horizon,
             dt=settings.eval_dt,
+            step_check=step_check,
         )
     return episodes, summarize(episodes)

@@ -5,11 +5,15 @@ how many seeds, made by which code, and its size on disk.
 ``sweep.json``): ``folder``, ``runs`` (finished) of ``planned`` (the run ids of the last
 sweep), ``seeds`` (distinct training seeds among the finished runs), ``status`` counts,
 ``commits`` (the short git commits in the runs' provenance, ``+dirty`` when a run was made
-from uncommitted changes) and ``size_mb`` (every file of the folder, in MB = 10^6 bytes).
+from uncommitted changes), ``code`` (``current`` when every run was made by today's version
+of its experiment kind, else the versions that made them: a change of what a kind computes
+bumps its version, and such a folder awaits its rerun) and ``size_mb`` (every file of the
+folder, in MB = 10^6 bytes).
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -19,6 +23,7 @@ from phbench.sweep.store import MANIFEST, Store
 
 COMMIT = "provenance.git_commit"
 DIRTY = "provenance.git_dirty"
+VERSIONS = "provenance.versions"
 
 
 def folder_size(folder: Path) -> int:
@@ -43,6 +48,22 @@ def _commits(runs: pd.DataFrame) -> str:
     return ", ".join(sorted(names))
 
 
+def _code(runs: pd.DataFrame) -> str:
+    """``current``, or the kind versions that made the runs against today's (see the module)."""
+    from phbench.sweep.experiments import get_kind
+
+    if VERSIONS not in runs:
+        return "–"
+    made = {json.loads(text)["experiment"] for text in runs[VERSIONS].dropna()}
+    today = set()
+    for version in made:
+        name = version.rsplit(" ", 1)[0]
+        today.add(f"{name} {get_kind(name).version}")
+    if made <= today:
+        return "current"
+    return f"{', '.join(sorted(made))} (now {', '.join(sorted(today))})"
+
+
 def archive_table(root: Path) -> pd.DataFrame:
     """One row per sweep folder under ``root`` (see the module), sorted by name."""
     rows = []
@@ -59,6 +80,7 @@ def archive_table(root: Path) -> pd.DataFrame:
                 "seeds": int(runs["seed"].nunique()) if len(runs) else 0,
                 "status": ", ".join(f"{k} {v}" for k, v in sorted(status.items())) or "–",
                 "commits": _commits(runs) if len(runs) else "–",
+                "code": _code(runs) if len(runs) else "–",
                 "size_mb": folder_size(folder) / 1e6,
             }
         )
@@ -68,13 +90,13 @@ def archive_table(root: Path) -> pd.DataFrame:
 def markdown_archive(table: pd.DataFrame) -> str:
     """The archive table in Markdown, with the total size below."""
     lines = [
-        "| folder | finished runs | seeds | status | made by commit | size |",
-        "|---|---:|---:|---|---|---:|",
+        "| folder | finished runs | seeds | status | made by commit | kind version | size |",
+        "|---|---:|---:|---|---|---|---:|",
     ]
     for _, row in table.iterrows():
         lines.append(
             f"| `{row['folder']}` | {row['runs']} of {row['planned']} | {row['seeds']} | "
-            f"{row['status']} | {row['commits']} | {row['size_mb']:.1f} MB |"
+            f"{row['status']} | {row['commits']} | {row['code']} | {row['size_mb']:.1f} MB |"
         )
     total = table["size_mb"].sum() if len(table) else 0.0
     return "\n".join(lines) + f"\n\nTotal: {total:.1f} MB in {len(table)} folders.\n"

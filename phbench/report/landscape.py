@@ -58,6 +58,7 @@ def controller_of(row: pd.Series) -> Controller:
         hidden=int(row[f"{OPTIONS}hidden"]),
         kappa=float(row[f"{OPTIONS}kappa"]),
         damping=str(row[f"{OPTIONS}damping"]),
+        time_horizon=float(row[f"{OPTIONS}horizon"]),
     )
     return factory(settings)
 

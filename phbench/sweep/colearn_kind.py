@@ -139,7 +139,7 @@ def run_options(
     return options.train_on_known_plant(system, task, backend, seed, report)
 
 
-@experiment("colearn", options=ColearnOptions, version="2", command="colearn")
+@experiment("colearn", options=ColearnOptions, version="3", command="colearn")
 def run_colearn(spec: dict[str, Any]) -> ExperimentResult:
     """Co-learn a pH model and a controller (or train on a known plant); evaluate on the truth."""
     options = ColearnOptions.model_validate(spec["experiment"]["options"])

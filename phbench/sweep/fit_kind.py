@@ -152,7 +152,7 @@ def study_metrics(study: Any, options: FitOptions) -> dict[str, float]:
     return metrics
 
 
-@experiment("fit", options=FitOptions, version="1", command="fit-model")
+@experiment("fit", options=FitOptions, version="2", command="fit-model")
 def run_fit(spec: dict[str, Any]) -> ExperimentResult:
     """Fit the model to step-excited data of the plant; score it against the plant."""
     from phbench.models.study import DataSettings, EvalSettings, learn_model

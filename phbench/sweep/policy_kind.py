@@ -41,14 +41,26 @@ from phbench.sweep.experiments import (
 )
 from phbench.sweep.run_progress import run_progress
 
-NETWORK_LR = 3e-3  # default learning rate of network controllers (docs/controllers.md)
-GAIN_LR = 0.1  # default learning rate of log-gain controllers (``gain_parameters``)
+NETWORK_LR = 3e-3  # default learning rate of network parameters (docs/controllers.md)
+SCALAR_LR = 0.1  # default learning rate of scalar parameters (the seed's later revision)
 
 
 class PolicyOptions(ExperimentOptions):
     """Options of ``policy`` (``base.options`` of a sweep config); times in s."""
 
-    LATER_OPTIONS = frozenset({"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"})
+    LATER_OPTIONS = frozenset(
+        {
+            "method",
+            "rtol",
+            "atol",
+            "adjoint",
+            "robust_plants",
+            "randomize",
+            "optimizer",
+            "scalar_lr",
+            "weight_decay",
+        }
+    )
 
     controller: str = Field(description="controller plugin name")
     paradigm: Literal["exact", "perturbed"] = Field(
@@ -74,8 +86,20 @@ class PolicyOptions(ExperimentOptions):
     adjoint: bool = Field(
         False, description="training gradients by the continuous adjoint, not backpropagation"
     )
-    lr: float | None = Field(None, gt=0, description="default 3e-3 networks, 0.1 gains")
-    cosine: bool = Field(True, description="cosine-anneal the learning rate to lr / 100")
+    optimizer: Literal["adam", "radam"] = Field("adam", description="policy optimizer")
+    lr: float | None = Field(
+        None, gt=0, description="learning rate of network parameters (none: 3e-3)"
+    )
+    scalar_lr: float = Field(
+        SCALAR_LR,
+        gt=0,
+        description="learning rate of scalar parameters: gains, a constant damping "
+        "(Controller.scalar_parameters)",
+    )
+    weight_decay: float = Field(1e-4, ge=0, description="coupled L2 weight decay")
+    cosine: bool = Field(
+        True, description="cosine-anneal every learning rate to a hundredth of itself"
+    )
     clip: float | None = Field(100.0, gt=0, description="global gradient-norm clipping")
     energy_scale: float = Field(2.0, gt=0, description="oes: V* unit / spread of H")
     eta: float = Field(1e-3, ge=0, description="effort weight")
@@ -135,8 +159,8 @@ class PolicyOptions(ExperimentOptions):
         from phbench.policy.costs import CostSettings
         from phbench.policy.training import PolicySettings
 
-        gains = self.controller_factory().gain_parameters
-        lr = self.lr if self.lr is not None else (GAIN_LR if gains else NETWORK_LR)
+        scalars = self.make_controller().scalar_parameters()
+        lr = self.lr if self.lr is not None else NETWORK_LR
         return PolicySettings(
             horizon=self.horizon,
             dt=self.dt,
@@ -148,12 +172,13 @@ class PolicyOptions(ExperimentOptions):
             adjoint=self.adjoint,
             seed=seed,
             optimizer=OptimizerSettings(
-                name="adam",
+                name=self.optimizer,
                 lr=lr,
-                weight_decay=1e-4,
+                weight_decay=self.weight_decay,
                 steps=self.iters if self.cosine and self.iters > 0 else None,
                 final_lr=lr / 100,
                 clip=self.clip,
+                groups=tuple((key, self.scalar_lr) for key in scalars),
             ),
             cost=CostSettings(
                 eta=self.eta,
@@ -202,6 +227,7 @@ class PolicyOptions(ExperimentOptions):
                 kappa=self.kappa,
                 damping=self.damping,
                 energy_scale=self.energy_scale,
+                time_horizon=self.horizon,
             )
         )
 
@@ -332,7 +358,25 @@ def result_tables(result: Any, figures: dict[str, Any]) -> ExperimentResult:
     } | figures
     if len(result.convergence):
         tables["convergence"] = result.convergence
-    return ExperimentResult(tables, metrics, result.status, result.message)
+    return ExperimentResult(tables, metrics, result.status, step_note(result.message, metrics))
+
+
+def step_note(message: str, metrics: dict[str, float]) -> str:
+    """The run's message, with a note when its evaluation depends on the integrator's step:
+    halving eval_dt moves its success rate or mean effort by more than the tolerances of
+    ``phbench.policy.evaluation``."""
+    from phbench.policy.evaluation import step_dependent
+
+    if not step_dependent(metrics):
+        return message
+    success = metrics["step_success_change"]
+    effort = metrics["step_effort_change"]
+    note = (
+        f"evaluation depends on the step: halving eval_dt moves the success rate by "
+        f"{success:.1%} and the mean effort by {effort:.1%} "
+        f"({metrics['step_sensitive_rate']:.1%} of the test episodes change)"
+    )
+    return "; ".join(filter(None, (message, note)))
 
 
 def run_known_plant(options: PolicyOptions, spec: dict[str, Any]) -> ExperimentResult:
@@ -344,7 +388,7 @@ def run_known_plant(options: PolicyOptions, spec: dict[str, Any]) -> ExperimentR
     return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
 
 
-@experiment("policy", options=PolicyOptions, version="2", command="train-policy")
+@experiment("policy", options=PolicyOptions, version="3", command="train-policy")
 def run_policy(spec: dict[str, Any]) -> ExperimentResult:
     """Train a controller on the exact or perturbed plant; evaluate it on the true plant."""
     return run_known_plant(PolicyOptions.model_validate(spec["experiment"]["options"]), spec)

@@ -48,6 +48,8 @@ Scope = Literal[
 MODEL_SCOPES: tuple[Scope, ...] = ("model", "model_system", "model_backend")
 #: the model checks of an energy: not listed for a model without one (``vector_field``)
 ENERGY_CHECKS: frozenset[str] = frozenset({"model_structure", "model_power_balance"})
+#: Checks of a model's M^-1: only models of structure ``port_hamiltonian`` have one.
+MASS_CHECKS: frozenset[str] = frozenset({"model_conditioning"})
 Status = Literal["pass", "fail", "skip"]
 
 
@@ -166,6 +168,12 @@ CHECKS: dict[str, tuple[Scope, str]] = {
         "init_params a reproducible numpy tree; with_params, program_key",
     ),
     "model_parity": ("model_system", "the same f (and H) on every backend (float64)"),
+    "model_conditioning": (
+        "model_system",
+        "M^-1 at the initial parameters of seeds "
+        f"{', '.join(map(str, model_checks.CONDITION_SEEDS))}: largest over smallest "
+        f"eigenvalue over the configurations < {model_checks.CONDITION_LIMIT:g}",
+    ),
     "model_dynamics": ("model_backend", "f(z, u) (B, 2n) finite"),
     "model_structure": (
         "model_backend",
@@ -258,18 +266,28 @@ def _execute_model(case: Case, registry: Registry) -> None:
     if case.check == "model_parameters":
         model_checks.check_parameters(factory, system)
         return
+    names = _reference_first(registry)
+    if case.check == "model_conditioning":
+        if not names:
+            raise NotApplicableError("needs a backend, none is registered")
+        model_checks.check_mass_conditioning(factory, system, backend(registry, names[0]))
+        return
     if case.check == "model_parity":
-        names = registry.names("backend")
         if len(names) < 2:
             raise NotApplicableError(f"needs two backends, only {', '.join(names)} is registered")
-        first = REFERENCE_BACKEND if REFERENCE_BACKEND in names else names[0]
-        chosen = [backend(registry, n) for n in [first, *(n for n in names if n != first)]]
+        chosen = [backend(registry, n) for n in names]
         for instance in model_checks.instances(factory, system):
             model_checks.check_parity(instance, system, chosen)
         return
     chosen = backend(registry, case.backend)  # type: ignore[arg-type]
     for instance in model_checks.instances(factory, system):
         MODEL_CHECKS[case.check](model_checks.bound(instance.model, chosen), system, instance.label)
+
+
+def _reference_first(registry: Registry) -> list[str]:
+    """The registry's backends, the reference backend first if it is one of them."""
+    names = registry.names("backend")
+    return sorted(names, key=lambda name: name != REFERENCE_BACKEND)
 
 
 def _installed(case: Case, registry: Registry) -> bool:
@@ -363,8 +381,13 @@ def contract_cases(registry: Registry, under_test: Collection[str] | None = None
             for check in by_scope["sweep"]
         ]
         for model in models:
-            energy = registry.model(model).structure != "vector_field"
-            cases += [Case(check, system, model=model) for check in by_scope["model_system"]]
+            structure = registry.model(model).structure
+            energy = structure != "vector_field"
+            cases += [
+                Case(check, system, model=model)
+                for check in by_scope["model_system"]
+                if structure == "port_hamiltonian" or check not in MASS_CHECKS
+            ]
             cases += [
                 Case(check, system, model=model, backend=b)
                 for b in sweep_backends(backends, under_test)

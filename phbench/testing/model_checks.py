@@ -24,10 +24,14 @@ bound to a backend by ``phbench.bind`` according to its structure. The checks:
 - ``check_power_balance``: dH/dt = grad H . f = u^T y - d (``hamiltonian_rate``,
   ``passive_output``, ``natural_dissipation``) to ``IDENTITY_TOLERANCE`` and d >= 0
   (``port_hamiltonian`` and ``hamiltonian``);
-- ``check_parity``: f (and H where the model has one) equal on every backend.
+- ``check_parity``: f (and H where the model has one) equal on every backend;
+- ``check_mass_conditioning`` (``port_hamiltonian``): the freshly initialised model's
+  M^-1 over the configurations of every task spans less than ``CONDITION_LIMIT``: the
+  largest eigenvalue over them over the smallest, for each seed of ``CONDITION_SEEDS``.
 
-Each physics check runs on two instances (``instances``): the initial parameters of seed 0
-and those plus N(0, 0.3^2) noise (so a last layer that starts at zero acts). A check
+Each physics check but the conditioning runs on two instances (``instances``): the initial
+parameters of seed 0 and those plus N(0, 0.3^2) noise (so a last layer that starts at zero
+acts); the conditioning is a property of the initialisation only. A check
 raises ``ContractError`` naming the property, the instance and the state;
 ``NotApplicableError`` when the structure has no such property or ``init_params`` refuses
 the system with a ``PhbenchError``.
@@ -75,6 +79,11 @@ METHODS: dict[str, tuple[str, ...]] = {
 }
 PERTURBATION = 0.3  # standard deviation of the noise on the perturbed instance's parameters
 UNKNOWN_OPTION = "no_such_option"
+#: largest over smallest eigenvalue of an initial M^-1(q) over the configurations, at most
+#: (the true two-link plant's is 44, the one-joint plants' 1)
+CONDITION_LIMIT = 1e3
+#: the seeds whose initial parameters ``check_mass_conditioning`` takes
+CONDITION_SEEDS = (0, 1, 2)
 
 
 @dataclass(frozen=True)
@@ -385,3 +394,42 @@ def check_parity(instance: Instance, system: System, backends: Sequence[Backend]
                     f"{difference:.3g} (relative) > {PARITY_TOLERANCE:g}; largest at "
                     f"{state(z_np[worst], system.n)} ({instance.label})"
                 )
+
+
+# -- initial conditioning ----------------------------------------------------------------
+def check_mass_conditioning(factory: type[LearnedModel], system: System, backend: Backend) -> None:
+    """``port_hamiltonian``: at the initial parameters (default settings) of each seed of
+    ``CONDITION_SEEDS``, M^-1(q) (n, n) at ``configurations`` (every task's q* and q ~
+    U(q box)) has max_q lambda_max(q) / min_q lambda_min(q) < ``CONDITION_LIMIT``.
+
+    One ratio over all the configurations, not one per q: a one-joint M^-1 (1, 1) that
+    starts near 0 at some q is as collapsed as a singular direction of an (n, n) one. A
+    direction of M^-1 that starts at a thousandth of the largest learns slowly: for a
+    factor M^-1 = L L^T (or L^T L) the gradient of a singular value sigma of L is
+    proportional to sigma, i.e. to sqrt(lambda). The check is scale-free, so it sees a
+    collapse only relative to the largest eigenvalue: a random square factor L^T L + eps I
+    with eps = 1e-6 fails it (ratios ~2e4), the same with eps = 1e-3 passes (ratios 9 to
+    133 on the built-in plants: the floor stops the collapse), as does an M^-1 that starts
+    uniformly small.
+    """
+    if factory.structure != "port_hamiltonian":
+        raise NotApplicableError(f"a {factory.structure} model has no M^-1(q)")
+    q = configurations(system)
+    settings = factory.make_settings()
+    for seed in CONDITION_SEEDS:
+        model = factory(system, settings, initial_parameters(factory, system, seed))
+        ph = bound(model, backend)
+        value = evaluate(ph, "mass_inv", q, (len(q), ph.n, ph.n))
+        eigenvalues = np.linalg.eigvalsh(0.5 * (value + np.swapaxes(value, -1, -2)))
+        low, high = int(np.argmin(eigenvalues[:, 0])), int(np.argmax(eigenvalues[:, -1]))
+        smallest, largest = eigenvalues[low, 0], eigenvalues[high, -1]
+        ratio = largest / smallest if smallest > 0 else np.inf
+        if not ratio < CONDITION_LIMIT:
+            raise ContractError(
+                f"M^-1(q) at the initial parameters of seed {seed} is ill-conditioned over "
+                f"the tasks' configurations: eigenvalues from {smallest:.3g} at q = "
+                f"{vector(q[low])} to {largest:.3g} at q = {vector(q[high])}, a ratio of "
+                f"{ratio:.3g} >= {CONDITION_LIMIT:g}; a direction this small hardly learns "
+                "(its gradient is proportional to its factor's size): start M^-1 at a set "
+                "scale, e.g. a Cholesky factor with a softplus diagonal"
+            )

@@ -194,6 +194,9 @@ class JaxBackend(Backend):
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return self._jax.jit(fn)
 
+    def stop_gradient(self, x: Any) -> Any:
+        return self._jax.lax.stop_gradient(x)
+
     def program_key(self) -> tuple[Any, ...]:
         shards = 1 if self._shard_devices is None else len(self._shard_devices)
         return (*super().program_key(), shards)
@@ -270,8 +273,9 @@ def _committed_state(jax: Any, state: Any, params: Any) -> Any:
 NEVER_GIVE_UP = 2**30
 
 
-def _transform(settings: OptimizerSettings) -> Any:
-    """The optax transformation of the settings (see ``JaxOptimizer``)."""
+def _transform(settings: OptimizerSettings, params: Any) -> Any:
+    """The optax transformation of the settings for the parameter tree ``params`` (see
+    ``JaxOptimizer``)."""
     import optax
 
     if settings.steps is None:
@@ -287,10 +291,32 @@ def _transform(settings: OptimizerSettings) -> Any:
         optax.add_decayed_weights(settings.weight_decay),
         moments,
         optax.scale_by_learning_rate(learning_rate),
+        *_group_scaling(settings, params),
     )
     # a non-finite gradient changes nothing (``Optimizer.skipped``); the caller decides
     # when to give up, so the wrapper never does
     return optax.apply_if_finite(chain, max_consecutive_errors=NEVER_GIVE_UP)
+
+
+def _group_scaling(settings: OptimizerSettings, params: Any) -> list[Any]:
+    """The transformations to chain after the learning rate lr_k: without groups none, with
+    them one multiplying the update of every leaf under a ``settings.groups`` key by
+    lr_g / lr (so it steps at lr_g lr_k / lr) and every other leaf's by 1."""
+    import jax
+    import optax
+
+    if not settings.groups:
+        return []
+    settings.check_groups(params)
+    factors = {
+        key: tree_map(lambda _, key=key: settings.lr_of(key) / settings.lr, value)
+        for key, value in params.items()
+    }
+    return [
+        optax.stateless(
+            lambda updates, _: jax.tree.map(lambda update, f: update * f, updates, factors)
+        )
+    ]
 
 
 def _skipped(state: Any) -> int:
@@ -359,8 +385,9 @@ def _value_and_grad(loss_fn: Callable[..., Any], drop_rows: bool) -> Callable[..
 
 class JaxOptimizer(Optimizer):
     """optax: clip_by_global_norm (optional) -> add_decayed_weights (coupled L2) ->
-    scale_by_adam / scale_by_radam -> learning rate (constant or cosine_decay_schedule),
-    inside ``apply_if_finite``; the whole step is one jax.jit."""
+    scale_by_adam / scale_by_radam -> learning rate (constant or cosine_decay_schedule) ->
+    lr_g / lr on the leaves of each parameter group (``settings.groups``), inside
+    ``apply_if_finite``; the whole step is one jax.jit."""
 
     def __init__(
         self,
@@ -372,7 +399,7 @@ class JaxOptimizer(Optimizer):
         import jax
         import optax
 
-        transform = _transform(settings)
+        transform = _transform(settings, params)
         self.params = params
         self.dropped = 0
         self._state = _committed_state(jax, transform.init(params), params)
@@ -423,7 +450,7 @@ class ShardedJaxOptimizer(Optimizer):
         import jax.numpy as jnp
         import optax
 
-        transform = _transform(settings)
+        transform = _transform(settings, params)
         self.params = params
         self.dropped = 0
         self._state = _committed_state(jax, transform.init(params), params)

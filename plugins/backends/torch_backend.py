@@ -141,6 +141,9 @@ class TorchBackend(Backend):
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn
 
+    def stop_gradient(self, x: Any) -> Any:
+        return x.detach()
+
     def no_graph(self) -> contextlib.AbstractContextManager[Any]:
         return self._torch.no_grad()
 
@@ -177,10 +180,15 @@ class TorchBackend(Backend):
 
 
 class TorchOptimizer(Optimizer):
-    """torch.optim.Adam / RAdam (coupled weight decay) with optional CosineAnnealingLR and
-    ``clip_grad_norm_`` of the loss gradient; a step whose loss or gradient is not finite
-    changes nothing (no update, no schedule step). With ``drop_rows`` such a step is first
-    taken again one row at a time (B backward passes; see ``phbench.Optimizer``)."""
+    """torch.optim.Adam / RAdam (coupled weight decay) with the loss gradient clipped to a
+    global norm over every leaf (``_clip_to_global_norm``), one torch param group per
+    ``settings.groups`` key (initial rate lr_g) plus one for the other leaves (lr), and
+    optionally a ``LambdaLR`` scaling every group's initial rate by lr_k / lr (the cosine
+    schedule of ``phbench.optim``, k clamped to ``steps``; ``CosineAnnealingLR`` has one
+    floor for all groups, which would not be proportional). A step whose loss or gradient
+    is not finite changes nothing (no update, no schedule step). With ``drop_rows`` such a
+    step is first taken again one row at a time (B backward passes; see
+    ``phbench.Optimizer``)."""
 
     def __init__(
         self,
@@ -197,13 +205,14 @@ class TorchOptimizer(Optimizer):
         self._drop_rows = drop_rows
         self._loss_fn = loss_fn
         self._clip = settings.clip
-        leaves = tree_leaves(params)
-        self._leaves = leaves
+        self._leaves = tree_leaves(params)
         kind = torch.optim.Adam if settings.name == "adam" else torch.optim.RAdam
-        self._optimizer = kind(leaves, lr=settings.lr, weight_decay=settings.weight_decay)
+        self._optimizer = kind(
+            _param_groups(params, settings), lr=settings.lr, weight_decay=settings.weight_decay
+        )
         self._schedule = (
-            torch.optim.lr_scheduler.CosineAnnealingLR(
-                self._optimizer, T_max=settings.steps, eta_min=settings.final_lr
+            torch.optim.lr_scheduler.LambdaLR(
+                self._optimizer, lambda step: settings.learning_rate(step) / settings.lr
             )
             if settings.steps is not None
             else None
@@ -245,8 +254,6 @@ class TorchOptimizer(Optimizer):
         return total / max(kept, 1), kept > 0
 
     def step(self, *batch: Any) -> float:
-        import torch
-
         loss, _, finite = self._loss_and_grads(*batch)
         if not finite and self._drop_rows:
             kept_loss, finite = self._mean_of_finite_rows(*batch)
@@ -255,11 +262,37 @@ class TorchOptimizer(Optimizer):
             self.skipped += 1
             return float(loss)
         if self._clip is not None:
-            torch.nn.utils.clip_grad_norm_(self._leaves, self._clip)
+            _clip_to_global_norm([leaf.grad for leaf in self._leaves], self._clip)
         self._optimizer.step()
         if self._schedule is not None:
             self._schedule.step()
         return float(loss)
+
+
+def _clip_to_global_norm(grads: list[Any], clip: float) -> None:
+    """g <- g min(1, clip / |g|) in place, |g| the norm of all of ``grads`` together (None
+    for a leaf the loss does not use). As optax's ``clip_by_global_norm``; torch's
+    ``clip_grad_norm_`` divides by |g| + 1e-6, a relative change of 1e-6 / |g|."""
+    import torch
+
+    present = [grad for grad in grads if grad is not None]
+    if not present:
+        return
+    norm = torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for g in present]))
+    if norm >= clip:
+        for grad in present:
+            grad.div_(norm).mul_(clip)
+
+
+def _param_groups(params: Any, settings: OptimizerSettings) -> list[dict[str, Any]]:
+    """torch param groups: the leaves under each ``settings.groups`` key at its rate, then
+    the other leaves at ``settings.lr``; a group without leaves is left out."""
+    settings.check_groups(params)
+    named = dict(settings.groups)
+    groups = [{"params": tree_leaves(params[key]), "lr": rate} for key, rate in named.items()]
+    rest = [value for key, value in params.items() if key not in named] if named else params
+    groups.append({"params": tree_leaves(rest)})
+    return [group for group in groups if group["params"]]
 
 
 def _tensor_leaves(tree: Any) -> list[Any]:

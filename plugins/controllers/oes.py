@@ -19,8 +19,16 @@ Networks (units: V* in J, K* in N m s/rad for torque inputs):
   states (J); periodic q_i enter as
   (cos q_i, sin q_i), the others as q_i / s_q,i (``phbench.controller.input_scales``);
 - K*, diagonal (m x m, m = n for the built-in systems): ``tz`` (2n + 1) -> 64 softplus ->
-  64 softplus -> m softplus, input (q / s_q, p / s_p, t); ``z`` the same without t;
-  ``constant`` one softplus per input channel; K* = kappa I + diag(softplus(.)).
+  64 softplus -> m, input (q / s_q, p / s_p, t); ``z`` the same without t; ``constant`` one
+  parameter per input channel; K* = kappa I + diag(s(.)), s the softplus in value with its
+  derivative floored at ``DAMPING_SLOPE_FLOOR`` (``softplus_with_slope_floor``): with plain
+  softplus a gain driven to its floor (pre-activations -19 to -11 in a failed planar
+  swing-up) passes a gradient of e^x ~ 1e-8 and cannot grow again when the loss later
+  needs damping; the floored slope keeps it trainable, and changes no value.
+- The time input of ``tz`` is min(t, T), T the training horizon (``time_horizon`` of the
+  settings, ``held_time``): scored past T (5 s after training on 3 s), K* keeps the gains it
+  learned at T instead of extrapolating its network in t, whose growing gains once pushed
+  the closed loop's fastest eigenvalue out of rk4's stability region at dt = 0.02.
 
 The energy unit E matters for training: a swing-up needs an added potential of tens to
 hundreds of J (the natural one cancelled where it opposes the target, a new well built),
@@ -50,10 +58,10 @@ from phbench import (
     Controller,
     PortHamiltonian,
     Task,
-    activation,
     configuration_features,
     configuration_width,
     diagonal_matrices,
+    held_time,
     hookimpl,
     input_scales,
     left_pseudo_inverse_apply,
@@ -62,13 +70,17 @@ from phbench import (
     mlp_init,
     periodic_flags,
     require_applicable,
+    softplus_with_slope_floor,
     state_features,
     state_width,
 )
 
 Array = Any
 POTENTIAL_ACTIVATIONS = ("softplus", "softplus", "tanh", "linear")
-DAMPING_ACTIVATIONS = ("softplus", "softplus", "softplus")
+#: The damping network's layers; its output goes through ``softplus_with_slope_floor``.
+DAMPING_ACTIVATIONS = ("softplus", "softplus", "linear")
+#: The least derivative of K* in its network output (or constant parameter), at saturation.
+DAMPING_SLOPE_FLOOR = 0.1
 
 
 class OptimalEnergyShaping(Controller):
@@ -93,6 +105,10 @@ class OptimalEnergyShaping(Controller):
         scales = input_scales(ph, task)
         scales["energy"] = self.settings.energy_scale * scales["energy"]
         return {"potential": potential, "damping": damping, "scales": scales}
+
+    def scalar_parameters(self) -> tuple[str, ...]:
+        """The constant damping K is one parameter per channel: the scalar learning rate."""
+        return ("damping",) if self.settings.damping == "constant" else ()
 
     def added_potential(self, q: Array, params: Any, ph: PortHamiltonian) -> Array:
         """V*(q), shape (B,), in J."""
@@ -132,10 +148,14 @@ class OptimalEnergyShaping(Controller):
         xp = ph.xp
         if self.settings.damping == "constant":
             raw = params["damping"]["raw"] * xp.ones_like(z[:, :1])
-            return self.settings.kappa + activation(xp, "softplus", raw)
-        time = t if self.settings.damping == "tz" else None
-        features = state_features(xp, time, z, periodic_flags(ph), params["scales"])
-        return self.settings.kappa + mlp_apply(xp, params["damping"], features, DAMPING_ACTIVATIONS)
+        else:
+            time = None
+            if self.settings.damping == "tz":
+                time = held_time(xp, t, z, self.settings.time_horizon)
+            features = state_features(xp, time, z, periodic_flags(ph), params["scales"])
+            raw = mlp_apply(xp, params["damping"], features, DAMPING_ACTIVATIONS)
+        gains = softplus_with_slope_floor(xp, raw, ph.backend.stop_gradient, DAMPING_SLOPE_FLOOR)
+        return self.settings.kappa + gains
 
     def injected_damping(
         self, t: Array, z: Array, params: Any, ph: PortHamiltonian, task: Task

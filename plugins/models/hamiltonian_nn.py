@@ -15,7 +15,14 @@ The anchor makes H(0, 0) = V_true(0), the true potential at q = 0, as ``NeuralPH
 anchors V (energies stay comparable with the plant's; H is otherwise defined only up to a
 constant).
 
-H has any form: no kinetic/potential split, no positive definiteness in p. Bound by
+H has any form: no kinetic/potential split, no positive definiteness in p. So there is no
+M^-1 and no factor of one that could start collapsed (``neural_ph``'s failure with a
+square factor, whose gradient in a direction is proportional to the factor's size there):
+the kinetic curvature d^2H/dp^2 (the role of M^-1) is whatever the initial network gives,
+small and indefinite (on the built-in plants, seeds 0-2, median |eigenvalue| ~0.01 and a
+negative eigenvalue at 38-86 % of 256 states), but H is linear in its last layer, whose
+gradient is the hidden units' values whatever the curvature, so no direction is held back
+by its own size. Bound by
 ``phbench.bind`` (structure ``hamiltonian``, ``phbench.Hamiltonian``) the model is
 
     f(z, u) = J grad H + G u,   J = [[0, I], [-I, 0]],   G = [[0], [g(q)]]

@@ -19,7 +19,10 @@ random last layer would give a random vector field of the size of the hidden uni
 rollouts (``loss = "rollout"``) can grow fast enough over the window to give huge first
 losses and gradients; from f = 0 the first loss is the data's own rate of change, and the
 gradient of the last layer (the hidden units' values) is nonzero, so training moves off
-zero from the first step.
+zero from the first step. The zero layer is not a collapsed factor (``neural_ph``'s
+failure with a square factor of M^-1, whose gradient in a direction is proportional to the
+factor's size there): f is linear in it, and there is no M^-1 to condition, since qdot is
+learned directly as the first n outputs of f.
 
 Parameters: {"vector_field": MLP layers (k + n + m, *hidden, 2n)}, numpy at initialisation
 (the same numbers on every backend for a seed).

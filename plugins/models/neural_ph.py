@@ -6,8 +6,24 @@ functions of q (the interface of ``phbench.System``), so
 f_theta(z, u) = F_theta grad H_theta + G_theta u exactly as for a plant (paper eq. f-theta).
 Each component is structured by construction:
 
-- M^-1(q) = L(q)^T L(q) + eps I, L(q) the (n, n) reshaped output of an MLP: symmetric and
-  positive definite (every eigenvalue >= eps) for any parameters;
+- M^-1(q) (1/(kg m^2) for rotary joints), by ``mass_factor``: ``"cholesky"`` (the
+  default), L(q) L(q)^T + eps I with L(q) (n, n) lower triangular from an MLP with
+  n (n + 1) / 2 linear outputs r(q): the first n give the diagonal L_ii = softplus(r_i) > 0,
+  the others the strict lower part row by row, L_ij = r_{n + i (i - 1) / 2 + j} for j < i
+  (0-based); ``"square"`` (the model of files written before the setting existed),
+  L(q)^T L(q) + eps I with L(q) the (n, n) reshaped output of an MLP with n^2 outputs.
+  Either is symmetric and positive definite (every eigenvalue >= eps) for any parameters.
+  They differ at initialisation: a random square factor is singular somewhere for every
+  seed (det L changes sign across the task box: on the two-link plant the smallest
+  eigenvalue of M^-1 over its box is eps = 1e-3 for seeds 0-2, against >= 0.34 for the
+  plant), and the gradient of a direction of L is proportional to its size, so a collapsed
+  direction hardly recovers. The Cholesky factor starts at M^-1 = (c + eps) I for every q,
+  c = ``initial_mass_inv`` (last layer zero but the diagonal outputs' bias,
+  softplus^-1(sqrt c)): a fixed scale, not one read off the plant, since a learned model
+  takes only n, m, the coordinate flags and V_true(0) from the true system (outside the
+  ``known`` ablations), and ``init_params`` does not see the data; c = 1 is the M^-1 of the
+  built-in one-joint plants at their default parameters and inside the range of the
+  two-link plant's eigenvalues (0.34 to 15.1);
 - V(q) = V_theta(q) - V_theta(0) + V_true(0) + 1/2 q_s^T S q_s: an MLP anchored at q = 0 to
   the known value of the true potential (this removes the additive offset that the dynamics
   cannot see), plus, with ``spring`` on (the default), a learned joint spring: q_s the
@@ -68,8 +84,11 @@ from phbench import (
 Array = Any
 COMPONENTS: tuple[str, ...] = ("mass_inv", "potential", "input_matrix", "damping")
 DAMPING_KINDS: tuple[str, ...] = ("constant", "state", "none")
+MASS_FACTORS: tuple[str, ...] = ("cholesky", "square")
 #: The settings of a model file written before the spring prior (``file_settings``).
 LEGACY_SETTINGS = {"spring": False, "raw_angles": True, "coordinate_scale": 1.0, "scalar_gain": 1.0}
+#: The M^-1 factor of a model file written before ``mass_factor`` (``file_settings``).
+LEGACY_MASS_FACTOR = {"mass_factor": "square"}
 
 
 @dataclass(frozen=True)
@@ -80,9 +99,14 @@ class NeuralPHSettings:
         mass_hidden, potential_hidden, input_hidden, damping_hidden: hidden layer widths
             of the M^-1 (L factor), V, g and state-dependent D (L_D factor) networks.
         activation: hidden activation of every network (output layers are linear).
+        mass_factor: ``cholesky`` (L L^T, L lower triangular with a softplus diagonal) or
+            ``square`` (L^T L, L a full (n, n) output; the model of files written before
+            this setting): see the module docstring.
+        initial_mass_inv: c, the Cholesky model's M^-1 = (c + eps) I at initialisation
+            (1/(kg m^2) for rotary joints); unused by ``square``.
         damping: ``constant`` (softplus diagonal), ``state`` (L_D^T L_D) or ``none``.
         initial_damping: the diagonal of D at initialisation for ``constant`` (N m s/rad).
-        eps: the floor eps of M^-1 = L^T L + eps I.
+        eps: the floor eps of M^-1 = L L^T + eps I.
         angle_features: (cos q_i, sin q_i) as features of non-periodic angle coordinates.
         raw_angles: q_i / coordinate_scale as a feature of non-periodic angle coordinates
             too (only with ``angle_features``; without it the angle itself is the feature;
@@ -105,6 +129,8 @@ class NeuralPHSettings:
     input_hidden: tuple[int, ...] = (400, 400)
     damping_hidden: tuple[int, ...] = (50, 50)
     activation: str = "tanh"
+    mass_factor: str = "cholesky"
+    initial_mass_inv: float = 1.0
     damping: str = "constant"
     initial_damping: float = 0.05
     eps: float = 1e-3
@@ -121,6 +147,10 @@ class NeuralPHSettings:
             raise PhbenchError(
                 f"activation must be one of {', '.join(ACTIVATIONS)}, got {self.activation!r}"
             )
+        if self.mass_factor not in MASS_FACTORS:
+            raise PhbenchError(
+                f"mass_factor must be one of {', '.join(MASS_FACTORS)}, got {self.mass_factor!r}"
+            )
         if self.damping not in DAMPING_KINDS:
             raise PhbenchError(
                 f"damping must be one of {', '.join(DAMPING_KINDS)}, got {self.damping!r}"
@@ -134,6 +164,8 @@ class NeuralPHSettings:
             check_widths(name, getattr(self, name))
         if not self.eps > 0:
             raise PhbenchError(f"eps must be positive, got {self.eps!r}")
+        if not self.initial_mass_inv > 0:
+            raise PhbenchError(f"initial_mass_inv must be positive, got {self.initial_mass_inv!r}")
         if not self.initial_damping > 0:
             raise PhbenchError(f"initial_damping must be positive, got {self.initial_damping!r}")
         if not self.scalar_gain > 0:
@@ -174,7 +206,9 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
     """Numpy parameters of every learned component, drawn with PCG64 from ``seed``.
 
     Keys (only for learned components): ``mass_inv``, ``potential``, ``input_matrix``: MLP
-    layer lists; ``damping``: an MLP layer list (``state``) or {"raw": (n,)} with
+    layer lists (``mass_inv``: n (n + 1) / 2 outputs, the last layer zero but for the
+    diagonal outputs' bias, for ``cholesky``, see ``cholesky_init``; n^2 outputs for
+    ``square``); ``damping``: an MLP layer list (``state``) or {"raw": (n,)} with
     softplus(scalar_gain raw) = initial_damping (``constant``); ``spring`` (with V learned,
     ``spring`` on and a non-periodic coordinate): {"raw": (n_s,)} with softplus(scalar_gain
     raw) = initial_stiffness.
@@ -182,8 +216,9 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
     rng = np.random.default_rng(seed)
     n, m = system.n, system.m
     k = feature_count(system, settings)
+    cholesky = settings.mass_factor == "cholesky"
     shapes = {
-        "mass_inv": (k, *settings.mass_hidden, n * n),
+        "mass_inv": (k, *settings.mass_hidden, n * (n + 1) // 2 if cholesky else n * n),
         "potential": (k, *settings.potential_hidden, 1),
         "input_matrix": (k, *settings.input_hidden, n * m),
         "damping": (k, *settings.damping_hidden, n * n),
@@ -193,6 +228,8 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
         if name == "damping" and settings.damping == "constant":
             raw = np.log(np.expm1(settings.initial_damping)) / settings.scalar_gain
             params[name] = {"raw": np.full(n, raw)}
+        elif name == "mass_inv" and cholesky:
+            params[name] = cholesky_init(rng, shapes[name], n, settings.initial_mass_inv)
         else:
             params[name] = mlp_init(rng, shapes[name])
     springs = spring_count(system, settings)
@@ -200,6 +237,22 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
         raw = np.log(np.expm1(settings.initial_stiffness)) / settings.scalar_gain
         params["spring"] = {"raw": np.full(springs, raw)}
     return params
+
+
+def cholesky_init(
+    rng: np.random.Generator, sizes: tuple[int, ...], n: int, mass_inv: float
+) -> list[dict[str, np.ndarray]]:
+    """MLP layers of the Cholesky factor's network (``sizes``: features first, n (n + 1) / 2
+    outputs last) with L(q) = sqrt(mass_inv) I for every q: the hidden layers drawn as by
+    ``mlp_init``, the last layer's weights and bias zero except the bias of the n diagonal
+    outputs, softplus^-1(sqrt(mass_inv)), so M^-1 = L L^T + eps I = (mass_inv + eps) I.
+
+    The last layer's gradient (the hidden units' values) is nonzero, so the fit moves L off
+    the constant from the first step.
+    """
+    layers = mlp_init(rng, sizes, zero_last=True)
+    layers[-1]["b"][:n] = np.log(np.expm1(np.sqrt(mass_inv)))
+    return layers
 
 
 def spring_count(system: System, settings: NeuralPHSettings) -> int:
@@ -250,10 +303,13 @@ class NeuralPH(LearnedModel):
 
     @classmethod
     def file_settings(cls, raw: dict[str, Any]) -> NeuralPHSettings:
-        """A file written before the spring prior existed (its settings lack ``spring``)
-        holds the model of that time: no spring, raw angle features, q unscaled, scalar
-        gain 1."""
-        return cls.make_settings(**(raw if "spring" in raw else raw | LEGACY_SETTINGS))
+        """The settings of a model file, completed for the files of earlier models: one
+        written before the spring prior existed (its settings lack ``spring``) holds the
+        model of that time: no spring, raw angle features, q unscaled, scalar gain 1; one
+        written before ``mass_factor`` (every file without the key) the square factor
+        M^-1 = L^T L + eps I."""
+        settings = raw if "spring" in raw else raw | LEGACY_SETTINGS
+        return cls.make_settings(**(LEGACY_MASS_FACTOR | settings))
 
     @classmethod
     def init_params(cls, system: System, settings: NeuralPHSettings, seed: int) -> dict[str, Any]:
@@ -285,13 +341,37 @@ class NeuralPH(LearnedModel):
         factor = xp.reshape(self._net(xp, name, q), (q.shape[0], self.n, self.n))
         return xp.matrix_transpose(factor) @ factor
 
+    def cholesky_factor(self, xp: Any, q: Array) -> Array:
+        """L(q) (B, n) -> (B, n, n), lower triangular with L_ii = softplus(r_i) > 0 and
+        L_ij = r_{n + i (i - 1) / 2 + j} (j < i) of the network output r (B, n (n + 1) / 2)
+        (``mass_factor = "cholesky"``). In floating point softplus underflows to 0 far
+        below r_i = 0 (``phbench.softplus``); the eps I of M^-1 keeps it definite there."""
+        n = self.n
+        raw = self._net(xp, "mass_inv", q)
+        diagonal = activation(xp, "softplus", raw[:, :n])
+        zero = xp.zeros_like(raw[:, 0])
+        rows = [
+            xp.stack(
+                [raw[:, n + i * (i - 1) // 2 + j] for j in range(i)]
+                + [diagonal[:, i]]
+                + [zero] * (n - 1 - i),
+                axis=-1,
+            )
+            for i in range(n)
+        ]
+        return xp.stack(rows, axis=-2)
+
     # -- the four pH functions ----------------------------------------------------------
     def mass_inv(self, xp: Any, q: Array) -> Array:
-        """M^-1(q) = L^T L + eps I: (B, n) -> (B, n, n), SPD with eigenvalues >= eps."""
+        """M^-1(q) = L L^T + eps I (``cholesky``) or L^T L + eps I (``square``): (B, n) ->
+        (B, n, n), symmetric positive definite with eigenvalues >= eps."""
         if "mass_inv" in self.settings.known:
             return self.system.mass_inv(xp, q)
         eye = diagonal_matrix(xp, q, [1.0] * self.n)
-        return self._square_factor(xp, "mass_inv", q) + self.settings.eps * eye
+        if self.settings.mass_factor == "square":
+            return self._square_factor(xp, "mass_inv", q) + self.settings.eps * eye
+        factor = self.cholesky_factor(xp, q)
+        return factor @ xp.matrix_transpose(factor) + self.settings.eps * eye
 
     def potential(self, xp: Any, q: Array) -> Array:
         """V(q) = V_theta(q) - V_theta(0) + V_true(0) + spring in J: (B, n) -> (B,)."""

@@ -77,6 +77,9 @@ class $cls(Backend):
     def jit(self, fn: Any) -> Any:
         return self._base.jit(fn)  # compiled where the library compiles; else fn itself
 
+    def stop_gradient(self, x: Any) -> Any:
+        return self._base.stop_gradient(x)  # x in value, zero derivative
+
     def no_graph(self) -> Any:
         return self._base.no_graph()  # a context for forward-only work
 
