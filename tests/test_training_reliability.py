@@ -151,3 +151,19 @@ def flatten_equal(a: dict, b: dict) -> bool:
 
     left, right = flatten_tree(a), flatten_tree(b)
     return left.keys() == right.keys() and all(np.array_equal(left[k], right[k]) for k in left)
+
+
+def test_blown_up_policy_windows_are_left_out_of_the_model_data() -> None:
+    """A policy designed on a poor warm-up model blew the true plant up: its windows (NaN,
+    or states past the blow-up size) made the next fit's first loss NaN. They are left out
+    and counted."""
+    from phbench.colearn.steps import bounded_windows
+    from phbench.models.data import Dataset
+
+    z = np.zeros((4, 3, 2))
+    z[1, 2, 0] = np.nan
+    z[2, 1, 1] = 5e3
+    data = Dataset(np.arange(3) * 0.01, z, np.zeros_like(z), np.zeros((4, 3, 1)), "momentum")
+    kept, dropped = bounded_windows(data, 1e3)
+    assert dropped == 2 and len(kept) == 2
+    assert np.isfinite(kept.z).all() and np.abs(kept.z).max() < 1e3

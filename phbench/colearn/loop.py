@@ -9,7 +9,9 @@ initial policy phi_0 is made on the warm-up model (``phbench.policy.known_plant`
 Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
 
 (a) theta-step: ``policy_trajectories`` initial states rolled out on the TRUE plant under
-    the current policy for ``policy_horizon`` s join the policy-excited pool; the model is
+    the current policy for ``policy_horizon`` s join the policy-excited pool (windows that
+    are not finite or leave |z| < ``BLOW_UP`` are left out and counted, the iterations'
+    ``dropped_windows``: a policy designed on a poor model can blow the plant up); the model is
     refitted (``refit``, warm start) on the mixture of ``steps.mixture``; phi frozen, its
     fixed constants (the controller's units, ``Controller.constants``) computed again on
     the refitted model (``phbench.controller.constants_on``);
@@ -38,13 +40,21 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 from phbench.backend import Backend
-from phbench.colearn.steps import bind, concatenate, joint_step, mixture, windows
+from phbench.colearn.steps import (
+    bind,
+    bounded_windows,
+    concatenate,
+    joint_step,
+    mixture,
+    windows,
+)
 from phbench.controller import Controller, constants_on
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.model import ModelChoice
 from phbench.models.data import collect, step_excitation
 from phbench.models.training import TrainSettings, fit
+from phbench.policy.evaluation import BLOW_UP
 from phbench.policy.known_plant import initial_policy, phi_step
 from phbench.policy.progress import Reporter
 from phbench.policy.recorder import Recorder, RunResult
@@ -143,6 +153,7 @@ def colearn(
 
     phi_settings = replace(settings.policy, drop_nonfinite=True)
     pool = None
+    dropped_windows = 0  # policy-excited windows left out (blown up on the true plant)
     length = len(step.t)
     for k in range(1, settings.iters + 1):
         z0 = sample_initial_states(
@@ -157,7 +168,8 @@ def colearn(
                 settings.data_dt,
             )
         used = len(step) + k * settings.policy_trajectories
-        cut = windows(excited, length)
+        cut, left_out = bounded_windows(windows(excited, length), BLOW_UP)
+        dropped_windows += left_out
         pool = cut if pool is None else concatenate([pool, cut])
         data = mixture(step, pool, settings.mix, stream(settings.seed, "mixture", k))
         if settings.mode == "joint":
@@ -175,13 +187,29 @@ def colearn(
             )
             theta, phi = tree["model"], tree["policy"]
             design = bind(model, theta, backend)
-            record(k, "joint", design, phi, losses, plant_trajectories=used)
+            record(
+                k,
+                "joint",
+                design,
+                phi,
+                losses,
+                plant_trajectories=used,
+                dropped_windows=dropped_windows,
+            )
             continue
         fitted = fit(model.with_params(theta), data, backend, settings.refit)
         theta = fitted.params
         design = bind(model, theta, backend)
         phi = constants_on(controller, phi, design, task)
-        record(k, "theta", design, phi, fitted.history, plant_trajectories=used)
+        record(
+            k,
+            "theta",
+            design,
+            phi,
+            fitted.history,
+            plant_trajectories=used,
+            dropped_windows=dropped_windows,
+        )
         if fitted.status == "diverged":
             return record.result(phi, theta, "diverged", f"theta-step {k} fit {fitted.message}")
         checkpoint = record.checkpoint(k, "phi", design)
@@ -190,7 +218,17 @@ def colearn(
         except PolicyDivergedError as error:  # no state of the design model's closed loop is finite
             return record.result(phi, theta, "diverged", f"phi-step {k}: {error}")
         phi = trained.params
-        record(k, "phi", design, phi, trained.losses, trained.skipped, trained.dropped, used)
+        record(
+            k,
+            "phi",
+            design,
+            phi,
+            trained.losses,
+            trained.skipped,
+            trained.dropped,
+            used,
+            dropped_windows,
+        )
     if settings.iters:
         models = {"warmup": warmup_design, "final": design}
         record.compare_models(settings.iters, models, design, phi)

@@ -61,6 +61,19 @@ def windows(data: Dataset, length: int) -> Dataset:
     return Dataset(data.t[:length], cut(data.z), cut(data.zdot), cut(data.u), data.observation)
 
 
+def bounded_windows(data: Dataset, bound: float) -> tuple[Dataset, int]:
+    """The windows of ``data`` whose states, rates and inputs are finite and whose states
+    stay within ``bound`` (|z|_inf, the evaluation's blow-up size), and how many were left
+    out. A policy designed on a poor model can blow the true plant up; its samples would
+    make the next fit's loss overflow (a NaN loss at the first step) instead of teaching
+    the model anything."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        finite = np.isfinite(data.z).all(axis=(1, 2)) & np.isfinite(data.zdot).all(axis=(1, 2))
+        finite &= np.isfinite(data.u).all(axis=(1, 2))
+        kept = finite & (np.abs(np.nan_to_num(data.z)).max(axis=(1, 2)) < bound)
+    return data.subset(np.flatnonzero(kept)), int((~kept).sum())
+
+
 def concatenate(parts: list[Dataset]) -> Dataset:
     """The trajectories of datasets with the same time grid, in order."""
     first = parts[0]

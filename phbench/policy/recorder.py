@@ -103,11 +103,13 @@ class Recorder:
         skipped: Sequence[int] = (),
         dropped: Sequence[int] = (),
         plant_trajectories: int = 0,
+        dropped_windows: int = 0,
     ) -> None:
         """Record the phase ``phase`` of outer iteration ``iteration``: the policy
         ``params`` designed on ``design``, the phase's loss ``curve``, the steps of it
-        that were ``skipped``, the rows each step ``dropped`` (``TrainingResult``) and the
-        true-plant trajectories the design model was fitted to."""
+        that were ``skipped``, the rows each step ``dropped`` (``TrainingResult``), the
+        true-plant trajectories the design model was fitted to and the policy-excited
+        windows left out of its data so far (blown up on the true plant)."""
         frame = curve_rows(iteration, phase, curve, skipped, dropped)
         self.curves.append(frame)
         taken = frame.loc[~frame["skipped"], "loss"]
@@ -122,7 +124,7 @@ class Recorder:
             self.controller, params, self.plant, design, self.task, self.settings
         )
         seconds = time.perf_counter() - self.start
-        used = {"plant_trajectories": plant_trajectories}
+        used = {"plant_trajectories": plant_trajectories, "dropped_windows": dropped_windows}
         self.iterations.append(key | {"loss": loss, "seconds": seconds} | used | summary)
         if self.report is not None:  # an empty curve: nothing was trained
             self.report(phase, iteration, None if frame.empty else loss)
