@@ -3,6 +3,8 @@
 # true plant over 200 test states for 5 s: 3 runs.
 # Seed (mean terminal state error / mean int u^2 dt): K*(t, z) 1.9279e-4 / 1178.1;
 # K*(z) 5.6659e-4 / 1245.5; constant 1.1668e-3 / 1302.1. Here eta = 1e-3 (the seed's), batch 64, 3 seeds.
+# Steps by the convergence rule (`phbench report ... --training`): K*(t, z) and K*(z) converge
+# within 1000 steps; the constant K, whose effort still fell at 1000 steps, trains for 2000.
 #   phbench sweep configs/paper/two_link-damping.yaml --results evidence
 #   phbench report evidence/two_link-damping --by damping
 name: two_link-damping
@@ -23,6 +25,6 @@ base:
     test: 200
     eval_horizon: 5.0
 sweep:
-  grid:
-    base.options.damping: [constant, tz, z]
+  zip:
+    - {base.options.damping: [constant, tz, z], base.options.iters: [2000, 1000, 1000]}
   seeds: [0, 1, 2]
