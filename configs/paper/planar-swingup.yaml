@@ -1,7 +1,8 @@
 # Planar pendulum swing-up to (pi, 0) (paper Figs. "Swing-up Optimal EB-PBC" and "Energy
 # Shaping for Swing-up"): oes co-learned with a NeuralPH model, evaluated on the true plant
-# over 200 test states for 5 s: 10 seeds (the seed reliability needs them). The seed shows the phase portraits and the learned
-# added potential V* placing the minimum of V + V* at +-pi, no numbers.
+# over 200 test states for 5 s: 10 seeds (the seed reliability needs them). The seed shows
+# the phase portraits and the learned added potential V* placing the minimum of V + V* at
+# +-pi, no numbers.
 #   phbench sweep configs/paper/planar-swingup.yaml --results evidence
 #   phbench plot evidence/planar-swingup --kind phase,potential,convergence
 name: planar-swingup
