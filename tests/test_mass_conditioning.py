@@ -78,9 +78,9 @@ def test_cholesky_factor_layout(two_link: System) -> None:
     """Network outputs r = (r_0, r_1, r_2) for n = 2: L = [[softplus r_0, 0], [r_2,
     softplus r_1]] (the diagonal first, then the strict lower part row by row)."""
     params = init_params(two_link, SMALL, seed=0)
-    last = params["mass_inv"][-1]
+    last = params["mass_cholesky"][-1]
     raw = np.array([0.4, -1.2, 0.7])
-    params["mass_inv"][-1] = {"w": np.zeros_like(last["w"]), "b": raw}
+    params["mass_cholesky"][-1] = {"w": np.zeros_like(last["w"]), "b": raw}
     model = NeuralPH(two_link, SMALL, params)
     softplus = np.log1p(np.exp(raw[:2]))
     factor = np.array([[softplus[0], 0.0], [raw[2], softplus[1]]])
@@ -132,3 +132,22 @@ def test_conditioning_check_names_a_collapsed_initial_mass_inverse(two_link: Sys
     ) as error:
         check_mass_conditioning(Collapsing, two_link, backend)
     assert "\n" not in str(error.value)
+
+
+def test_a_stored_parameter_tree_rebuilds_the_factor_that_made_it(two_link: System) -> None:
+    """An archived run stores only its parameters, and its model is rebuilt with today's
+    default settings (``ModelChoice.of``): a tree of the square factor (key ``mass_inv``)
+    still gives the square model, a Cholesky tree (``mass_cholesky``) the Cholesky one."""
+    square = NeuralPHSettings(mass_hidden=(8, 8), mass_factor="square")
+    cholesky = NeuralPHSettings(mass_hidden=(8, 8))
+    old_tree = init_params(two_link, square, seed=3)
+    assert "mass_inv" in old_tree and "mass_cholesky" not in init_params(two_link, square, 3)
+    rebuilt = NeuralPH(two_link, cholesky, old_tree)
+    q = box_states(two_link, count=16)
+    assert rebuilt.settings.mass_factor == "square"
+    np.testing.assert_array_equal(
+        rebuilt.mass_inv(np, q), NeuralPH(two_link, square, old_tree).mass_inv(np, q)
+    )
+    new_tree = init_params(two_link, cholesky, seed=3)
+    assert "mass_cholesky" in new_tree and "mass_inv" not in new_tree
+    assert NeuralPH(two_link, square, new_tree).settings.mass_factor == "cholesky"

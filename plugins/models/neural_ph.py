@@ -89,6 +89,10 @@ MASS_FACTORS: tuple[str, ...] = ("cholesky", "square")
 LEGACY_SETTINGS = {"spring": False, "raw_angles": True, "coordinate_scale": 1.0, "scalar_gain": 1.0}
 #: The M^-1 factor of a model file written before ``mass_factor`` (``file_settings``).
 LEGACY_MASS_FACTOR = {"mass_factor": "square"}
+#: The parameter key of the M^-1 network by ``mass_factor``: a parameter tree names its
+#: factor, so a stored tree (a run's parameters, a model file) rebuilds the model that made
+#: it whatever today's default (``tree_settings``).
+MASS_KEYS = {"cholesky": "mass_cholesky", "square": "mass_inv"}
 
 
 @dataclass(frozen=True)
@@ -205,10 +209,10 @@ def _feature_kinds(periodic: bool, angle: bool, settings: NeuralPHSettings) -> t
 def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[str, Any]:
     """Numpy parameters of every learned component, drawn with PCG64 from ``seed``.
 
-    Keys (only for learned components): ``mass_inv``, ``potential``, ``input_matrix``: MLP
-    layer lists (``mass_inv``: n (n + 1) / 2 outputs, the last layer zero but for the
-    diagonal outputs' bias, for ``cholesky``, see ``cholesky_init``; n^2 outputs for
-    ``square``); ``damping``: an MLP layer list (``state``) or {"raw": (n,)} with
+    Keys (only for learned components): ``mass_cholesky`` (``cholesky``: n (n + 1) / 2
+    outputs, the last layer zero but for the diagonal outputs' bias, see ``cholesky_init``)
+    or ``mass_inv`` (``square``: n^2 outputs), ``potential``, ``input_matrix``: MLP layer
+    lists; ``damping``: an MLP layer list (``state``) or {"raw": (n,)} with
     softplus(scalar_gain raw) = initial_damping (``constant``); ``spring`` (with V learned,
     ``spring`` on and a non-periodic coordinate): {"raw": (n_s,)} with softplus(scalar_gain
     raw) = initial_stiffness.
@@ -229,7 +233,9 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
             raw = np.log(np.expm1(settings.initial_damping)) / settings.scalar_gain
             params[name] = {"raw": np.full(n, raw)}
         elif name == "mass_inv" and cholesky:
-            params[name] = cholesky_init(rng, shapes[name], n, settings.initial_mass_inv)
+            params[MASS_KEYS["cholesky"]] = cholesky_init(
+                rng, shapes[name], n, settings.initial_mass_inv
+            )
         else:
             params[name] = mlp_init(rng, shapes[name])
     springs = spring_count(system, settings)
@@ -237,6 +243,15 @@ def init_params(system: System, settings: NeuralPHSettings, seed: int) -> dict[s
         raw = np.log(np.expm1(settings.initial_stiffness)) / settings.scalar_gain
         params["spring"] = {"raw": np.full(springs, raw)}
     return params
+
+
+def tree_settings(settings: NeuralPHSettings, params: dict[str, Any]) -> NeuralPHSettings:
+    """``settings`` with the ``mass_factor`` that the parameter tree names (``MASS_KEYS``):
+    the runs and files made before the Cholesky factor hold ``mass_inv``, the square one."""
+    for factor, key in MASS_KEYS.items():
+        if key in params and settings.mass_factor != factor:
+            return replace(settings, mass_factor=factor)
+    return settings
 
 
 def cholesky_init(
@@ -278,7 +293,10 @@ class NeuralPH(LearnedModel):
     Settings = NeuralPHSettings
 
     def __init__(self, system: System, settings: NeuralPHSettings, params: dict[str, Any]) -> None:
-        required = list(settings.learned()) + (["spring"] if spring_count(system, settings) else [])
+        settings = tree_settings(settings, params)
+        mass_key = MASS_KEYS[settings.mass_factor]
+        required = [mass_key if name == "mass_inv" else name for name in settings.learned()]
+        required += ["spring"] if spring_count(system, settings) else []
         missing = [name for name in required if name not in params]
         if missing:
             raise PhbenchError(f"parameters lack the component {missing[0]!r}")
@@ -287,6 +305,7 @@ class NeuralPH(LearnedModel):
             name: [settings.activation] * len(widths) + ["linear"]
             for name, widths in (
                 ("mass_inv", settings.mass_hidden),
+                ("mass_cholesky", settings.mass_hidden),
                 ("potential", settings.potential_hidden),
                 ("input_matrix", settings.input_hidden),
                 ("damping", settings.damping_hidden),
@@ -347,7 +366,7 @@ class NeuralPH(LearnedModel):
         (``mass_factor = "cholesky"``). In floating point softplus underflows to 0 far
         below r_i = 0 (``phbench.softplus``); the eps I of M^-1 keeps it definite there."""
         n = self.n
-        raw = self._net(xp, "mass_inv", q)
+        raw = self._net(xp, MASS_KEYS["cholesky"], q)
         diagonal = activation(xp, "softplus", raw[:, :n])
         zero = xp.zeros_like(raw[:, 0])
         rows = [
