@@ -141,7 +141,7 @@ def test_a_stored_parameter_tree_rebuilds_the_factor_that_made_it(two_link: Syst
     square = NeuralPHSettings(mass_hidden=(8, 8), mass_factor="square")
     cholesky = NeuralPHSettings(mass_hidden=(8, 8))
     old_tree = init_params(two_link, square, seed=3)
-    assert "mass_inv" in old_tree and "mass_cholesky" not in init_params(two_link, square, 3)
+    assert "mass_inv" in old_tree and "mass_cholesky" not in old_tree
     rebuilt = NeuralPH(two_link, cholesky, old_tree)
     q = box_states(two_link, count=16)
     assert rebuilt.settings.mass_factor == "square"

@@ -167,9 +167,12 @@ def colearn(
                 settings.policy_horizon,
                 settings.data_dt,
             )
-        used = len(step) + k * settings.policy_trajectories
         cut, left_out = bounded_windows(windows(excited, length), BLOW_UP)
         dropped_windows += left_out
+        used = {
+            "plant_trajectories": len(step) + k * settings.policy_trajectories,
+            "dropped_windows": dropped_windows,
+        }
         pool = cut if pool is None else concatenate([pool, cut])
         data = mixture(step, pool, settings.mix, stream(settings.seed, "mixture", k))
         if settings.mode == "joint":
@@ -187,29 +190,13 @@ def colearn(
             )
             theta, phi = tree["model"], tree["policy"]
             design = bind(model, theta, backend)
-            record(
-                k,
-                "joint",
-                design,
-                phi,
-                losses,
-                plant_trajectories=used,
-                dropped_windows=dropped_windows,
-            )
+            record(k, "joint", design, phi, losses, **used)
             continue
         fitted = fit(model.with_params(theta), data, backend, settings.refit)
         theta = fitted.params
         design = bind(model, theta, backend)
         phi = constants_on(controller, phi, design, task)
-        record(
-            k,
-            "theta",
-            design,
-            phi,
-            fitted.history,
-            plant_trajectories=used,
-            dropped_windows=dropped_windows,
-        )
+        record(k, "theta", design, phi, fitted.history, **used)
         if fitted.status == "diverged":
             return record.result(phi, theta, "diverged", f"theta-step {k} fit {fitted.message}")
         checkpoint = record.checkpoint(k, "phi", design)
@@ -218,17 +205,7 @@ def colearn(
         except PolicyDivergedError as error:  # no state of the design model's closed loop is finite
             return record.result(phi, theta, "diverged", f"phi-step {k}: {error}")
         phi = trained.params
-        record(
-            k,
-            "phi",
-            design,
-            phi,
-            trained.losses,
-            trained.skipped,
-            trained.dropped,
-            used,
-            dropped_windows,
-        )
+        record(k, "phi", design, phi, trained.losses, trained.skipped, trained.dropped, **used)
     if settings.iters:
         models = {"warmup": warmup_design, "final": design}
         record.compare_models(settings.iters, models, design, phi)

@@ -31,8 +31,9 @@ Columns of the episode table (units for torque inputs):
   ``STEP_EFFORT_TOLERANCE`` (``summarize``: ``step_success_change``,
   ``step_effort_change``), and such a run says so in its message
   (``phbench.sweep.policy_kind.step_note``). rk4 at the paper's dt = 0.02 itself moves
-  the two-link swing-up's mean effort by 0.2-1.0 % when halved (the archived policies,
-  benchmarks/results/archive-reevaluation-*.md), hence 2 %, not 1 %.
+  the two-link swing-up's mean effort by up to 1.7 % when halved, on runs that are not
+  integrator-dependent (the archived policies, benchmarks/results/archive-reevaluation-*.md),
+  hence 2 %, not 1 %.
 
 ``evaluate_on_sampled_plants`` scores the same controller over many plants drawn from the
 system's parameter distribution (one plant per test state, one batched call), with
@@ -121,21 +122,22 @@ def final_states(
     method: Method,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(z_T (B, 2n), effort integrals (B, 2): int |u|^2 dt, int |u|_1 dt) of the closed loop
-    from z0 (B, 2n), as numpy arrays."""
+    from z0 (B, 2n), as backend arrays."""
     backend, xp = plant.backend, plant.xp
     rollout = compiled_rollout(controller, plant, design, task, horizon, dt, method)
     x0 = xp.concat([z0, xp.zeros_like(z0[:, :2])], axis=-1)
-    final = backend.to_numpy(rollout(x0, tree_map(backend.asarray, params)))
+    final = rollout(x0, tree_map(backend.asarray, params))
     return final[:, : 2 * plant.n], final[:, 2 * plant.n :]
 
 
 def episode_metrics(
-    plant: PortHamiltonian, task: Task, z_final: np.ndarray, integrals: np.ndarray, horizon: float
+    plant: PortHamiltonian, task: Task, final: Array, efforts: Array, horizon: float
 ) -> dict[str, np.ndarray]:
-    """The metric columns of episodes ending at z_final (B, 2n) with effort integrals
-    ``integrals`` (B, 2) (see the module)."""
+    """The metric columns (numpy) of episodes ending at ``final`` (B, 2n) with effort
+    integrals ``efforts`` (B, 2), backend arrays (see the module)."""
     backend, n = plant.backend, plant.n
-    error = backend.to_numpy(state_error(plant, backend.asarray(z_final), task))
+    error = backend.to_numpy(state_error(plant, final, task))
+    z_final, integrals = backend.to_numpy(final), backend.to_numpy(efforts)
     position_error = np.linalg.norm(error[:, :n], axis=-1)
     finite = np.isfinite(z_final).all(axis=-1) & np.isfinite(integrals).all(axis=-1)
     with np.errstate(invalid="ignore", over="ignore"):
@@ -261,6 +263,16 @@ def step_dependent(summary: dict[str, float]) -> bool:
     )
 
 
+def relative_change(value: float, reference: float) -> float:
+    """|value - reference| / |reference|: 0 for equal finite values (no effort at either
+    step), inf where it is not finite (a zero or non-finite reference, a non-finite value)."""
+    if value == reference and np.isfinite(value):
+        return 0.0
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        change = float(np.abs(np.float64(value) - reference) / np.abs(np.float64(reference)))
+    return change if np.isfinite(change) else np.inf
+
+
 def summarize(episodes: Any) -> dict[str, float]:
     """Means of the effort and error columns, median terminal error, success and
     divergence rates; where the step was checked, the share of step-sensitive episodes
@@ -268,17 +280,14 @@ def summarize(episodes: Any) -> dict[str, float]:
     when the step is halved (non-finite: inf)."""
     checked = {}
     if "step_sensitive" in episodes:
-        half_effort = np.float64(episodes["effort_u2_half_step"].mean())
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            change = np.abs(np.float64(episodes["effort_u2"].mean()) - half_effort) / half_effort
-        # no effort at either step (a law that never acts) does not change
-        effort_change = 0.0 if half_effort == 0 and change != change else float(change)
         checked = {
             "step_sensitive_rate": float(episodes["step_sensitive"].mean()),
             "step_success_change": abs(
                 float(episodes["success"].mean()) - float(episodes["success_half_step"].mean())
             ),
-            "step_effort_change": effort_change if np.isfinite(effort_change) else np.inf,
+            "step_effort_change": relative_change(
+                float(episodes["effort_u2"].mean()), float(episodes["effort_u2_half_step"].mean())
+            ),
         }
     return {
         "effort_u2": float(episodes["effort_u2"].mean()),

@@ -135,7 +135,13 @@ class Recorder:
 
         def score(step: int, params: Any) -> None:
             _, summary = evaluate_policy(
-                self.controller, params, self.plant, design, self.task, self.settings, False
+                self.controller,
+                params,
+                self.plant,
+                design,
+                self.task,
+                self.settings,
+                step_check=False,
             )
             self.convergence.append(
                 {"iteration": iteration, "phase": phase, "step": step} | summary
