@@ -50,7 +50,7 @@ from benchmarks.common import (
 from phbench import PortHamiltonian, default_registry
 from phbench.controller import ControllerSettings
 from phbench.optim import OptimizerSettings
-from phbench.policy.baselines import gain_tree, grid_search
+from phbench.policy.baselines import gain_tree, grid_for_run, grid_search
 from phbench.policy.costs import CostSettings
 from phbench.policy.evaluation import TEST_SEED, evaluate_controller, summarize
 from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
@@ -148,7 +148,7 @@ def run_case(
         objective = PolicyObjective(controller, ph, task, settings)
         start = time.perf_counter()
         if is_gain:
-            params, grid = grid_search(objective, params)
+            params, grid = grid_search(objective, params, grid_for_run(iters, args.batch))
             best = min(grid, key=lambda entry: entry["loss"])
             grid_best = f"{best['kp']:g}/{best['kd']:g}"
         result = train_policy(objective, params)

@@ -24,14 +24,17 @@ stored parameter tree reproduces the controller exactly.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 
 from phbench.core import PortHamiltonian, Structure, carries
 from phbench.errors import PhbenchError
+from phbench.shapes import check_input
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
@@ -84,6 +87,10 @@ class ControllerSettings:
             raise PhbenchError(f"time horizon must be positive, got {self.time_horizon!r}")
 
 
+#: Every field of ``ControllerSettings``: what a controller reads unless it says less.
+SETTINGS_FIELDS: tuple[str, ...] = tuple(field.name for field in fields(ControllerSettings))
+
+
 class Controller(ABC):
     """Base class of controller plugins.
 
@@ -110,6 +117,9 @@ class Controller(ABC):
             ``vector_field``: only f(z, u), any model).
         constants: top-level keys of the parameter tree that hold fixed constants (set by
             ``init_params``, never trained).
+        settings_used: the ``ControllerSettings`` fields the law reads (default: all). A
+            run refuses a swept or set option that names a field outside it (``hidden``
+            for a gain controller), so that no two run ids compute the same controller.
     """
 
     name: ClassVar[str]
@@ -119,6 +129,7 @@ class Controller(ABC):
     needs_full_actuation: ClassVar[bool] = False
     needs_structure: ClassVar[Structure] = "port_hamiltonian"
     constants: ClassVar[tuple[str, ...]] = ()
+    settings_used: ClassVar[frozenset[str]] = frozenset(SETTINGS_FIELDS)
 
     @classmethod
     def refusal(cls, n: int, m: int, structure: Structure = "port_hamiltonian") -> str | None:
@@ -135,6 +146,13 @@ class Controller(ABC):
                 f"got a {structure} one"
             )
         return None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Every ``control`` a subclass defines checks the shape of its first u
+        (``shape_checked``)."""
+        super().__init_subclass__(**kwargs)
+        if "control" in cls.__dict__:
+            cls.control = shape_checked(cls.__dict__["control"])  # type: ignore[method-assign]
 
     def __init__(self, settings: ControllerSettings | None = None) -> None:
         self.settings = settings if settings is not None else ControllerSettings()
@@ -175,6 +193,33 @@ class Controller(ABC):
         grad_hd = ph.backend.grad(lambda x: self.desired_energy(x, params, ph, task), z)
         field = ph.dynamics(z, self.control(t, z, params, ph, task))
         return ph.xp.sum(grad_hd * field, axis=-1)
+
+
+#: the instance attribute that marks a controller object whose u has been checked
+CHECKED_U = "_phbench_u_checked"
+
+
+def shape_checked(law: Callable[..., Array]) -> Callable[..., Array]:
+    """``law`` (a ``control`` method) that raises ``phbench.shapes.ShapeError``, naming the
+    controller and (B, m), when the first u of a controller object has another shape than
+    (B, m) for states z (B, 2n); later calls go straight to ``law`` (on JAX the first call
+    is at trace time: compiled code never checks). The object is marked before its first
+    call, so a ``control`` that calls ``super().control`` checks only its own u."""
+
+    @functools.wraps(law)
+    def control(self: Controller, t: Array, z: Array, params: Any, ph: Any, task: Task) -> Array:
+        if self.__dict__.get(CHECKED_U):
+            return law(self, t, z, params, ph, task)
+        self.__dict__[CHECKED_U] = True
+        try:
+            u = law(self, t, z, params, ph, task)
+            check_input(getattr(self, "name", type(self).__name__), u, z, ph.m)
+        except BaseException:
+            self.__dict__[CHECKED_U] = False
+            raise
+        return u
+
+    return control
 
 
 def split_constants(controller: Controller, params: Any) -> tuple[Any, Any]:
@@ -400,6 +445,7 @@ class GainController(Controller):
     injects_damping = True
     gain_parameters = True
     needs_full_actuation = True
+    settings_used = frozenset({"kp", "kd"})
 
     def init_params(self, rng: np.random.Generator, ph: PortHamiltonian, task: Task) -> Any:
         require_applicable(self, ph)

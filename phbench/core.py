@@ -26,7 +26,8 @@ from typing import Any, ClassVar, Literal
 
 from phbench.backend import Backend
 from phbench.errors import PhbenchError
-from phbench.system import diagonal_matrix
+from phbench.shapes import check_system
+from phbench.system import System, diagonal_matrix
 
 Array = Any
 Structure = Literal["port_hamiltonian", "hamiltonian", "vector_field"]
@@ -71,6 +72,14 @@ class PortHamiltonian(Bound):
     """
 
     structure: ClassVar[Structure] = "port_hamiltonian"
+
+    def __init__(self, system: Any, backend: Backend) -> None:
+        """Bind ``system``; a ``phbench.System`` whose four functions disagree with its n
+        and m raises ``phbench.shapes.ShapeError`` (probed once per class and backend,
+        ``phbench.shapes.check_system``)."""
+        super().__init__(system, backend)
+        if isinstance(system, System):
+            check_system(system, backend)
 
     # -- energy -------------------------------------------------------------------------
     def kinetic_energy(self, z: Array) -> Array:

@@ -129,6 +129,28 @@ class ShortTarget(AsymmetricMass):
         return diagonal_matrix(xp, q, [1.0, 1.0])
 
 
+class ThirdJoint(AsymmetricMass):
+    """Two masses declared (n = 2), but the code still has the third of the three-mass chain
+    it was copied from: M^-1 is 3 x 3 and V reads q[:, 2]."""
+
+    name = "third_joint"
+
+    def mass_inv(self, xp: Any, q: Any) -> Any:
+        return diagonal_matrix(xp, q, [1.0 / self.mass] * 3)
+
+    def potential(self, xp: Any, q: Any) -> Any:
+        return 0.5 * self.stiffness * (q[:, 0] ** 2 + q[:, 1] ** 2 + q[:, 2] ** 2)
+
+
+class ThirdCoordinate(ThirdJoint):
+    """The same copy with M^-1 fixed to 2 x 2: V still reads q[:, 2], which is out of range."""
+
+    name = "third_coordinate"
+
+    def mass_inv(self, xp: Any, q: Any) -> Any:
+        return diagonal_matrix(xp, q, [1.0 / self.mass] * 2)
+
+
 class EnergyPump(Controller):
     """Claims passivity w.r.t. H_d = H but feeds the passive output back with the wrong
     sign, u = +k y: dH/dt = k |y|^2 - d > 0."""
@@ -182,7 +204,22 @@ EXPECTED = {
     "broadcast_friction": ("plant_batch", "a batch of plants: damping returned shape"),
     "short_target": ("tasks", "task 'swingup': target q* = (3.141592653589793,) has 1 entries"),
     "energy_pump": ("closed_loop", "the closed loop is not passive: dH_d/dt ="),
-    "flat_output": ("controller_shapes", "u(t, z) has shape (50,)"),
+    "third_joint": (
+        "declaration",
+        "system 'third_joint' declares n = 2, m = 2, but mass_inv returned shape (7, 3, 3) "
+        "for q of shape (7, 2), expected (7, 2, 2) = (B, n, n)",
+    ),
+    "third_coordinate": (
+        "declaration",
+        "system 'third_coordinate' declares n = 2, m = 2, but potential, given q of shape "
+        "(7, 2) = (B, n), raised IndexError: index 2 is out of bounds for dimension 1 with "
+        "size 2 (raised at ",
+    ),
+    "flat_output": (
+        "controller_shapes",
+        "controller 'flat_output' returned u of shape (50,) for a batch of 50 states; "
+        "expected (50, 1) = (B, m)",
+    ),
     "dither": ("controller_determinism", "u(t, z) changes between two calls"),
 }
 
@@ -200,6 +237,8 @@ def phbench_systems() -> list[type[System]]:
         MisnamedRole,
         BroadcastFriction,
         ShortTarget,
+        ThirdJoint,
+        ThirdCoordinate,
     ]
 
 

@@ -1,5 +1,7 @@
 """Stability certificates: the analytic PD+ case, xi = 0 when the model is the plant, xi
-growing with the model mismatch, connected sublevel sets, and the store / CLI path."""
+growing with the model mismatch, connected sublevel sets (on a lattice and on scattered
+states), the sample sizes for every n, A5's resting floor, no certificate on a saddle of
+H_d, and the store / CLI path (with a 3-DOF plant of tests/certify_plants.py)."""
 
 from __future__ import annotations
 
@@ -7,14 +9,21 @@ import json
 import math
 from pathlib import Path
 
+import certify_plants
 import numpy as np
 import pandas as pd
 import pytest
+from cli_runner import run_cli
+from distributions import install_distribution
+from tiny_options import POLICY
 
 from phbench import PortHamiltonian, default_registry
 from phbench.certify import CertifySettings, DomainSettings, certify
-from phbench.certify.domain import Domain, component_lattice
+from phbench.certify.cover import LatticeCover, ScatteredCover, cover_of
+from phbench.certify.domain import Domain, component_lattice, farthest_at_rest
+from phbench.certify.equilibrium import Equilibrium
 from phbench.certify.sublevel import component, largest_inside_level, members
+from phbench.certify.summary import summary_table
 from phbench.cli.main import main
 from phbench.controller import ControllerSettings
 from phbench.policy.paradigms import SEED_PERTURBATION, perturbed_system
@@ -175,3 +184,186 @@ def test_certify_command_adds_the_table_to_stored_runs(
     from phbench.report.data import load_results
 
     assert len(load_results(folder).table("certificates")) == sum(map(len, tables))
+
+
+def test_sublevel_states_per_n_lattice_up_to_the_budget_then_quasi_random() -> None:
+    """At the defaults the lattice stays for n = 1, 2 (201^2 and 15^4 nodes, the archive's
+    certificates unchanged); from n = 3 on (15^6 > 65536) the cover is ``states`` Halton
+    points, and every array of its size has that many rows."""
+    settings = DomainSettings()
+    sizes = {}
+    for n in (1, 2):
+        domain = Domain(-np.ones(2 * n), np.ones(2 * n))
+        cover = cover_of(domain, settings)
+        assert isinstance(cover, LatticeCover)
+        np.testing.assert_array_equal(cover.coordinates, component_lattice(domain, settings)[0])
+        sizes[n] = len(cover.coordinates)
+    assert sizes == {1: 201**2, 2: 15**4}
+    small = DomainSettings(states=1000)
+    for n in (3, 4):
+        cover = cover_of(Domain(-np.ones(2 * n), np.ones(2 * n)), small)
+        assert isinstance(cover, ScatteredCover)
+        assert cover.coordinates.shape == (1000, 2 * n)
+        assert cover.adjacency.shape == (1000, 1000) and cover.boundary.shape == (1000,)
+    with pytest.raises(Exception, match="states must be >= 16, got 3"):
+        DomainSettings(states=3)
+
+
+def test_scattered_sublevel_components_match_the_lattice_on_the_double_well() -> None:
+    """The double well of the lattice test on 4096 Halton states: the wells split below
+    H = 1 and merge above, the largest set inside the box is H = 4 less the boundary
+    layer (p within h / 2 of +-2, h = 4096^(-1/2) of the box)."""
+    domain = Domain(np.array([-2.0, -2.0]), np.array([2.0, 2.0]))
+    cover = cover_of(domain, DomainSettings(grid_points=101, states=4096))
+    assert isinstance(cover, ScatteredCover)
+    nodes = cover.coordinates
+    energy = (nodes[:, 0] ** 2 - 1) ** 2 + nodes[:, 1] ** 2
+    seed = int(cover.nearest(np.array([[1.0, 0.0]]))[0])
+    assert cover.largest_inside_level(energy, seed) == pytest.approx(4.0 - 4 / 64, abs=0.08)
+    states = np.array([[1.0, 0.0], [-1.0, 0.0], [np.nan, 0.0]])
+    with np.errstate(invalid="ignore"):
+        state_energy = (states[:, 0] ** 2 - 1) ** 2 + states[:, 1] ** 2
+    right = cover.component(energy, seed, 0.5)
+    assert 0 < right.mean() < 0.5
+    assert cover.members(right, states, state_energy, 0.5).tolist() == [True, False, False]
+    merged = cover.component(energy, seed, 1.5)
+    assert cover.members(merged, states, state_energy, 1.5).tolist() == [True, True, False]
+
+
+def test_the_resting_state_farthest_from_z_d_per_coordinate() -> None:
+    """Ends of the box, or the point opposite z_d (|wrapped error| = pi) of a periodic
+    coordinate whose interval holds it; qdot = 0 clipped into the box."""
+    domain = Domain(np.array([-2.0, 0.1, -1.0, 0.5]), np.array([2 * math.pi, 1.0, 1.0, 2.0]))
+    np.testing.assert_allclose(
+        farthest_at_rest(domain, np.zeros(4), (False, True)), [2 * math.pi, 1.0, 0.0, 0.5]
+    )
+    np.testing.assert_allclose(
+        farthest_at_rest(domain, np.zeros(4), (True, False)), [math.pi, 1.0, 0.0, 0.5]
+    )
+
+
+def test_a_zero_hessian_eigenvalue_within_rounding_is_no_strict_minimum() -> None:
+    state = np.zeros(2)
+    assert Equilibrium(state, 0.0, np.array([1e-3, 50.0]), 0.0).strict_minimum
+    assert not Equilibrium(state, 0.0, np.array([1e-12, 50.0]), 0.0).strict_minimum
+    assert not Equilibrium(state, 0.0, np.array([-0.981, 1.0]), 0.0).strict_minimum
+
+
+THREE_DOF = CertifySettings(
+    DomainSettings(quasi_random=2048, states=2048, times=3), test=16, eval_horizon=1.0
+)
+
+
+def three_carts_certificate(backend):  # type: ignore[no-untyped-def]
+    system = certify_plants.ThreeCarts()
+    plant = PortHamiltonian(system, backend)
+    params = {"log_kp": np.log([2.0] * 3), "log_kd": np.log([1.5] * 3)}
+    return certify(controller("pd_plus"), params, plant, plant, system.task("hold"), THREE_DOF)
+
+
+def test_eps_diss_reaches_the_resting_floor_and_shares_are_estimates_for_n_3(backend) -> None:  # type: ignore[no-untyped-def]
+    """PD+ (Kp = 2, Kd = 1.5) on the exact 3-cart plant, D = [-0.5, 0.5]^6: A5's residual
+    rho ||z||^2 - qdot^T (D + Kd) qdot = rho ||q||^2 - (1.8 - rho) ||qdot||^2 peaks at rest
+    at a corner of the q-box, rho * 3 * 0.5^2 = 7.5e-4 (a quasi-random set alone gives 0),
+    so r = sqrt(0.75). H_d = ||qdot||^2 / 2 + ||q||^2 first leaves D at qdot_i = +-0.5
+    (H_d = 0.125): the certified level is at most that, its share an estimate over the
+    option's 2048 states."""
+    table = three_carts_certificate(backend)
+    design, true = values(table, "design"), values(table)
+    rho = THREE_DOF.rho
+    assert design["eps_diss"] == pytest.approx(rho * 0.75, rel=1e-9)
+    at = json.loads(table.query("check == 'eps_diss'")["at"].item())
+    np.testing.assert_allclose(at[:6], [-0.5, -0.5, -0.5, 0.0, 0.0, 0.0], atol=1e-12)
+    assert table.query("check == 'eps_diss'")["samples"].item() == (2048 + 1) * 3
+    assert table.query("check == 'xi'")["samples"].item() == 2048 * 3
+    assert true["bound"] == pytest.approx(math.sqrt(0.75), rel=1e-6)
+    assert 0.05 < true["certified_level"] <= 0.125
+    share = table.query("check == 'certified_fraction'")
+    assert share["samples"].item() == 2048 and 0 < share["value"].item() < 0.05
+    assert share["note"].item() == "share estimated over 2048 quasi-random states of D"
+    assert table.query("check == 'bound_level'")["samples"].item() == 2048 + 512
+
+
+def test_a_saddle_of_the_closed_loop_energy_has_no_certificate(backend) -> None:  # type: ignore[no-untyped-def]
+    """Pure damping injection on the upright pendulum: H_d = H has a saddle at z* = (pi, 0)
+    (d^2 V / dq^2 = -m g l = -9.81), so nothing is certified, in one note."""
+    system = REGISTRY.system("planar")
+    plant = PortHamiltonian(system, backend)
+    table = certify(
+        certify_plants.DampingInjection(),
+        {"log_kd": np.zeros(1)},
+        plant,
+        plant,
+        system.task("swingup"),
+        SMALL,
+    )
+    true = values(table)
+    assert true["strict_minimum"] == 0
+    assert true["hessian_min_eigenvalue"] == pytest.approx(-9.81, rel=1e-6)
+    assert true["certified_fraction"] == 0
+    assert not {"certified_level", "bound_level", "counterexamples"} & set(table["check"])
+    note = (
+        "no strict minimum of the closed-loop energy at z_d: smallest Hessian eigenvalue "
+        "-9.81; no certificate"
+    )
+    assert table.query("check == 'certified_fraction'")["note"].item() == note
+    assert summary_table(table.assign(run_id="r"))["note"].item() == note
+
+
+@pytest.fixture(scope="module")
+def carts_site(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A site whose entry point registers tests/certify_plants.py."""
+    site = tmp_path_factory.mktemp("site")
+    install_distribution(site, "certify-plants", "0.1", {}, {"certify_plants": "certify_plants"})
+    return site
+
+
+def test_certify_reports_progress_and_sample_sizes_over_a_3dof_store(
+    carts_site: Path, tmp_path: Path
+) -> None:
+    """``phbench certify`` of a store of 2 runs on the 3-cart plant: a progress line per run
+    as it goes, the sample sizes stated, ``--states`` states per sublevel set."""
+    gains = {key: value for key, value in POLICY.items() if key != "hidden"}  # no networks
+    options = gains | {"controller": "pd_plus"}
+    config = {
+        "name": "carts",
+        "experiment": {"kind": "policy"},
+        "base": {
+            "system": {"name": "three_carts"},
+            "task": "hold",
+            "backend": {"name": "torch", "dtype": "float64"},
+            "options": options,
+        },
+        "sweep": {"grid": {"base.options.controller": ["pd_plus", "eb_pbc"]}, "seeds": [0]},
+    }
+    path = tmp_path / "carts.yaml"
+    path.write_text(json.dumps(config))  # JSON is YAML
+    results = tmp_path / "results"
+    sweep = ("sweep", str(path), "--results", str(results), "--workers", "1")
+    swept = run_cli(*sweep, site=carts_site)
+    assert swept.returncode == 0, swept.stderr
+    folder = results / "carts"
+    wrong = run_cli("certify", str(folder), "--states", "3", site=carts_site)
+    assert (wrong.returncode, wrong.stderr) == (2, "error: --states must be at least 16, got 3\n")
+    done = run_cli("certify", str(folder), "--states", "256", site=carts_site)
+    assert done.returncode == 0, done.stderr
+    progress = done.stderr.splitlines()
+    run_ids = sorted(path.name for path in (folder / "runs").iterdir())
+    sizes = (
+        "maxima over 229376 (state, time) samples; "
+        "certified share estimated over 256 quasi-random states of D"
+    )
+    for index, run_id in enumerate(run_ids, start=1):
+        prefix = f"[{index}/2] run {run_id}: "
+        assert f"{prefix}computing the certificates table" in progress
+        [finished] = [line for line in progress if line.startswith(prefix + "computed in ")]
+        assert finished.endswith(f" s: {sizes}")
+    table = done.stdout.splitlines()
+    assert len(table) == 3 and all("share estimated over 256" in line for line in table[1:])
+    stored = certify_folder(folder)
+    assert all(values(table)["certified_fraction"] >= 0 for table in stored.values())
+    for outcome in stored.values():
+        assert outcome.query("check == 'certified_fraction'")["samples"].item() == 256
+    again = run_cli("certify", str(folder), site=carts_site)
+    reused = [line.split(": ", 1)[1] for line in again.stderr.splitlines()]
+    assert reused == [f"stored: {sizes}"] * 2

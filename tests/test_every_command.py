@@ -9,6 +9,7 @@ says so and exits 0, the others say so in one line and exit 2 (docs/reports.md).
 
 from __future__ import annotations
 
+import re
 import shutil
 from dataclasses import replace
 from pathlib import Path
@@ -21,6 +22,8 @@ from phbench.certify import CertifySettings
 from phbench.sweep.policy_kind import PolicyOptions
 
 COMMANDS = ("summary", "report", "plot", "certify")
+#: what a command prints to stderr besides warnings: certify's line per run as it goes
+PROGRESS = {"certify": re.compile(r"\[\d+/\d+\] run \w+: ")}
 #: the certificate's samples (``phbench.certify.DomainSettings``) of these runs: its numbers
 #: are tested in test_certify.py, here only the commands that show it
 COARSE_DOMAIN = {"grid_points": 21, "quasi_random": 256, "lattice_points": 5, "times": 2}
@@ -49,6 +52,12 @@ def stores(
     empty.mkdir()
     shutil.copy(built["simulate"] / "sweep.json", empty / "sweep.json")
     return built | {"empty": empty}
+
+
+def is_notice(command: str, line: str) -> bool:
+    """Whether a line of ``command``'s stderr is a warning or its ``PROGRESS``."""
+    progress = PROGRESS.get(command)
+    return line.startswith("warning: ") or bool(progress and progress.match(line))
 
 
 def run_ids(folder: Path) -> list[str]:
@@ -80,7 +89,7 @@ def test_every_command_on_every_kind_of_store(
     folder = stores[store]
     result = run_cli(command, str(folder))
     status, out, err = result.returncode, result.stdout, result.stderr
-    assert all(line.startswith("warning: ") for line in err.splitlines()[:-1]), err
+    assert all(is_notice(command, line) for line in err.splitlines()[:-1]), err
     if store == "empty" and command != "summary":
         assert (status, err) == (2, f"error: {folder}: no finished runs\n")
         return
@@ -88,5 +97,5 @@ def test_every_command_on_every_kind_of_store(
     if store == "empty":
         assert out == f"{folder}: no finished runs of 2\n"
         return
-    assert all(line.startswith("warning: ") for line in err.splitlines()), err
+    assert all(is_notice(command, line) for line in err.splitlines()), err
     check_output(command, folder, out)

@@ -11,6 +11,7 @@ from typing import Any
 import pandas as pd
 import pytest
 
+from phbench.errors import PhbenchError
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.expand import expand
@@ -25,7 +26,8 @@ POLICY: dict[str, Any] = {
         "system": {"name": "torsional"},
         "task": "swingup",
         "backend": {"name": "torch", "dtype": "float64"},
-        "options": TINY | {"controller": "oes", "certificate": False},
+        "options": {key: value for key, value in TINY.items() if key != "gain_grid"}
+        | {"controller": "oes", "certificate": False},
     },
 }
 
@@ -59,19 +61,20 @@ def test_later_options_at_their_default_stay_out_of_the_spec(kind: str) -> None:
     config["experiment"]["kind"] = kind
     plain = only_run(config)
     assert later.isdisjoint(plain.spec["experiment"]["options"])
-    defaults = {
+    defaults = {  # the later options an rk4 oes run reads, written out at their default
         "method": "rk4",
-        "rtol": 1e-7,
-        "atol": 1e-9,
         "adjoint": False,
         "robust_plants": 0,
         "randomize": False,
         "optimizer": "adam",
-        "scalar_lr": 0.1,
         "weight_decay": 1e-4,
     } | ({"model": "neural_ph", "model_options": {}} if models else {})
     config["base"]["options"] |= defaults
     assert only_run(config).run_id == plain.run_id  # the same run, written out or not
+    unread = copy.deepcopy(config)
+    unread["base"]["options"] |= {"rtol": 1e-7, "scalar_lr": 0.1}  # rk4; oes has no scalars
+    with pytest.raises(PhbenchError, match=r"base\.options\.rtol: no run of this sweep reads it"):
+        only_run(unread)
     config["base"]["options"]["method"] = "dopri5"
     changed = only_run(config)
     assert changed.spec["experiment"]["options"]["method"] == "dopri5"

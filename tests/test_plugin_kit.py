@@ -21,7 +21,7 @@ from distributions import install_distribution, installed_skeleton, run_phbench
 from phbench.registry import REFERENCE_BACKEND, Registry, default_registry, load_registry
 from phbench.results import load
 from phbench.testing import CHECKS, Case, contract_cases, matrix_registry, run_case
-from phbench.testing.cases import MODEL_SCOPES
+from phbench.testing.cases import DECLARATION_CHECKS, MODEL_SCOPES, NOT_RUN
 
 ROOT = Path(__file__).resolve().parents[1]
 WITH_CONTROLLER = ("controller", "sweep")  # the scopes of the cases with a controller
@@ -77,6 +77,42 @@ def test_each_defect_fails_the_check_that_names_it(registry: Registry, name: str
     result = run_case(_case(name, check), registry)
     assert result.status == "fail", result
     assert phrase in result.reason, result.reason
+
+
+def test_wrong_shapes_fail_the_declaration_and_no_case_runs_on_them(registry: Registry) -> None:
+    """A plant declaring n = 2 with code for three joints: its declaration fails with the
+    one line, the checks of the declaration alone pass, and no case that evaluates its
+    functions runs (not run, not failed)."""
+    results = [run_case(case, registry) for case in contract_cases(registry, {"third_joint"})]
+    outcomes = {(r.case.check, r.status) for r in results if r.case.check in DECLARATION_CHECKS}
+    assert outcomes == {("declaration", "fail"), ("tasks", "pass"), ("parameters", "pass")}
+    [declaration] = [r for r in results if r.case.check == "declaration"]
+    assert declaration.reason == broken_plugins.EXPECTED["third_joint"][1]
+    rest = [r for r in results if r.case.check not in DECLARATION_CHECKS]
+    assert {r.case.check for r in rest} >= {"power_balance", "closed_loop", "sweep_run"}
+    assert {(r.status, r.reason) for r in rest} == {
+        ("not run", NOT_RUN.format(system="third_joint"))
+    }
+
+
+def test_check_plugin_counts_cases_not_run_and_fails_on_them(tmp_path: Path) -> None:
+    """The command's table says ``not run`` and its summary counts them; a run that holds
+    only such cases exits 1 (the plugin is broken, not checked and passed)."""
+    source = Path(broken_plugins.__file__).read_text()
+    install_distribution(tmp_path, "broken-plugins", "0.1", {"broken_plugins": source})
+    env = {"PHBENCH_PLUGINS": "broken_plugins,torch"}
+    checks = ("--check", "declaration", "--check", "power_balance")
+    result = run_cli("check-plugin", "third_coordinate", *checks, env=env, site=tmp_path)
+    assert result.returncode == 1, result.stderr
+    rows = {tuple(line.split()[:3]): line for line in result.stdout.splitlines()}
+    failed = rows[("declaration", "third_coordinate", "fail")]
+    assert broken_plugins.EXPECTED["third_coordinate"][1] in failed
+    assert "broken_plugins.py:" in failed and " in potential)" in failed
+    assert ("power_balance", "third_coordinate-torch", "not") in rows
+    assert result.stdout.splitlines()[-1].startswith("0 passed, 1 failed, 0 skipped, 1 not run")
+    alone = run_cli("check-plugin", "third_coordinate", *checks[2:], env=env, site=tmp_path)
+    assert alone.returncode == 1, alone.stdout
+    assert alone.stdout.splitlines()[-1].startswith("0 passed, 0 failed, 0 skipped, 1 not run")
 
 
 def test_the_correct_spring_passes(registry: Registry) -> None:

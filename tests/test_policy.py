@@ -14,7 +14,7 @@ from phbench.controller import ControllerSettings, input_scales
 from phbench.errors import PhbenchError
 from phbench.optim import OptimizerSettings
 from phbench.policy import training
-from phbench.policy.baselines import grid_search
+from phbench.policy.baselines import GainGrid, grid_for_run, grid_search
 from phbench.policy.costs import CostSettings, state_error, terminal_cost
 from phbench.policy.evaluation import evaluate_controller, summarize
 from phbench.policy.recorder import curve_rows
@@ -120,11 +120,25 @@ def test_gain_grid_search_returns_the_best_grid_point() -> None:
     controller = pd_plus()
     objective = PolicyObjective(controller, ph, task, PolicySettings(horizon=0.2, batch=4))
     template = controller.init_params(np.random.default_rng(0), ph, task)
-    best, rows = grid_search(objective, template, kp_grid=(3.0, 30.0), kd_grid=(0.5, 8.0))
+    best, rows = grid_search(objective, template, GainGrid((3.0, 30.0), (0.5, 8.0), 256))
     assert len(rows) == 4
     chosen = min(rows, key=lambda row: row["loss"])
     np.testing.assert_allclose(np.exp(best["log_kp"]), [chosen["kp"]])
     np.testing.assert_allclose(np.exp(best["log_kd"]), [chosen["kd"]])
+
+
+def test_the_gain_grid_follows_the_run_and_keeps_the_archived_baselines_grid() -> None:
+    archived = grid_for_run(iters=60, batch=64)  # the archive's pd_plus and eb_pbc runs
+    assert (len(archived.kp), len(archived.kd), archived.states) == (12, 10, 256)
+    np.testing.assert_array_equal(archived.kp, np.geomspace(0.3, 100.0, 12))
+    np.testing.assert_array_equal(archived.kd, np.geomspace(0.1, 30.0, 10))
+    assert grid_for_run(iters=60, batch=512).states == 256
+    smoke = grid_for_run(iters=5, batch=16)
+    assert (len(smoke.kp), len(smoke.kd), smoke.states) == (4, 3, 64)
+    rollouts = len(smoke.kp) * len(smoke.kd) * smoke.states
+    assert rollouts * 40 == 120 * 256  # 40 times fewer grid rollouts than the full grid
+    middle = grid_for_run(iters=20, batch=64)  # budget 8 x 20 x 64 = 10240 on 256 states
+    assert (len(middle.kp), len(middle.kd)) == (6, 5)
 
 
 class PartlyDivergingObjective(PolicyObjective):
@@ -150,7 +164,7 @@ def test_without_a_finite_point_the_grid_keeps_the_most_states_then_the_least_co
     controller = pd_plus()
     objective = PartlyDivergingObjective(controller, ph, task, PolicySettings(horizon=0.2))
     template = controller.init_params(np.random.default_rng(0), ph, task)
-    best, rows = grid_search(objective, template, kp_grid=(3.0, 30.0), kd_grid=(0.5, 8.0))
+    best, rows = grid_search(objective, template, GainGrid((3.0, 30.0), (0.5, 8.0), 256))
     kept = {(row["kp"], row["kd"]): row["states"] for row in rows}
     assert kept == {(3.0, 0.5): 253, (30.0, 0.5): 253, (3.0, 8.0): 252, (30.0, 8.0): 252}
     low_kd = [row for row in rows if row["kd"] == 0.5]

@@ -2,9 +2,10 @@
 on the path): a test overrides only what it is about.
 
 ``POLICY``: a ``policy`` run of 2 optimizer steps of 2 initial states over 0.2 s, 8 test
-episodes of 0.4 s, 8 hidden units, no stability certificate (tests/test_certify.py covers
-it) and no gain grid (the grid scores 120 gain points on 256 states whatever the run's
-size; tests/test_policy.py covers it). ``COLEARN``: the same policy in one co-learning
+episodes of 0.4 s and no stability certificate (tests/test_certify.py covers it), for any
+controller: options that only some controllers read (``hidden``, ``gain_grid``) are left at
+their defaults, since a sweep refuses an option that no run reads (the gain grid follows
+the run's size: 4 x 3 points on 8 states here). ``COLEARN``: the same policy in one co-learning
 round with a warm-up of 2 trajectories and 8-unit models. ``FIT``: a ``fit`` run of 2
 epochs on 2 trajectories with 4-unit networks.
 """
@@ -21,10 +22,8 @@ POLICY: dict[str, Any] = {
     "eval_horizon": 0.4,
     "record_states": 1,
     "record_horizon": 0.1,
-    "hidden": 8,
     "saved_trajectories": 4,
     "certificate": False,
-    "gain_grid": False,
 }
 #: one co-learning run: oes, a learned model, one outer iteration
 COLEARN: dict[str, Any] = POLICY | {

@@ -10,23 +10,32 @@ Checks (quantities of ``phbench.certify.quantities``; D and its samples of
 trained with):
 
 - per model: ``equilibrium_offset`` ||z_d - z*||, ``gradient_norm`` ||grad H_d(z_d)||,
-  ``hessian_min_eigenvalue`` (all eigenvalues in ``note``), ``strict_minimum`` (1 or 0);
+  ``hessian_min_eigenvalue`` (all eigenvalues in ``note``), ``strict_minimum`` (1 or 0,
+  ``phbench.certify.equilibrium``);
 - ``damping_min`` (design): min over (t, z) in [0, T] x D of the smallest eigenvalue of K;
   ``closed_loop_damping_at_equilibrium`` (true): min over t of the smallest eigenvalue of
   D + g K g^T at z_d;
 - ``eps_diss`` (design), ``eps``, ``eps_G``, ``eps_R``, ``xi`` (true): maxima over
-  [0, T] x D;
+  [0, T] x D (the samples of ``phbench.certify.domain``, and for ``eps_diss`` its
+  ``rest_samples`` too);
 - ``bound`` r = sqrt((xi + eps_diss) / rho);
-- ``certified_level`` c* (true): the largest sublevel set of H_d around z_d inside D
-  (``sublevel``), ``certified_fraction``: the fraction of D's lattice nodes in it;
+- ``certified_level`` c* (true): the largest sublevel set of H_d around z_d inside D, on
+  the states of ``cover.cover_of`` (a lattice, or quasi-random states of D);
+  ``certified_fraction``: the fraction of those states in it (``note``: "share estimated
+  over S quasi-random states of D" for the latter);
 - ``bound_level`` c_r: the smallest sublevel set of H_d containing the ball ||z - z_d|| <= r
-  (max of H_d over the lattice nodes and ``SPHERE`` points of the sphere in the ball); note
+  (max of H_d over the cover's states and ``SPHERE`` points of the sphere in the ball); note
   ``exceeds the certified set`` when c_r > c*;
 - over the test episodes on the true plant (``test`` states of the evaluation's seed,
   ``eval_horizon`` s): ``held_fraction``, the fraction that enter the bound's sublevel set and
   stay there to the end (``note``: the mean entry time); ``counterexamples``, the number
   that start in the certified sublevel set and end outside it (``at``: the first one's
   initial state).
+
+When the true H_d has no strict minimum at z_d (a saddle, say) no sublevel set around z_d
+is a compact neighbourhood of it: the rows from ``certified_level`` on are replaced by one,
+``certified_fraction`` 0 with note "no strict minimum of the closed-loop energy at z_d:
+smallest Hessian eigenvalue L; no certificate".
 
 A controller without passivity structure (``passive`` or ``injects_damping`` false) gets
 one row, ``passivity``, value NaN, note ``not applicable: controller NAME has no passivity
@@ -43,18 +52,11 @@ import numpy as np
 import pandas as pd
 
 from phbench.backend import time_grid
-from phbench.certify.domain import (
-    Domain,
-    DomainSettings,
-    component_lattice,
-    domain_of,
-    samples,
-    times,
-)
+from phbench.certify.cover import Cover, cover_of
+from phbench.certify.domain import DomainSettings, domain_of, rest_samples, samples, times
 from phbench.certify.equilibrium import Equilibrium, equilibrium
 from phbench.certify.quantities import Closed, closed_loop_damping, distance, pointwise
-from phbench.certify.sublevel import component, largest_inside_level, members, nearest_nodes
-from phbench.controller import Controller
+from phbench.controller import Controller, periodic_flags
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.nn import tree_map
@@ -137,48 +139,77 @@ def _equilibrium_rows(
     ]
 
 
+#: pointwise quantity -> (check, model, max or min)
+EXTREMES = {
+    "xi": ("xi", "true", max),
+    "eps_diss": ("eps_diss", "design", max),
+    "eps": ("eps", "true", max),
+    "eps_g": ("eps_G", "true", max),
+    "eps_r": ("eps_R", "true", max),
+    "k_min": ("damping_min", "design", min),
+}
+Extreme = tuple[float, np.ndarray]
+
+
 def _maxima(
     closed: Closed,
     plant: PortHamiltonian,
     domain_samples: np.ndarray,
+    rest: np.ndarray,
     sample_times: np.ndarray,
     design_state: np.ndarray,
     rho: float,
 ) -> list[dict[str, Any]]:
-    """Rows of the pointwise maxima (and the minimum of K) over times x samples."""
-    names = {
-        "xi": ("xi", "true", max),
-        "eps_diss": ("eps_diss", "design", max),
-        "eps": ("eps", "true", max),
-        "eps_g": ("eps_G", "true", max),
-        "eps_r": ("eps_R", "true", max),
-        "k_min": ("damping_min", "design", min),
-    }
-    best: dict[str, tuple[float, np.ndarray]] = {}
+    """Rows of the pointwise maxima (and the minimum of K) over times x samples; for
+    ``eps_diss`` over times x (samples and the resting states ``rest`` (R, 2n)) too."""
+    best = _extremes(closed, plant, domain_samples, sample_times, design_state, rho)
+    count = len(domain_samples) * len(sample_times)
+    counts = dict.fromkeys(EXTREMES, count)
+    if len(rest):
+        at_rest = _extremes(closed, plant, rest, sample_times, design_state, rho)
+        best["eps_diss"] = _better(max, best["eps_diss"], at_rest["eps_diss"])
+        counts["eps_diss"] += len(rest) * len(sample_times)
+    return [
+        _row(check, model, best[key][0], best[key][1], counts[key])
+        for key, (check, model, _) in EXTREMES.items()
+    ]
+
+
+def _extremes(
+    closed: Closed,
+    plant: PortHamiltonian,
+    points: np.ndarray,
+    sample_times: np.ndarray,
+    design_state: np.ndarray,
+    rho: float,
+) -> dict[str, Extreme]:
+    """Quantity -> (its extreme over times x ``points`` (S, 2n), where: z and t)."""
+    best: dict[str, Extreme] = {}
     for t in sample_times:
-        for start in range(0, len(domain_samples), CHUNK):
-            z = _states(plant, domain_samples[start : start + CHUNK])
+        for start in range(0, len(points), CHUNK):
+            z = _states(plant, points[start : start + CHUNK])
             values = pointwise(closed, plant, float(t), z, design_state, rho)
             states = plant.backend.to_numpy(z)
-            for key, (_, _, pick) in names.items():
+            for key, (_, _, pick) in EXTREMES.items():
                 column = getattr(values, key)
                 index = int(np.argmax(column) if pick is max else np.argmin(column))
                 candidate = (float(column[index]), np.append(states[index], t))
-                if key not in best or pick(candidate[0], best[key][0]) != best[key][0]:
-                    best[key] = candidate
-    count = len(domain_samples) * len(sample_times)
-    return [
-        _row(check, model, best[key][0], best[key][1], count)
-        for key, (check, model, _) in names.items()
-    ]
+                best[key] = _better(pick, best.get(key), candidate)
+    return best
+
+
+def _better(pick: Any, current: Extreme | None, candidate: Extreme) -> Extreme:
+    """``candidate`` where it is strictly beyond ``current`` by ``pick``, else ``current``."""
+    if current is None or pick(candidate[0], current[0]) != current[0]:
+        return candidate
+    return current
 
 
 def _episode_rows(
     closed: Closed,
     params: Any,
     plant: PortHamiltonian,
-    domain: Domain,
-    points: int,
+    cover: Cover,
     masks: dict[str, tuple[np.ndarray, float]],
     settings: CertifySettings,
 ) -> list[dict[str, Any]]:
@@ -197,7 +228,7 @@ def _episode_rows(
 
     def inside(name: str) -> np.ndarray:
         mask, level = masks[name]
-        return members(mask, points, domain, coordinates, energies, level).reshape(steps, count)
+        return cover.members(mask, coordinates, energies, level).reshape(steps, count)
 
     bound = inside("bound")
     held = bound[-1]
@@ -237,20 +268,21 @@ def certify(
         return pd.DataFrame([_row("passivity", "true", np.nan, note=note)])
     backend = plant.backend
     closed = Closed(controller, tree_map(backend.asarray, params), design, task)
-    target = task.target_state()
+    found = _equilibria(closed, plant, design, task.target_state())
     rows: list[dict[str, Any]] = []
-    with backend.no_graph():
-        found = {
-            name: equilibrium(model, lambda z, m=model: closed.desired_energy(m, z), target)
-            for name, model in (("design", design), ("true", plant))
-        }
     for name, model in (("design", design), ("true", plant)):
-        rows += _equilibrium_rows(name, found[name], target, model)
+        rows += _equilibrium_rows(name, found[name], task.target_state(), model)
     domain = domain_of(task, plant.n, settings.domain)
     sample_times = times(settings.domain)
-    domain_samples = samples(domain, settings.domain)
+    design_state = found["design"].state
     rows += _maxima(
-        closed, plant, domain_samples, sample_times, found["design"].state, settings.rho
+        closed,
+        plant,
+        samples(domain, settings.domain),
+        rest_samples(domain, design_state, periodic_flags(design)),
+        sample_times,
+        design_state,
+        settings.rho,
     )
     z_d = found["true"].state
     damping = _equilibrium_damping(closed, plant, z_d, sample_times)
@@ -258,25 +290,65 @@ def certify(
     value = {row["check"]: row["value"] for row in rows if row["model"] in ("true", "design")}
     bound = float(np.sqrt((value["xi"] + value["eps_diss"]) / settings.rho))
     rows.append(_row("bound", "true", bound, z_d))
-    lattice_points, points = component_lattice(domain, settings.domain)
-    lattice_z = _states(plant, lattice_points)
-    lattice_energy = _energies(plant, closed, lattice_z)
-    seed = int(nearest_nodes(domain, points, _coordinates(plant, z_d[None]))[0])
-    certified_level = largest_inside_level(lattice_energy, points, seed)
-    certified = component(lattice_energy, points, seed, certified_level)
-    rows.append(_row("certified_level", "true", certified_level, z_d, len(lattice_energy)))
-    rows.append(_row("certified_fraction", "true", certified.mean(), samples=len(lattice_energy)))
-    bound_level = _bound_level(
-        plant, closed, z_d, bound, backend.to_numpy(lattice_z), lattice_energy
+    if not found["true"].strict_minimum:
+        rows.append(_no_certificate_row(found["true"]))
+    else:
+        cover = cover_of(domain, settings.domain)
+        rows += _sublevel_rows(closed, params, plant, cover, z_d, bound, settings)
+    return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+def _equilibria(
+    closed: Closed, plant: PortHamiltonian, design: PortHamiltonian, target: np.ndarray
+) -> dict[str, Equilibrium]:
+    """z_d and its Hessian on the ``design`` model and on the true ``plant``."""
+    with plant.backend.no_graph():
+        return {
+            name: equilibrium(model, lambda z, m=model: closed.desired_energy(m, z), target)
+            for name, model in (("design", design), ("true", plant))
+        }
+
+
+def _no_certificate_row(found: Equilibrium) -> dict[str, Any]:
+    """``certified_fraction`` 0 where the true H_d has no strict minimum at z_d: no sublevel
+    set of H_d around z_d is a compact neighbourhood, so nothing is certified."""
+    note = (
+        "no strict minimum of the closed-loop energy at z_d: smallest Hessian eigenvalue "
+        f"{found.eigenvalues[0]:.3g}; no certificate"
     )
+    return _row("certified_fraction", "true", 0.0, found.state, 0, note)
+
+
+def _sublevel_rows(
+    closed: Closed,
+    params: Any,
+    plant: PortHamiltonian,
+    cover: Cover,
+    z_d: np.ndarray,
+    bound: float,
+    settings: CertifySettings,
+) -> list[dict[str, Any]]:
+    """``certified_level``, ``certified_fraction``, ``bound_level`` and the episode rows, on
+    the states of ``cover`` around the true equilibrium ``z_d`` (2n,)."""
+    backend = plant.backend
+    cover_z = _states(plant, cover.coordinates)
+    energy = _energies(plant, closed, cover_z)
+    count = len(energy)
+    seed = int(cover.nearest(_coordinates(plant, z_d[None]))[0])
+    certified_level = cover.largest_inside_level(energy, seed)
+    certified = cover.component(energy, seed, certified_level)
+    rows = [
+        _row("certified_level", "true", certified_level, z_d, count),
+        _row("certified_fraction", "true", certified.mean(), None, count, cover.share_note),
+    ]
+    bound_level = _bound_level(plant, closed, z_d, bound, backend.to_numpy(cover_z), energy)
     note = "exceeds the certified set" if bound_level > certified_level else ""
-    rows.append(_row("bound_level", "true", bound_level, z_d, len(lattice_energy) + SPHERE, note))
+    rows.append(_row("bound_level", "true", bound_level, z_d, count + SPHERE, note))
     masks = {
         "certified": (certified, certified_level),
-        "bound": (component(lattice_energy, points, seed, bound_level), bound_level),
+        "bound": (cover.component(energy, seed, bound_level), bound_level),
     }
-    rows += _episode_rows(closed, params, plant, domain, points, masks, settings)
-    return pd.DataFrame(rows, columns=list(COLUMNS))
+    return rows + _episode_rows(closed, params, plant, cover, masks, settings)
 
 
 def _equilibrium_damping(
@@ -301,15 +373,16 @@ def _bound_level(
     closed: Closed,
     centre: np.ndarray,
     radius: float,
-    lattice_z: np.ndarray,
-    lattice_energy: np.ndarray,
+    cover_z: np.ndarray,
+    cover_energy: np.ndarray,
 ) -> float:
-    """max H_d over the lattice nodes and ``SPHERE`` sphere points within ``radius`` of z_d."""
+    """max H_d over the cover's states (``cover_z`` (S, 2n), ``cover_energy`` (S,)) and
+    ``SPHERE`` sphere points within ``radius`` of z_d."""
     rng = np.random.default_rng(0)
     directions = rng.normal(size=(SPHERE, len(centre)))
     directions /= np.linalg.norm(directions, axis=-1, keepdims=True)
     sphere = centre[None] + radius * directions
     energies = [_energies(plant, closed, plant.backend.asarray(np.vstack([centre[None], sphere])))]
-    near = distance(plant, lattice_z, centre) <= radius
-    energies.append(lattice_energy[near])
+    near = distance(plant, cover_z, centre) <= radius
+    energies.append(cover_energy[near])
     return float(np.concatenate(energies).max())

@@ -3,8 +3,12 @@
 z_d is found by local minimization of H_d from z* (``scipy.optimize.minimize``, BFGS with
 the backend's autodiff gradient, float64). Its Hessian is the central difference of that
 gradient, step ``HESSIAN_STEP`` per coordinate, symmetrised; z_d is a strict local minimum
-iff all eigenvalues are positive. For a quadratic H_d (the gain controllers on a model with
-a constant M) the difference is exact up to rounding.
+iff its smallest eigenvalue exceeds ``STRICT_TOLERANCE`` times the largest absolute one (at
+least 1), so that a zero eigenvalue computed as a rounding error of the difference (about
+1e-11 relative in float64) is no minimum. For a quadratic H_d (the gain controllers on a
+model with a constant M) the difference is exact up to rounding. Where BFGS starts at a
+stationary point of H_d that is no minimum (z* a saddle of H_d: the gradient vanishes
+there) it stays there, and the Hessian shows it.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from phbench.core import PortHamiltonian
 
 HESSIAN_STEP = 1e-5
 GRADIENT_TOLERANCE = 1e-10
+STRICT_TOLERANCE = 1e-8
 
 
 @dataclass(frozen=True)
@@ -33,7 +38,9 @@ class Equilibrium:
 
     @property
     def strict_minimum(self) -> bool:
-        return bool(self.eigenvalues[0] > 0)
+        """lambda_min > ``STRICT_TOLERANCE`` max(1, |lambda|_max) (see the module)."""
+        scale = max(1.0, float(np.abs(self.eigenvalues).max()))
+        return bool(self.eigenvalues[0] > STRICT_TOLERANCE * scale)
 
 
 def equilibrium(

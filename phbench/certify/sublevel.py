@@ -15,6 +15,8 @@ face-adjacent neighbours (``scipy.ndimage.label``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy import ndimage
 
@@ -47,14 +49,23 @@ def largest_inside_level(values: np.ndarray, points: int, seed: int) -> float:
 
     Returns ``values[seed]`` when even that touches the boundary (the seed is on a face).
     """
+    return bisect_level(
+        values, seed, lambda level: touches_boundary(component(values, points, seed, level), points)
+    )
+
+
+def bisect_level(values: np.ndarray, seed: int, touches: Callable[[float], bool]) -> float:
+    """The largest level c in [values[seed], max values] with ``touches(c)`` false (whether
+    the seed's component of {values <= c} reaches the boundary; monotone in c), by
+    ``BISECTIONS`` halvings; ``values[seed]`` when even that touches."""
     low, high = float(values[seed]), float(values.max())
-    if touches_boundary(component(values, points, seed, low), points):
+    if touches(low):
         return low
-    if not touches_boundary(component(values, points, seed, high), points):
+    if not touches(high):
         return high
     for _ in range(BISECTIONS):
         middle = 0.5 * (low + high)
-        if touches_boundary(component(values, points, seed, middle), points):
+        if touches(middle):
             high = middle
         else:
             low = middle

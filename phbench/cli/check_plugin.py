@@ -4,12 +4,13 @@ Every case that involves a named plugin runs (a system on every backend and with
 controller, a controller on every system, a backend with everything, a learned model on
 every system: on the reference backend or the backends named with it, and its parity on
 every backend), and one table row per case says pass, fail (with the property and where it
-failed) or skip (why). "Every" means the built-ins and the other plugins of the named
-plugins' own distributions (``phbench.testing.cases.matrix_registry``), so the cases, their
-time and their verdicts do not depend on unrelated installed plugins; ``--all`` widens the
-matrix to every installed plugin (and, with no name, checks every one of them). Exit
-status 0 when nothing failed, 1 otherwise; an unknown name is a user error (status 2), which
-says why when an entry point of that name provides no plugin.
+failed), skip (why) or not run (the failed check it depends on, and why). "Every" means the
+built-ins and the other plugins of the named plugins' own distributions
+(``phbench.testing.cases.matrix_registry``), so the cases, their time and their verdicts do
+not depend on unrelated installed plugins; ``--all`` widens the matrix to every installed
+plugin (and, with no name, checks every one of them). Exit status 0 when nothing failed or
+went unrun, 1 otherwise; an unknown name is a user error (status 2), which says why when an
+entry point of that name provides no plugin.
 """
 
 from __future__ import annotations
@@ -78,15 +79,17 @@ def run(args: argparse.Namespace) -> int:
     results = []
     for case in cases:
         results.append(run_case(case, registry))
-        print({"pass": ".", "fail": "F", "skip": "s"}[results[-1].status], end="", file=sys.stderr)
+        symbol = {"pass": ".", "fail": "F", "skip": "s", "not run": "-"}[results[-1].status]
+        print(symbol, end="", file=sys.stderr)
         sys.stderr.flush()
     print(file=sys.stderr)
     rows = [(r.case.check, r.case.id, r.status, f"{r.seconds:.2f}", r.reason) for r in results]
     print(format_table(("check", "case", "result", "seconds", "reason"), rows))
-    counts = {status: sum(r.status == status for r in results) for status in ("pass", "fail")}
-    skipped = len(results) - counts["pass"] - counts["fail"]
+    statuses = ("pass", "fail", "skip", "not run")
+    counts = {status: sum(r.status == status for r in results) for status in statuses}
+    not_run = f", {counts['not run']} not run" if counts["not run"] else ""
     print(
-        f"{counts['pass']} passed, {counts['fail']} failed, {skipped} skipped "
+        f"{counts['pass']} passed, {counts['fail']} failed, {counts['skip']} skipped{not_run} "
         f"in {time.perf_counter() - start:.1f} s"
     )
-    return 1 if counts["fail"] else 0
+    return 1 if counts["fail"] or counts["not run"] else 0

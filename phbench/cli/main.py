@@ -1,7 +1,8 @@
 """Entry point of the ``phbench`` command: parses arguments and reports user errors.
 
 Each sub-command lives in its own module with ``add_parser(subparsers)`` and ``run(args)``.
-User mistakes (``PhbenchError``) print one line ``error: ...`` and exit with status 2.
+User mistakes (``PhbenchError``) print one line ``error: ...`` per problem and exit with
+status 2.
 """
 
 from __future__ import annotations
@@ -72,7 +73,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except PhbenchError as error:
-        print(f"error: {error}", file=sys.stderr)
+        for line in str(error).splitlines():  # several problems: one line each
+            print(f"error: {line}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -17,7 +17,7 @@ import numpy as np
 from phbench.backend import Backend
 from phbench.controller import Controller
 from phbench.core import PortHamiltonian
-from phbench.policy.baselines import grid_search
+from phbench.policy.baselines import grid_for_run, grid_search
 from phbench.policy.progress import Reporter
 from phbench.policy.recorder import Recorder, RunResult
 from phbench.policy.records import RecordSettings
@@ -41,12 +41,14 @@ def initial_policy(
     gain_grid: bool,
 ) -> Any:
     """phi_0: ``init_params`` from ``seed``; controllers with ``gain_parameters`` then take
-    the best point of the coarse gain grid on ``design`` (``phbench.policy.baselines``) when
-    ``gain_grid``."""
+    the best point of the gain grid sized for the run (``phbench.policy.baselines``) on
+    ``design`` when ``gain_grid``."""
     rng = np.random.default_rng(stream(seed, "controller_init"))
     params = controller.init_params(rng, design, task)
     if gain_grid and controller.gain_parameters:
-        params, _ = grid_search(PolicyObjective(controller, design, task, settings), params)
+        grid = grid_for_run(settings.iters, settings.batch)
+        objective = PolicyObjective(controller, design, task, settings)
+        params, _ = grid_search(objective, params, grid)
     return params
 
 

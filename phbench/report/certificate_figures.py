@@ -6,7 +6,10 @@ H_d decays, red where it grows: the regions behind Theorem 1's residual xi), wit
 certified sublevel set of H_d (solid, level c*) and the bound's sublevel set (dashed, level
 c_r, when it lies in the plotted range) drawn, and the saved test trajectories on top.
 The controller and its design model are rebuilt from the store
-(``phbench.sweep.certificates.stored_run``), on the reference backend in float64.
+(``phbench.sweep.certificates.stored_run``), on the reference backend in float64. A run
+that is not drawn is said to be, with its cause (``Context.skip``): a plant with n >= 2
+(the map is over one q and one p), or a certificate that does not apply (a controller
+without passivity structure).
 """
 
 from __future__ import annotations
@@ -18,13 +21,22 @@ from matplotlib.colors import TwoSlopeNorm
 
 from phbench.nn import tree_map
 from phbench.registry import default_registry
-from phbench.report.context import Context, Drawn
+from phbench.report import landscape
+from phbench.report.context import Context, Drawn, not_drawn_for
 from phbench.report.data import rows_of
-from phbench.report.style import COLUMN, coordinate_label, figure
+from phbench.report.style import COLUMN, coordinate_label, figure, momentum_label
 from phbench.sweep.certificates import stored_run
 from phbench.sweep.store import Store
 
 GRID = 121
+
+
+def _not_certified(rows: Any, run_id: str) -> str:
+    """Why a run's certificate has no certified level: the note of its ``passivity`` row
+    (``not applicable: controller ... has no passivity structure``)."""
+    passivity = rows.loc[rows["check"] == "passivity", "note"]
+    notes = [text for text in passivity if isinstance(text, str) and text]
+    return f"run {run_id}: {notes[0] if notes else 'its certificate has no certified level'}"
 
 
 def _levels(rows: Any) -> tuple[float, float]:
@@ -62,10 +74,14 @@ def certificate_maps(context: Context) -> list[Drawn]:
     for group, run_id in context.representatives("certificates"):
         rows = rows_of(results, "certificates", run_id)
         if "certified_level" not in set(rows["check"]):
-            continue  # no passivity structure
-        run = stored_run(store, run_id)
-        if run.system.n != 1:
+            context.skip(_not_certified(rows, run_id))
             continue
+        row = results.row(run_id)
+        n = landscape.plant_of(row).n
+        if n != 1:
+            context.skip(not_drawn_for(str(row["system.name"]), n, "n = 1 degree of freedom"))
+            continue
+        run = stored_run(store, run_id)
         certified, bound = _levels(rows)
         q, p, rate, energy = _rate_map(run)
         fig, axes = figure(COLUMN, 2.6)
@@ -86,7 +102,7 @@ def certificate_maps(context: Context) -> list[Drawn]:
         ax.set_xlim(q[0], q[-1])
         ax.set_ylim(p.min(), p.max())
         ax.set_xlabel(coordinate_label(run.system, 0))
-        ax.set_ylabel("$p$")
+        ax.set_ylabel(momentum_label(run.system, 0))
         drawn.append(
             Drawn(
                 f"certificate-{group.label}",

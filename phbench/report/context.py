@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -13,14 +13,22 @@ from phbench.report.style import TRUE_STYLE, Look, looks
 
 @dataclass
 class Context:
-    """The results, the grouping columns, the groups and their looks."""
+    """The results, the grouping columns, the groups and their looks, and ``skipped``: why
+    the figure kind being drawn left something out (``skip``), each reason once."""
 
     results: Results
     by: list[str]
     groups: list[Group]
+    skipped: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.looks: dict[str, Look] = looks(self.groups)
+
+    def skip(self, reason: str) -> None:
+        """Record why a figure (or part of one) is not drawn, in words that name the cause:
+        ``phbench.report.figures.draw_kind`` reports it in place of the kind's needs."""
+        if reason not in self.skipped:
+            self.skipped.append(reason)
 
     def look(self, group: Group) -> Look:
         return self.looks[group.label]
@@ -39,6 +47,12 @@ class Drawn:
     title: str
     caption: str
     figure: Any
+
+
+def not_drawn_for(system: str, n: int, drawn_for: str) -> str:
+    """Why a figure drawn over a grid of few coordinates skips a plant:
+    ``drawn for n <= 2 degrees of freedom, plant 'arm' has n = 3``."""
+    return f"drawn for {drawn_for}, plant {system!r} has n = {n}"
 
 
 def option(results: Results, run_id: str, name: str, default: Any = None) -> Any:

@@ -2,14 +2,17 @@
 
 - ``phase_portraits``: per group, the closed-loop (q_i, p_i) of the saved test episodes
   (``trajectories``) on the true plant and, beside it, on the design model when that is
-  not the plant, on the same axes limits; one row per joint; start points dotted, the
-  target z* a star.
+  not the plant, on the same axes limits; one row per joint, for any n; start points
+  dotted, the target z* a star. q_i is in its system's unit, p_i in the unit q_i's implies
+  (``phbench.report.style.momentum_label``: N m s for an angle, kg m/s for a length).
 - ``shaped_potentials``: 1-link plants: V(q), V*(q) and V + V* = H_d(q, 0) over the task's
   q box, every group on one plot per system; 2-link: per group, V, V* and V + V* over
-  (q1, q2) as filled contours. The target q* is marked.
+  (q1, q2) as filled contours. The target q* is marked. A plant with n >= 3 is skipped,
+  and said to be (``Context.skip``): a grid over its q has too many dimensions to draw.
 - ``damping_snapshots``: per group whose controller injects a learned damping (``oes``),
   K*(t, q, qdot) over the task's (q, qdot) box at t = 0, T/3, 2T/3, T (T the evaluation
   horizon); for two links, K*_11 over (q1, qdot1) with joint 2 at its target and at rest.
+  A plant with n >= 3 is skipped, and said to be.
 """
 
 from __future__ import annotations
@@ -19,11 +22,21 @@ from typing import Any
 import numpy as np
 
 from phbench.report import landscape
-from phbench.report.context import Context, Drawn, Truth, option
+from phbench.report.context import Context, Drawn, Truth, not_drawn_for, option
 from phbench.report.data import rows_of
-from phbench.report.style import COLUMN, TEXT, coordinate_label, figure, legend
+from phbench.report.style import (
+    COLUMN,
+    TEXT,
+    coordinate_label,
+    figure,
+    legend,
+    momentum_label,
+)
 
 DESIGN_TITLES = {"learned": "learned model", "perturbed": "perturbed model"}
+#: the most degrees of freedom of a plant whose potential or damping is drawn over a grid
+GRID_DOF = 2
+GRID_LIMIT = f"n <= {GRID_DOF} degrees of freedom"
 POTENTIAL_POINTS = 201
 CONTOUR_POINTS = 61
 DAMPING_POINTS = (81, 61)
@@ -58,7 +71,7 @@ def phase_portraits(context: Context) -> list[Drawn]:
                     ax.plot(q.iloc[:1], p.iloc[:1], "o", color=look.colour, markersize=1.5)
                 _target(ax, target[i])
                 ax.set_xlabel(coordinate_label(plant.system, i))
-                ax.set_ylabel(f"$p_{i + 1}$")
+                ax.set_ylabel(momentum_label(plant.system, i))
                 ax.set_title(title if n == 1 else f"{title}, joint {i + 1}")
         count = rows["episode"].nunique()
         drawn.append(
@@ -149,8 +162,10 @@ def shaped_potentials(context: Context) -> list[Drawn]:
     for (system, n), pairs in by_system.items():
         if n == 1:
             drawn.append(_potential_1link(context, pairs, system))
-        elif n == 2:
+        elif n == GRID_DOF:
             drawn += [_potential_2link(context, group, run) for group, run in pairs]
+        else:
+            context.skip(not_drawn_for(system, n, GRID_LIMIT))
     return drawn
 
 
@@ -161,7 +176,8 @@ def damping_snapshots(context: Context) -> list[Drawn]:
             continue
         row = results.row(run)
         plant = landscape.plant_of(row)
-        if plant.n > 2:
+        if plant.n > GRID_DOF:
+            context.skip(not_drawn_for(str(row["system.name"]), plant.n, GRID_LIMIT))
             continue
         task = landscape.task_of(row, plant)
         horizon = float(option(results, run, "eval_horizon", 5.0))

@@ -1,11 +1,15 @@
 """``phbench plot``'s figure kinds and the driver that draws and indexes them.
 
 Each kind (``KINDS``) draws what the store holds for it and nothing otherwise (a sweep
-without a learned model has no ``model_fit``). ``plot`` writes ``<stem>.png`` and
-``<stem>.pdf`` per figure into the output folder and the index ``figures.json``: one entry
-per figure, ``kind``, ``png``, ``pdf``, ``title``, ``caption``, ``width_in`` and
-``height_in`` (``report.md`` embeds the figures from it). A run of some kinds only replaces
-their entries and keeps the others'.
+without a learned model has no ``model_fit``). What a kind leaves out is said with its
+cause: the reasons the drawing gave (``Context.skip``: a plant with too many degrees of
+freedom for a figure over a grid of q, a certificate that does not apply, ...), else, when
+it drew nothing, what the kind needs (``FigureKind.needs``).
+
+``plot`` writes ``<stem>.png`` and ``<stem>.pdf`` per figure into the output folder and the
+index ``figures.json``: one entry per figure, ``kind``, ``png``, ``pdf``, ``title``,
+``caption``, ``width_in`` and ``height_in`` (``report.md`` embeds the figures from it). A
+run of some kinds only replaces their entries and keeps the others'.
 """
 
 from __future__ import annotations
@@ -48,7 +52,11 @@ KINDS: tuple[FigureKind, ...] = (
     FigureKind("distributions", "test episodes", result_figures.distributions),
     FigureKind("profiles", "test episodes", result_figures.profiles),
     FigureKind("model_error", "a design model that is not the plant", model_figures.model_error),
-    FigureKind("model_fit", "a 1-link design model that is not the plant", model_figures.model_fit),
+    FigureKind(
+        "model_fit",
+        "a port-Hamiltonian design model that is not the plant",
+        model_figures.model_fit,
+    ),
     FigureKind("convergence", "co-learning outer iterations", result_figures.convergence),
     FigureKind("data_efficiency", "co-learning outer iterations", result_figures.data_efficiency),
     FigureKind("training", "policy checkpoints (option checkpoints)", result_figures.training),
@@ -57,7 +65,11 @@ KINDS: tuple[FigureKind, ...] = (
     ),
     FigureKind("sensitivity", "a swept numeric column", result_figures.sensitivity),
     FigureKind("front", "a swept numeric column", result_figures.front),
-    FigureKind("certificate", "a 1-link run's certificate", certificate_figures.certificate_maps),
+    FigureKind(
+        "certificate",
+        "a run's certificate (option certificate)",
+        certificate_figures.certificate_maps,
+    ),
 )
 KIND_NAMES: tuple[str, ...] = tuple(kind.name for kind in KINDS)
 
@@ -89,22 +101,27 @@ def axis_labels(fig: Any) -> list[list[str]]:
 
 
 def draw_kind(context: Context, kind: FigureKind) -> tuple[list[Drawn], str | None]:
-    """(the figures of ``kind``, None) or ([], ``kind: why`` it drew none: what it needs, or
-    the error that stopped it). Call inside ``plt.rc_context(RC)`` for the fonts."""
+    """(the figures of ``kind``, ``kind: why`` it left something out, or None). The why is
+    the reasons the drawing gave (``Context.skip``, joined by ``; ``; also when it drew
+    other figures), else, when it drew nothing, what ``kind`` needs; or the error that
+    stopped it. Call inside ``plt.rc_context(RC)`` for the fonts."""
+    context.skipped.clear()
     try:
         drawn = kind.draw(context)
     except PhbenchError as error:
         return [], f"{kind.name}: {error}"
+    if context.skipped:
+        return drawn, f"{kind.name}: {'; '.join(context.skipped)}"
     return drawn, None if drawn else f"{kind.name}: needs {kind.needs}"
 
 
 def plot(
     results: Results, by: list[str], kinds: list[FigureKind], out: Path, draft: bool = False
 ) -> tuple[list[dict[str, Any]], list[str]]:
-    """Draw ``kinds``; (index entries of the new figures, ``kind: why`` of those that drew
-    nothing: what they need, or the error that stopped them). The index
-    ``out/figures.json`` keeps other kinds' entries. ``draft``: small PNGs only, no PDF
-    (``phbench.report.style.save``)."""
+    """Draw ``kinds``; (index entries of the new figures, ``kind: why`` of each kind that
+    left something out: the cause, what it needs, or the error that stopped it;
+    ``draw_kind``). The index ``out/figures.json`` keeps other kinds' entries. ``draft``:
+    small PNGs only, no PDF (``phbench.report.style.save``)."""
     context = Context(results, by, groups(results, by))
     entries, skipped = [], []
     with plt.rc_context(RC):

@@ -6,13 +6,15 @@
   of the step-excited training trajectories (``step_horizon``) of learned models.
 - ``model_fit``: 1-link plants: the design model's M^-1(q), V(q) and g(q) (solid, one
   colour per group) against the true plant's (dashed) over the task's q box
-  (``model_components``).
+  (``model_components``, which runs store for a port-Hamiltonian design model on a 1-link
+  plant only); a group whose design model is not the plant on a plant with n >= 2 is said
+  to be skipped for its n (``Context.skip``).
 """
 
 from __future__ import annotations
 
 from phbench.report import landscape
-from phbench.report.context import Context, Drawn, Truth, option
+from phbench.report.context import Context, Drawn, Truth, not_drawn_for, option
 from phbench.report.data import rows_of
 from phbench.report.style import COLUMN, TEXT, coordinate_label, figure, legend
 
@@ -61,8 +63,22 @@ def model_error(context: Context) -> list[Drawn]:
     ]
 
 
+def _skip_multi_link(context: Context) -> None:
+    """Say why each group whose design model is not the plant (``rollout_error``) has no
+    ``model_components``, when the cause is its plant's n > 1."""
+    results = context.results
+    for _, run in context.representatives("rollout_error"):
+        if not rows_of(results, "model_components", run).empty:
+            continue
+        row = results.row(run)
+        n = landscape.plant_of(row).n
+        if n != 1:
+            context.skip(not_drawn_for(str(row["system.name"]), n, "n = 1 degree of freedom"))
+
+
 def model_fit(context: Context) -> list[Drawn]:
     results = context.results
+    _skip_multi_link(context)
     pairs = context.representatives("model_components")
     if not pairs:
         return []

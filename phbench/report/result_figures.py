@@ -67,6 +67,7 @@ def distributions(context: Context) -> list[Drawn]:
     kept = episodes[~episodes["diverged"].astype(bool)]
     present = [g for g in context.groups if kept["run_id"].isin(g.run_ids).any()]
     if not present:
+        context.skip("every test episode diverged")
         return []
     fig, axes = figure(COLUMN, 2.6, columns=2)
     panels = (("effort_u2", r"effort $\int |u|^2 dt$"), ("terminal_error", r"$|z_T - z^*|$"))
@@ -207,6 +208,8 @@ def _sweeps(context: Context) -> list[Sweep]:
     """A ``Sweep`` per swept scalar (none without test episodes)."""
     results = context.results
     if not evaluated(results):
+        if _swept_scalars(context):
+            context.skip("needs test episodes (its runs evaluate no controller)")
         return []
     found: list[Sweep] = []
     for column in _swept_scalars(context):
@@ -376,7 +379,10 @@ def _mark_left_out(ax: Any, medians: pd.Series, left_out: pd.Series, look: Look)
 def data_efficiency(context: Context) -> list[Drawn]:
     iterations = context.results.table("iterations")
     present = _iterated(context)
-    if not present or "plant_trajectories" not in iterations:
+    if not present:
+        return []
+    if "plant_trajectories" not in iterations:
+        context.skip("its iterations table has no plant_trajectories (an older version's runs)")
         return []
     policy = iterations[iterations["phase"].isin(POLICY_PHASES)]
     fig, axes = figure(COLUMN, 3.2, columns=2, sharex=True)

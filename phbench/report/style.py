@@ -5,7 +5,14 @@ at ``DPI`` (300) as PNG and as PDF, with 7 pt text. A controller has the same co
 every figure: ``CONTROLLER_COLOURS`` for the built-in plugins (Okabe-Ito colours, safe for
 colour-blind readers), and a colour picked from ``EXTRA_COLOURS`` by a hash of its name for
 any other. Groups of one controller that differ in other columns (e.g. rho) share its
-colour and differ in line style and marker.
+colour and differ in line style. Every group of a figure has its own marker shape
+(``MARKERS``, in group order), drawn hollow: where several groups' points coincide (two
+controllers at the same success rate) each marker stays visible around the others.
+
+Axis labels carry units: a coordinate q_i in the unit its system declares
+(``System.coordinate_units``: rad for an angle, m otherwise, unless the system names
+others), its rate in that unit per s, and its momentum p_i = dL/dqdot_i in J s per that
+unit (``momentum_unit``): N m s (kg m^2/s) for an angle, kg m/s for a length.
 
 Output files never leave their folder: names are reduced to ``[A-Za-z0-9_.=-]``.
 """
@@ -40,7 +47,11 @@ CONTROLLER_COLOURS: dict[str, str] = {
 EXTRA_COLOURS: tuple[str, ...] = ("#E69F00", "#56B4E9", "#F0E442", "#7F7F7F", "#8C564B")
 NO_CONTROLLER = "#000000"
 LINE_STYLES: tuple[str, ...] = ("-", "--", ":", "-.")
-MARKERS: tuple[str, ...] = ("o", "s", "^", "D", "v")
+MARKERS: tuple[str, ...] = ("o", "s", "^", "D", "v", "<", ">", "p")
+#: size (pt) and edge width (pt) of a group's hollow markers
+MARKER_SIZE, MARKER_EDGE = 3.5, 0.8
+#: the unit of the momentum conjugate to a coordinate in rad or m (J s/rad = N m s)
+MOMENTUM_UNITS: dict[str, str] = {"rad": "N m s", "m": "kg m/s"}
 TRUE_STYLE: dict[str, Any] = {"color": "black", "linestyle": "--", "linewidth": 1.0, "zorder": 3}
 RC: dict[str, Any] = {
     "font.size": 7,
@@ -74,23 +85,30 @@ class Look:
     marker: str
 
     def line(self, markers: bool = False, **overrides: Any) -> dict[str, Any]:
-        """Keyword arguments of ``Axes.plot`` for this look (markers of size 3 on request)."""
+        """Keyword arguments of ``Axes.plot`` (and ``Axes.errorbar``) for this look; on
+        request its marker, hollow (``MARKER_SIZE``, ``MARKER_EDGE``)."""
         style: dict[str, Any] = {"color": self.colour, "linestyle": self.linestyle}
         if markers:
-            style |= {"marker": self.marker, "markersize": 3}
+            style |= {
+                "marker": self.marker,
+                "markersize": MARKER_SIZE,
+                "markerfacecolor": "none",
+                "markeredgewidth": MARKER_EDGE,
+            }
         return style | overrides
 
 
 def looks(groups: list[Group]) -> dict[str, Look]:
-    """Group label -> its look: the controller's colour, then a style per repeat."""
+    """Group label -> its look: the controller's colour and a line style per repeat of that
+    colour; the k-th group's marker ``MARKERS[k]`` (cycling after ``len(MARKERS)``)."""
     seen: dict[str, int] = {}
     found = {}
-    for group in groups:
+    for index, group in enumerate(groups):
         colour = controller_colour(group.controller)
         k = seen.get(colour, 0)
         seen[colour] = k + 1
         found[group.label] = Look(
-            colour, LINE_STYLES[k % len(LINE_STYLES)], MARKERS[k % len(MARKERS)]
+            colour, LINE_STYLES[k % len(LINE_STYLES)], MARKERS[index % len(MARKERS)]
         )
     return found
 
@@ -119,13 +137,31 @@ def legend_below(fig: Any, ax: Any) -> None:
     fig.legend(handles, labels, loc="outside lower center", ncols=2, frameon=False)
 
 
+def _subscript(system: Any, index: int) -> str:
+    """``_i`` (1-based) of the i-th coordinate's symbol; none when n = 1."""
+    return f"_{index + 1}" if system.n > 1 else ""
+
+
 def coordinate_label(system: Any, index: int, rate: bool = False) -> str:
     """Axis label of q_i (or qdot_i with ``rate``) in the unit the system declares
     (``System.coordinate_units``: rad or m, per s for rates); no subscript when n = 1."""
     unit = system.coordinate_units()[index] + ("/s" if rate else "")
     symbol = r"\dot q" if rate else "q"
-    subscript = f"_{index + 1}" if system.n > 1 else ""
-    return f"${symbol}{subscript}$ [{unit}]"
+    return f"${symbol}{_subscript(system, index)}$ [{unit}]"
+
+
+def momentum_unit(coordinate_unit: str) -> str:
+    """The unit of the momentum p_i = dL/dqdot_i conjugate to a coordinate in
+    ``coordinate_unit``: J s per that unit, ``MOMENTUM_UNITS`` for rad (N m s) and m
+    (kg m/s), ``J s/<unit>`` for any other a system declares."""
+    return MOMENTUM_UNITS.get(coordinate_unit, f"J s/{coordinate_unit}")
+
+
+def momentum_label(system: Any, index: int) -> str:
+    """Axis label of p_i in the unit implied by q_i's (``momentum_unit``); no subscript
+    when n = 1."""
+    unit = momentum_unit(system.coordinate_units()[index])
+    return f"$p{_subscript(system, index)}$ [{unit}]"
 
 
 def safe_stem(text: str) -> str:

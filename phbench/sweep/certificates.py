@@ -4,14 +4,19 @@ A run's spec is its ``runs`` row (the flat columns of ``phbench.sweep.worker.spe
 JSON for lists); its controller parameters, and a learned model's, are the ``parameters``
 table (``phbench.sweep.figure_data``). The certificate is computed by the run's experiment
 kind (``certificate_table`` of ``policy`` and ``colearn``) exactly as at the end of a run and
-written into the run's folder as the ``certificates`` table.
+written into the run's folder as the ``certificates`` table; with ``states``, on the run's own
+certificate settings (``certificate_settings``) with that many sublevel states
+(``phbench.certify.DomainSettings.states``) instead. ``for_each_run`` reports a line per run
+as it goes (``progress``).
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +31,9 @@ from phbench.sweep.store import Store
 
 TABLE = "certificates"
 SPEC_PREFIXES = ("system.", "task", "backend.", "experiment.", "seed")
+RunTable = Callable[[Store, str], pd.DataFrame]
+Progress = Callable[[str], None]
+Describe = Callable[[pd.DataFrame], str]
 
 
 def _plain(value: Any) -> Any:
@@ -105,32 +113,61 @@ def stored_run(store: Store, run_id: str) -> StoredRun:
     return StoredRun(options, system, task, backend, int(spec["seed"]), result)
 
 
-def certify_run(store: Store, run_id: str) -> pd.DataFrame:
-    """Compute and store the certificate of one finished ``ok`` run; returns the table."""
+def certify_run(store: Store, run_id: str, states: int | None = None) -> pd.DataFrame:
+    """Compute and store the certificate of one finished ``ok`` run; returns the table.
+    ``states``: the most sublevel states (None: the run's own settings)."""
     run = stored_run(store, run_id)
-    table = run.options.certificate_table(run.system, run.task, run.result, run.seed)
+    if states is None:
+        table = run.options.certificate_table(run.system, run.task, run.result, run.seed)
+    else:
+        table = _certificate_with_states(run, states)
     table = table.assign(run_id=run_id)[["run_id", *table.columns]]
     store.add_table(run_id, TABLE, table)
     return table
 
 
-def certify_folder(folder: Path, force: bool = False) -> dict[str, pd.DataFrame | str]:
+def _certificate_with_states(run: StoredRun, states: int) -> pd.DataFrame:
+    """The run's certificate as ``certificate_table`` computes it (reference backend, float64,
+    its design model), its domain settings with ``states`` sublevel states."""
+    from phbench.certify import certify
+    from phbench.registry import default_registry
+
+    settings = run.options.certificate_settings()
+    settings = replace(settings, domain=replace(settings.domain, states=states))
+    controller, params, plant, design = run.closed_loop(default_registry().reference_backend())
+    return certify(controller, params, plant, design, run.task, settings)
+
+
+def certify_folder(
+    folder: Path,
+    force: bool = False,
+    states: int | None = None,
+    progress: Progress | None = None,
+) -> dict[str, pd.DataFrame | str]:
     """Certificates of every finished run under ``folder`` (a sweep folder or one run's
     folder): run_id -> its table, or the reason it has none. Stored tables are reused
-    unless ``force``."""
-    return for_each_run(folder, TABLE, certify_run, force)
+    unless ``force``; ``states`` as in ``certify_run``; ``progress`` gets a line per run
+    (``for_each_run``), with the sample sizes of its table."""
+    from phbench.certify.summary import sample_sizes
 
-
-RunTable = Callable[[Store, str], pd.DataFrame]
+    compute = functools.partial(certify_run, states=states)
+    return for_each_run(folder, TABLE, compute, force, progress, sample_sizes)
 
 
 def for_each_run(
-    folder: Path, table: str, compute: RunTable, force: bool = False
+    folder: Path,
+    table: str,
+    compute: RunTable,
+    force: bool = False,
+    progress: Progress | None = None,
+    describe: Describe | None = None,
 ) -> dict[str, pd.DataFrame | str]:
     """``table`` of every finished run under ``folder`` (a sweep folder or one run's
     folder): run_id -> the stored table, or ``compute(store, run_id)`` (which stores it)
     when the run has none or ``force``, or the reason it has none (not ``ok``, or what
-    ``compute`` raised)."""
+    ``compute`` raised). ``progress`` gets "[i/N] run ID: ..." lines as it goes: before a
+    computation and after each run (stored, computed in s, or skipped), with
+    ``describe(table)`` appended."""
     folder = Path(folder)
     one_run = (folder / "runs.parquet").exists() and folder.parent.name == "runs"
     store = Store(folder.parent.parent if one_run else folder)
@@ -141,15 +178,35 @@ def for_each_run(
     if not run_ids:
         raise PhbenchError(f"{folder}: no finished runs")
     out: dict[str, pd.DataFrame | str] = {}
-    for run_id in run_ids:
+    for index, run_id in enumerate(run_ids, start=1):
+        say = _progress_line(progress, f"[{index}/{len(run_ids)}] run {run_id}: ")
         path = store.run_folder(run_id) / f"{table}.parquet"
+        stored, start = path.exists() and not force, time.perf_counter()
         if finished.get(run_id) != "ok":
             out[run_id] = f"status {finished.get(run_id)}"
-        elif path.exists() and not force:
+        elif stored:
             out[run_id] = pd.read_parquet(path)
         else:
+            say(f"computing the {table} table")
             try:
                 out[run_id] = compute(store, run_id)
             except PhbenchError as error:
                 out[run_id] = str(error)
+        say(_outcome(out[run_id], stored, start, describe))
     return out
+
+
+def _progress_line(progress: Progress | None, prefix: str) -> Progress:
+    """A function that passes ``prefix + text`` to ``progress`` (nothing when None)."""
+    return (lambda text: None) if progress is None else (lambda text: progress(prefix + text))
+
+
+def _outcome(
+    outcome: pd.DataFrame | str, stored: bool, start: float, describe: Describe | None
+) -> str:
+    """One run's progress after the fact: skipped (why), stored or computed in s, and
+    ``describe`` of its table."""
+    if isinstance(outcome, str):
+        return f"skipped ({outcome})"
+    done = "stored" if stored else f"computed in {time.perf_counter() - start:.1f} s"
+    return done if describe is None else f"{done}: {describe(outcome)}"

@@ -32,6 +32,25 @@ from phbench.sweep.experiments import (
 from phbench.sweep.policy_kind import PolicyOptions, resolve, result_tables
 from phbench.sweep.run_progress import run_progress
 
+#: The options only the co-learning loop (``paradigm: learned``) reads.
+LOOP_OPTIONS = (
+    "model",
+    "model_options",
+    "mode",
+    "rounds",
+    "warmup_states",
+    "step_horizon",
+    "policy_trajectories",
+    "policy_horizon",
+    "mix",
+    "model_hidden",
+    "model_layers",
+    "warmup_epochs",
+    "refit_epochs",
+    "model_batch",
+    "model_lr",
+)
+
 
 class ColearnOptions(PolicyOptions):
     """Options of ``colearn``: those of ``policy`` plus the loop's (times in s)."""
@@ -80,6 +99,15 @@ class ColearnOptions(PolicyOptions):
         reason = self.controller_factory().refusal(system.n, system.m, structure)
         if reason is not None:
             raise OptionError("model", f"model {self.model!r}: {reason}")
+
+    def unused_options(self, system: Any) -> dict[str, str]:
+        """Those of ``policy`` (``perturbation`` unless perturbed) and, unless ``learned``,
+        the options of the loop and its model."""
+        unused = super().unused_options(system)
+        if self.paradigm != "learned":
+            reason = f"paradigm {self.paradigm!r} does not run the co-learning loop"
+            unused.update(dict.fromkeys(LOOP_OPTIONS, reason))
+        return unused
 
     def model_choice(self) -> Any:
         """The learned model: the plugin ``model`` with ``model_options`` and the widths."""

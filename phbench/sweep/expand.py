@@ -6,12 +6,21 @@ factor. Each combination sets its dotted keys in ``base``; the result is validat
 (a swept value can be out of range), the plugins are looked up, ``parameters: sample``
 is drawn from the system's distributions with the run's seed, and the kind's options
 model fills in its defaults. Errors name the file and the key where the value came from.
+
+Every option a config gives must change what some run computes
+(``ExperimentOptions.unused_options``): two runs of different ids that differ only in
+options they do not read are refused (one computation under two ids: ``hidden`` swept for
+a gain controller), and so is an option of ``base`` that no run reads (``perturbation``
+with ``paradigm: exact``). A value a single run ignores (a zip row) stays in its spec.
+Every run that cannot be made is reported, one line per distinct problem, before the
+sweep exits.
 """
 
 from __future__ import annotations
 
 import copy
 import itertools
+import json
 import math
 from typing import Any
 
@@ -96,6 +105,11 @@ class _Resolver:
         self.source = source
         self.registry = registry
         self.kind = self._kind()
+        self.given = set(config.base.options)  # the options set in the file's base
+        self.read: set[str] = set()  # those some run reads
+        self.unread: dict[str, str] = {}  # why a run does not read one
+        self.unused: dict[str, str] = {}  # the options the last resolved run does not read
+        self.computations: dict[str, RunSpec] = {}  # spec without those -> first run
 
     def _kind(self) -> ExperimentKind:
         try:
@@ -156,7 +170,45 @@ class _Resolver:
             raise self.fail(f"base.options.{error.key}", str(error), point) from None
         except PhbenchError as error:
             raise self.fail("base.options", str(error), point) from None
+        self._note_reads(options.unused_options(factory), point)
         return options.spec_options()
+
+    def _note_reads(self, unused: dict[str, str], point: Point) -> None:
+        """Keep what this run does not read (``unused``, ``duplicate``) and note which
+        options of base it reads (``unread_base_options`` refuses those no run reads)."""
+        self.unused = unused
+        for name in self.given:
+            if name in unused:
+                self.unread.setdefault(name, unused[name])
+            else:
+                self.read.add(name)
+
+    def unread_base_options(self) -> list[str]:
+        """One error line per option of base that no resolved run reads."""
+        return [
+            f"{self.source}: base.options.{name}: no run of this sweep reads it: "
+            f"{self.unread[name]}"
+            for name in sorted(self.given - self.read)
+            if name in self.unread
+        ]
+
+    def duplicate(self, run: RunSpec, point: Point) -> str | None:
+        """The error line when ``run`` computes what an earlier run of another id does
+        (they differ only in options neither reads; it names the first such option), else
+        None."""
+        options = run.spec["experiment"]["options"]
+        read = {key: value for key, value in options.items() if key not in self.unused}
+        computation = json.dumps({**run.spec, "experiment": read}, sort_keys=True, default=str)
+        earlier = self.computations.setdefault(computation, run)
+        if earlier.run_id == run.run_id:
+            return None
+        before = earlier.spec["experiment"]["options"]
+        name = next(key for key in self.unused if options.get(key) != before.get(key))
+        message = (
+            f"{self.unused[name]}, so runs that differ only in it would compute the same "
+            "thing under different ids"
+        )
+        return str(self.fail(f"{SWEEP_PREFIX}options.{name}", message, point))
 
     def resolve(self, point: Point, seed: int) -> RunSpec:
         base = self._base(point)
@@ -186,12 +238,31 @@ class _Resolver:
 
 
 def expand(config: SweepConfig, source: str, registry: Registry | None = None) -> list[RunSpec]:
-    """Every run of the sweep, in axis order; identical runs (same run_id) appear once."""
+    """Every run of the sweep, in axis order; identical runs (same run_id) appear once.
+
+    A ``PhbenchError`` lists every problem, one line each in the order found, a line that
+    several runs share once with their count."""
     resolver = _Resolver(config, source, registry or default_registry())
     runs: dict[str, RunSpec] = {}
+    problems: dict[str, int] = {}
     for combination in itertools.product(*factors(config, source), config.sweep.seeds):
         *points, seed = combination
         point: Point = {key: value for part in points for key, value in part.items()}
-        run = resolver.resolve(point, seed)
+        try:
+            run = resolver.resolve(point, seed)
+        except PhbenchError as error:
+            problems[str(error)] = problems.get(str(error), 0) + 1
+            continue
+        repeated = resolver.duplicate(run, point)
+        if repeated is not None:
+            problems[repeated] = problems.get(repeated, 0) + 1
         runs.setdefault(run.run_id, run)
+    for line in resolver.unread_base_options():
+        problems.setdefault(line, 1)
+    if problems:
+        raise PhbenchError(
+            "\n".join(
+                line + (f" ({count} runs)" if count > 1 else "") for line, count in problems.items()
+            )
+        )
     return list(runs.values())

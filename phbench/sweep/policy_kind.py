@@ -43,6 +43,8 @@ from phbench.sweep.run_progress import run_progress
 
 NETWORK_LR = 3e-3  # default learning rate of network parameters (docs/controllers.md)
 SCALAR_LR = 0.1  # default learning rate of scalar parameters (the seed's later revision)
+#: Options that set a ``ControllerSettings`` field of the same name.
+NETWORK_OPTIONS = frozenset({"hidden", "kappa", "damping", "energy_scale"})
 
 
 class PolicyOptions(ExperimentOptions):
@@ -216,6 +218,37 @@ class PolicyOptions(ExperimentOptions):
             raise OptionError("controller", str(error)) from None
         if reason is not None:
             raise OptionError("controller", reason)
+
+    def unused_options(self, system: Any) -> dict[str, str]:
+        """Options the run ignores: ``perturbation`` unless perturbed, the network options
+        the controller does not read (``Controller.settings_used``), the gain grid of a
+        controller without gains, dopri5's tolerances under rk4, the learning rates of
+        parameter kinds the controller lacks, L_diss's weights without it."""
+        controller = self.make_controller()
+        name = repr(self.controller)
+        unused: dict[str, str] = {}
+        if self.paradigm != "perturbed":
+            unused["perturbation"] = f"paradigm {self.paradigm!r} has no perturbed design model"
+        for option in NETWORK_OPTIONS - controller.settings_used:
+            unused[option] = f"controller {name} does not read it"
+        if not controller.gain_parameters:
+            unused["gain_grid"] = f"controller {name} has no gains to start from a grid"
+        if self.method != "dopri5":
+            unused["rtol"] = unused["atol"] = (
+                f"method {self.method!r} has no tolerances (dopri5 has)"
+            )
+        scalars = set(controller.scalar_parameters())
+        if not scalars:
+            unused["scalar_lr"] = f"controller {name} has no scalar parameters"
+        if controller.gain_parameters:
+            unused["lr"] = f"controller {name} has only scalar parameters, trained at scalar_lr"
+        if not controller.passive:
+            unused["dissipation"] = f"controller {name} is not passive, so it has no L_diss"
+        if not (self.dissipation and controller.passive):
+            unused["lambda_diss"] = unused["rho"] = (
+                "L_diss is off (dissipation false, or a controller that is not passive)"
+            )
+        return unused
 
     def make_controller(self) -> Any:
         from phbench.controller import ControllerSettings

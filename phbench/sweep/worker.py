@@ -1,11 +1,13 @@
 """One run, isolated: a RunSpec in, its ``runs`` row and the kind's tables out.
 
 Runs wherever the executor puts it (this process, a pool worker, a Dask worker) and
-returns the tables to the caller, which stores them. Whatever the experiment raises
-becomes a ``failed`` row with the message; the tables of a failed run are dropped. Given
-the sweep that stores it (its runs folder, ``phbench.sweep.claims.Sweep``), a run is first
-claimed: a run that another live sweep holds, or that has finished meanwhile, comes back
-as ``elsewhere`` without being computed. A worker that does not see the results folder (a
+returns the tables to the caller, which stores them. Before the experiment runs, the
+shapes of the run's system's functions are probed on the reference backend
+(``probe_system``). Whatever the experiment raises becomes a ``failed`` row with the
+message (``failure_message``); the tables of a failed run are dropped. Given the sweep
+that stores it (its runs folder, ``phbench.sweep.claims.Sweep``), a run is first claimed:
+a run that another live sweep holds, or that has finished meanwhile, comes back as
+``elsewhere`` without being computed. A worker that does not see the results folder (a
 Dask worker on a machine that does not share it) computes the run unclaimed.
 """
 
@@ -19,6 +21,8 @@ from typing import Any
 
 import pandas as pd
 
+from phbench.registry import REFERENCE_BACKEND, default_registry
+from phbench.shapes import ShapeError, check_system
 from phbench.sweep.claims import Sweep, heartbeat, release, try_claim
 from phbench.sweep.dotted import flatten
 from phbench.sweep.experiments import ExperimentResult, get_kind
@@ -26,6 +30,7 @@ from phbench.sweep.progress import swept_text
 from phbench.sweep.provenance import now, process_provenance
 from phbench.sweep.run_progress import running
 from phbench.sweep.spec import RunSpec
+from phbench.system import System
 
 RUNS = "runs"
 STATUSES = ("ok", "failed", "diverged")
@@ -73,6 +78,31 @@ def _checked(result: Any) -> ExperimentResult:
     return result
 
 
+def failure_message(error: Exception) -> str:
+    """The first line of ``Type: message``; a ``ShapeError``'s message alone, the sentence
+    that names the plugin and the shapes (``phbench.shapes``)."""
+    text = str(error) if isinstance(error, ShapeError) else f"{type(error).__name__}: {error}"
+    return text.splitlines()[0]
+
+
+def probe_system(spec: dict[str, Any]) -> None:
+    """Raise ``phbench.shapes.ShapeError`` when the functions of the run's system (at the
+    run's parameters) disagree with its n and m, probed on the reference backend, where an
+    index past n raises (JAX clamps it to the last column instead); once per system class
+    in a process (``phbench.shapes.check_system``). A run whose system cannot be made, or
+    a registry without the reference backend, is left to the experiment."""
+    registry = default_registry()
+    system = spec.get("system")
+    if not isinstance(system, dict) or REFERENCE_BACKEND not in registry.names("backend"):
+        return
+    try:
+        plant = registry.system(system["name"], **system.get("parameters", {}))
+    except Exception:  # an unknown system or a bad value: the experiment reports it
+        return
+    if isinstance(plant, System):
+        check_system(plant, registry.reference_backend())
+
+
 def execute(run: RunSpec, sweep: Sweep | None = None) -> RunOutcome:
     """Run one spec, claimed first for ``sweep`` when given (see the module); never raises
     for an error of the experiment."""
@@ -100,6 +130,7 @@ def compute(run: RunSpec) -> RunOutcome:
     try:
         kind = get_kind(run.spec["experiment"]["kind"], run.module)
         with running(f"run {run.run_id} {swept_text(run)}"):
+            probe_system(run.spec)
             result = _checked(kind.run(run.spec))
         status, message, metrics = result.status, result.message, result.metrics
         tables = {
@@ -110,7 +141,7 @@ def compute(run: RunSpec) -> RunOutcome:
         }
     except Exception as error:  # failure isolation: any error becomes a failed row
         status, metrics, tables = "failed", {}, {}
-        message = f"{type(error).__name__}: {error}".splitlines()[0]
+        message = failure_message(error)
         tables["errors"] = pd.DataFrame(
             {"run_id": [run.run_id], "traceback": [traceback.format_exc()]}
         )

@@ -25,7 +25,7 @@ from phbench.testing.cases import (
     matrix_registry,
     run_case,
 )
-from phbench.testing.failures import ContractError, NotApplicableError
+from phbench.testing.failures import ContractError, NotApplicableError, NotRunError
 
 __all__ = [
     "CHECKS",
@@ -33,6 +33,7 @@ __all__ = [
     "CheckResult",
     "ContractError",
     "NotApplicableError",
+    "NotRunError",
     "contract_cases",
     "execute",
     "matrix_registry",

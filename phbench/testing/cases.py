@@ -13,8 +13,14 @@ installed plugins neither add cases nor change a verdict; the one-run sweep of
 backend, the reference one, unless backends are named. A
 model's cases are those of the model named (``phbench.testing.model_checks``): on every
 system, on the reference backend unless backends are named too, and its parity on every
-backend. ``execute`` runs one case (raising ``ContractError`` or ``NotApplicableError``);
-``run_case`` turns that into a ``CheckResult``.
+backend. ``execute`` runs one case (raising ``ContractError``, ``NotApplicableError`` or
+``NotRunError``); ``run_case`` turns that into a ``CheckResult``.
+
+The ``declaration`` case of a system also evaluates its four functions on a probe batch
+(``phbench.shapes``): when one returns a shape that n and m do not declare (or raises on a q
+of the declared shape), that case fails with the one line that says so, and every case
+that evaluates the system's functions (all but ``DECLARATION_CHECKS``) is not run
+(``NOT_RUN``), instead of failing with whatever the wrong shape breaks downstream.
 """
 
 from __future__ import annotations
@@ -28,9 +34,10 @@ from typing import Any, Literal
 from phbench.backend import Backend
 from phbench.core import PortHamiltonian
 from phbench.registry import BUILTIN_DISTRIBUTION, REFERENCE_BACKEND, Registry, default_registry
+from phbench.shapes import ShapeError
 from phbench.testing import controller_checks, model_checks, system_checks
 from phbench.testing.experiment_checks import check_experiment_kind
-from phbench.testing.failures import ContractError, NotApplicableError, raised
+from phbench.testing.failures import ContractError, NotApplicableError, NotRunError, raised
 from phbench.testing.sampling import Plant, configurations, inputs, plants, states
 
 Scope = Literal[
@@ -50,7 +57,15 @@ MODEL_SCOPES: tuple[Scope, ...] = ("model", "model_system", "model_backend")
 ENERGY_CHECKS: frozenset[str] = frozenset({"model_structure", "model_power_balance"})
 #: Checks of a model's M^-1: only models of structure ``port_hamiltonian`` have one.
 MASS_CHECKS: frozenset[str] = frozenset({"model_conditioning"})
-Status = Literal["pass", "fail", "skip"]
+#: The checks of a system's declaration, which never evaluate its functions: they run
+#: whatever shapes the functions return.
+DECLARATION_CHECKS: frozenset[str] = frozenset({"declaration", "tasks", "parameters"})
+Status = Literal["pass", "fail", "skip", "not run"]
+#: Why a case of a system whose functions return the wrong shapes is not run.
+NOT_RUN = (
+    "the functions of system {system!r} return shapes its n and m do not declare "
+    "(the declaration check fails)"
+)
 
 
 @dataclass(frozen=True)
@@ -80,7 +95,8 @@ class Case:
 
 @dataclass(frozen=True)
 class CheckResult:
-    """The outcome of one case: ``pass``, ``fail`` (with the reason) or ``skip`` (why)."""
+    """The outcome of one case: ``pass``, ``fail`` (with the reason), ``skip`` (why it does
+    not apply) or ``not run`` (which failed check it depends on, and why)."""
 
     case: Case
     status: Status
@@ -137,7 +153,11 @@ MODEL_CHECKS: dict[str, ModelCheck] = {
 
 #: check name -> (scope, what it verifies)
 CHECKS: dict[str, tuple[Scope, str]] = {
-    "declaration": ("system", "System subclass; n, m, angles, periodic, parameters, tasks"),
+    "declaration": (
+        "system",
+        "System subclass; n, m, angles, periodic, parameters, tasks; M^-1, V, g, D of the "
+        "shapes n and m declare",
+    ),
     "tasks": ("system", "task names, q* of length n, finite boxes low < high"),
     "parameters": ("system", "names, defaults inside U(low, high), reproducible valid draws"),
     "mass_inverse_spd": ("backend", "M^-1(q) symmetric positive definite"),
@@ -194,6 +214,31 @@ def backend(registry: Registry, name: str) -> Backend:
     return _backend(registry.info("backend", name).factory)
 
 
+def probe_backend(registry: Registry) -> Backend | None:
+    """The backend the shapes of a system's functions are probed on: the reference backend
+    if registered, else the first; None when there is none."""
+    names = _reference_first(registry)
+    return backend(registry, names[0]) if names else None
+
+
+@cache
+def _shape_failure(factory: type, chosen: Backend) -> str:
+    """``system_checks.shape_failure`` of the system's default plant, kept per class; ""
+    also when the plant cannot be made (the ``declaration`` case says why)."""
+    try:
+        return system_checks.shape_failure(factory(), chosen)
+    except Exception:  # a declaration too broken to probe: no verdict on its shapes
+        return ""
+
+
+def require_shapes(factory: type, registry: Registry) -> None:
+    """Raise ``NotRunError`` when the system's functions disagree with its n and m."""
+    chosen = probe_backend(registry)
+    failure = _shape_failure(factory, chosen) if chosen is not None else ""
+    if failure:
+        raise NotRunError(NOT_RUN.format(system=factory.name))
+
+
 def _closed_loop_plant(factory: type) -> Plant:
     """The plant with drawn parameters (the default one when none has a distribution)."""
     return plants(factory, count=1)[-1]
@@ -210,8 +255,10 @@ def execute(case: Case, registry: Registry) -> None:
         _execute_model(case, registry)
         return
     factory = registry.info("system", case.system).factory
+    if case.check not in DECLARATION_CHECKS:
+        require_shapes(factory, registry)
     if case.check == "declaration":
-        system_checks.check_declaration(factory)
+        _declaration(factory, registry)
     elif case.check == "tasks":
         system_checks.check_tasks(factory)
     elif case.check == "parameters":
@@ -232,6 +279,15 @@ def execute(case: Case, registry: Registry) -> None:
         system_checks.check_backend_parity(factory(), [backend(registry, n) for n in names])
     else:
         _execute_controller(case, registry, factory)
+
+
+def _declaration(factory: type, registry: Registry) -> None:
+    """``declaration``: the class attributes, then the functions' shapes (on the probe
+    backend, when one is registered)."""
+    system_checks.check_declaration(factory)
+    chosen = probe_backend(registry)
+    if chosen is not None:
+        system_checks.check_function_shapes(factory(), chosen)
 
 
 def _execute_controller(case: Case, registry: Registry, system_factory: type) -> None:
@@ -262,6 +318,7 @@ def _execute_model(case: Case, registry: Registry) -> None:
     if case.check == "model_declaration":
         model_checks.check_declaration(factory)
         return
+    require_shapes(registry.info("system", case.system).factory, registry)
     system = registry.info("system", case.system).factory()
     if case.check == "model_parameters":
         model_checks.check_parameters(factory, system)
@@ -320,7 +377,9 @@ def run_case(case: Case, registry: Registry) -> CheckResult:
         reason = ""
     except NotApplicableError as error:
         status, reason = "skip", str(error)
-    except ContractError as error:
+    except NotRunError as error:
+        status, reason = "not run", str(error)
+    except (ContractError, ShapeError) as error:  # a ShapeError's line names the plugin
         status, reason = "fail", str(error)
     except Exception as error:  # a plugin that raises fails its check, naming where
         status, reason = "fail", raised(error)

@@ -1,9 +1,11 @@
 """How a contract check reports: a failure names the property and where it failed.
 
 A check raises ``ContractError`` with one readable sentence (the property, the plant, the
-state and the numbers), or ``NotApplicableError`` when the property does not apply to the case
-(e.g. a controller that needs m = n on an underactuated plant). Anything else a plugin
-raises is reported as a failure too, with the file and line where it was raised.
+state and the numbers), ``NotApplicableError`` when the property does not apply to the case
+(e.g. a controller that needs m = n on an underactuated plant), or ``NotRunError`` when a
+check it depends on fails (a system whose functions disagree with its declared n and m).
+Anything else a plugin raises is reported as a failure too, with the file and line where it
+was raised.
 """
 
 from __future__ import annotations
@@ -22,6 +24,10 @@ class ContractError(AssertionError):
 
 class NotApplicableError(Exception):
     """The check does not apply to this case; the message says why."""
+
+
+class NotRunError(Exception):
+    """The case was not run: a check it depends on fails; the message names it and why."""
 
 
 def vector(values: Sequence[float] | np.ndarray) -> str:
@@ -54,14 +60,18 @@ def _innermost(frames: Sequence[Frame]) -> str:
     return f"{file}:{line} in {name}"
 
 
-def raised(error: BaseException) -> str:
-    """``ValueError: message (raised at file.py:42 in potential)`` for an unexpected error."""
+def location(error: BaseException) -> str:
+    """`` (raised at file.py:42 in potential)`` for a raised error; empty when it carries no
+    traceback."""
     frames = [
         (f.filename, f.lineno or 0, f.name) for f in traceback.extract_tb(error.__traceback__)
     ]
-    if not frames:
-        return f"{type(error).__name__}: {error}"
-    return f"{type(error).__name__}: {error} (raised at {_innermost(frames)})"
+    return f" (raised at {_innermost(frames)})" if frames else ""
+
+
+def raised(error: BaseException) -> str:
+    """``ValueError: message (raised at file.py:42 in potential)`` for an unexpected error."""
+    return f"{type(error).__name__}: {error}{location(error)}"
 
 
 def raised_in(text: str) -> str:

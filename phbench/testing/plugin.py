@@ -14,7 +14,9 @@ whatever else is installed; ``--phbench-installed`` checks every installed plugi
 every other instead.
 
 A failing case reports the check's one-line reason (property, plant, state); a case that
-does not apply (e.g. a controller that needs m = n) is skipped with the reason.
+does not apply (e.g. a controller that needs m = n) is skipped with the reason, and so is a
+case not run because a check it depends on fails (``not run: the declaration check fails:
+...``).
 """
 
 from __future__ import annotations
@@ -27,8 +29,9 @@ from typing import Any
 import pytest
 
 from phbench.registry import Registry, default_registry, distribution_key
+from phbench.shapes import ShapeError
 from phbench.testing.cases import Case, contract_cases, execute, matrix_registry
-from phbench.testing.failures import ContractError, NotApplicableError
+from phbench.testing.failures import ContractError, NotApplicableError, NotRunError
 
 PLUGIN = "phbench.testing.plugin"
 
@@ -129,9 +132,11 @@ class ContractItem(pytest.Item):
             execute(self.case, self.registry)
         except NotApplicableError as reason:
             pytest.skip(str(reason))
+        except NotRunError as reason:
+            pytest.skip(f"not run: {reason}")
 
     def repr_failure(self, excinfo: pytest.ExceptionInfo[BaseException], style: Any = None) -> Any:
-        if isinstance(excinfo.value, ContractError):
+        if isinstance(excinfo.value, ContractError | ShapeError):
             return f"{self.case.check} failed for {self.case.id}: {excinfo.value}"
         return super().repr_failure(excinfo, style=style)
 

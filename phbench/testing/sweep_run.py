@@ -4,14 +4,17 @@ makes it.
 The run is a one-run ``SweepConfig`` built in memory: the system with its default
 parameters on its task ``swingup`` (the sweeps' default) or else its first, the backend in
 float64 on the CPU, and the options ``TINY`` (2 optimizer steps of 4 initial states over
-0.2 s, 8 test episodes over 0.4 s, 8 hidden units, no gain grid, the certificate on).
+0.2 s, 8 test episodes over 0.4 s, 8 hidden units, the certificate on; those the
+controller does not read left out, ``read_options``; a gain controller's grid follows the
+run's size, 4 x 3 points on 16 states).
 ``phbench.sweep.runner.run_sweep`` runs it with the in-process executor into a temporary
 folder: the config is expanded and its options checked as ``phbench validate`` does, the
 controller is trained on the exact plant and evaluated on the true plant, the figure
 tables and the stability certificate are computed and the tables stored; then the store's
 summary, ``phbench plot`` and ``phbench report`` are made from it. The check fails where a
 sweep would: a refused config, a failed or diverged run (with the error and the line that
-raised it), or an error of the summary, the report or a figure.
+raised it, but for a wrong shape, whose ``phbench.shapes`` line names the plugin), or an
+error of the summary, the report or a figure.
 
 The experiment kind is ``contract_policy``, the ``policy`` kind with the certificate's
 sample set thinned to ``COARSE_DOMAIN`` (the same computation on a few hundred states at 2
@@ -29,6 +32,7 @@ from typing import Any
 from phbench._hookspecs import hookimpl
 from phbench.errors import PhbenchError
 from phbench.results import load, summary
+from phbench.shapes import ShapeError
 from phbench.sweep.config import BaseRunConfig, SweepConfig, parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.experiments import (
@@ -36,6 +40,7 @@ from phbench.sweep.experiments import (
     ExperimentResult,
     experiment,
     kind_of,
+    read_options,
 )
 from phbench.sweep.policy_kind import PolicyOptions, run_known_plant
 from phbench.sweep.runner import run_sweep
@@ -55,7 +60,6 @@ TINY: dict[str, Any] = {
     "record_horizon": 0.1,
     "saved_trajectories": 2,
     "hidden": 8,
-    "gain_grid": False,
     "certificate": True,
 }
 
@@ -101,7 +105,9 @@ def one_run(system: type, controller: str, backend: str) -> SweepConfig:
                 "system": {"name": system.name},
                 "task": task_of(system),
                 "backend": {"name": backend, "dtype": "float64", "device": "cpu"},
-                "options": TINY | {"controller": controller},
+                "options": read_options(
+                    ContractPolicyOptions, TINY | {"controller": controller}, system
+                ),
             },
         },
         SOURCE,
@@ -117,8 +123,16 @@ def check_run(folder: Path, label: str) -> None:
     if run["status"] == "diverged":
         raise ContractError(f"the sweep run of {label} diverged: {run['error']}")
     errors = tables.get("errors")
-    at = raised_in(errors["traceback"].iloc[0]) if errors is not None else ""
+    trace = errors["traceback"].iloc[0] if errors is not None else ""
+    at = "" if _shape_error(trace) else raised_in(trace)
     raise ContractError(f"the sweep run of {label} failed: {run['error']}{at}")
+
+
+def _shape_error(trace: str) -> bool:
+    """Whether a stored traceback ends in a ``ShapeError``, whose line names the plugin and
+    the shapes (the line it was raised at is phbench's check, not the plugin's code)."""
+    lines = trace.strip().splitlines()
+    return bool(lines) and lines[-1].startswith(f"{ShapeError.__module__}.{ShapeError.__name__}")
 
 
 def make_outputs(folder: Path, label: str) -> None:

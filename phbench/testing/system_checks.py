@@ -4,8 +4,10 @@ For a plant with M^-1(q) (B, n, n), V(q) (B,), g(q) (B, n, m) and D(q) (B, n, n)
 derives H = 1/2 p^T M^-1 p + V, grad H by autodiff and f = F grad H + G u. The plugin must
 give:
 
-- a declaration that phbench can use (``check_declaration``), well-formed tasks
-  (``check_tasks``) and parameter distributions that draw valid plants (``check_parameters``);
+- a declaration that phbench can use (``check_declaration``), four functions that return
+  the shapes n and m declare on a probe batch of configurations (``check_function_shapes``;
+  a system that fails it is not checked further), well-formed tasks (``check_tasks``) and
+  parameter distributions that draw valid plants (``check_parameters``);
 - M^-1 symmetric positive definite, D symmetric positive semidefinite, g of full column
   rank, at sampled configurations (``check_mass_inverse``, ``check_damping``,
   ``check_input_matrix``);
@@ -32,9 +34,10 @@ from phbench.backend import Backend, time_grid
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.programs import plant_batch
+from phbench.shapes import expected_shapes, system_shape_error
 from phbench.simulate import constant_input_rollout, sample_initial_states
 from phbench.system import ADMISSIBLE, PERTURBATION_ROLES, Parameter, System, Task
-from phbench.testing.failures import ContractError, state, vector
+from phbench.testing.failures import ContractError, location, state, vector
 from phbench.testing.sampling import Plant, Undamped, configurations, ordered_tasks
 
 Array = Any
@@ -91,6 +94,23 @@ def check_declaration(factory: type) -> None:
         if unknown:
             raise ContractError(f"perturbation role {role!r} names unknown parameters {unknown}")
     factory()
+
+
+def shape_failure(system: System, backend: Backend) -> str:
+    """Why the system's M^-1, V, g and D disagree with its n and m on the probe batch
+    (``phbench.shapes.system_shape_error``, with the line a function raised at), or ""."""
+    error = system_shape_error(system, backend)
+    if error is None:
+        return ""
+    cause = error.__cause__
+    return f"{error}{location(cause) if cause is not None else ''}"
+
+
+def check_function_shapes(system: System, backend: Backend) -> None:
+    """M^-1 (B, n, n), V (B,), g (B, n, m) and D (B, n, n) for q (B, n), the probe batch."""
+    failure = shape_failure(system, backend)
+    if failure:
+        raise ContractError(failure)
 
 
 def check_tasks(factory: type[System]) -> None:
@@ -371,13 +391,7 @@ def check_backend_parity(system: System, backends: Sequence[Backend]) -> None:
 
 def shapes_of(ph: PortHamiltonian, batch: int) -> dict[str, tuple[int, ...]]:
     """The four pH functions and the shapes they return for ``batch`` configurations."""
-    n, m = ph.n, ph.m
-    return {
-        "mass_inv": (batch, n, n),
-        "potential": (batch,),
-        "input_matrix": (batch, n, m),
-        "damping": (batch, n, n),
-    }
+    return expected_shapes(ph.n, ph.m, batch)
 
 
 # -- batches of plants -------------------------------------------------------------------

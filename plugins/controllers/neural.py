@@ -35,6 +35,7 @@ ACTIVATIONS = ("softplus", "softplus", "linear")
 class NeuralPolicy(Controller):
     name = "neural"
     passive = False
+    settings_used = frozenset({"hidden"})
     needs_structure = "vector_field"
     constants = ("scales",)
 

@@ -86,6 +86,7 @@ DAMPING_SLOPE_FLOOR = 0.1
 class OptimalEnergyShaping(Controller):
     name = "oes"
     passive = True
+    settings_used = frozenset({"hidden", "kappa", "damping", "energy_scale", "time_horizon"})
     injects_damping = True
     needs_full_actuation = True  # an arbitrary V*(q) meets the matching condition iff m = n
     constants = ("scales",)
