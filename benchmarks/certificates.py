@@ -102,7 +102,7 @@ def run_case(args: argparse.Namespace, name: str, scale: float) -> dict[str, Any
     backend = registry.backend(args.backend, dtype="float32")
     start = time.perf_counter()
     result = options.train_on_known_plant(system, task, backend, 0)
-    table = options.certificate_table(system, task, result, 0)
+    table = options.certificate_table(system, task, result)
     seconds = time.perf_counter() - start
     values = {
         check: float(table.query("check == @check and model == @model")["value"].iloc[0])

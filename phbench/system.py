@@ -165,6 +165,8 @@ class Task:
 
 #: Half-width (the coordinate's unit) of a fixed coordinate's extent in grids and figures.
 FIXED_SPAN = 1.0
+#: The task a run of a system takes by default when the system declares it.
+SWINGUP = "swingup"
 
 
 def widened(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -212,6 +214,8 @@ class System(ABC):
         perturbation_roles: role -> the parameters that a relative error of that role
             scales in the perturbed paradigm (roles: ``PERTURBATION_ROLES``); a role the
             system leaves out has no parameter here and is skipped (default: none).
+        default_task: the task a run takes when its config or command names none
+            (``task_by_default``; default: ``swingup`` when declared, else the first task).
     """
 
     name: ClassVar[str]
@@ -223,6 +227,15 @@ class System(ABC):
     tasks: ClassVar[dict[str, Task]]
     units: ClassVar[tuple[str, ...] | None] = None
     perturbation_roles: ClassVar[dict[str, tuple[str, ...]]] = {}
+    default_task: ClassVar[str | None] = None
+
+    @classmethod
+    def task_by_default(cls) -> str:
+        """The task of a run that names none: ``default_task``, else ``swingup`` when the
+        system declares it, else its first declared task."""
+        if cls.default_task is not None:
+            return cls.default_task
+        return SWINGUP if SWINGUP in cls.tasks else next(iter(cls.tasks), SWINGUP)
 
     @classmethod
     def coordinate_units(cls) -> tuple[str, ...]:

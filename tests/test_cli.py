@@ -136,3 +136,19 @@ def test_user_errors_are_one_line_with_exit_code_2(
     assert len(lines) == 1 and lines[0].startswith("error:") and names in lines[0]
     assert "Traceback" not in result.stderr
     assert not (tmp_path / "results").exists()
+
+
+def test_new_plugin_offers_only_the_kinds_it_has_a_template_for(tmp_path: Path) -> None:
+    """An experiment kind is a module of its own (docs/sweep.md), not a template: the
+    command does not offer what it cannot write."""
+    [kind] = [action for action in new_plugin_parser()._actions if action.dest == "kind"]
+    assert kind.choices == ["system", "controller", "backend", "model"]
+    assert "Adding an experiment kind" in kind.help
+    result = run_cli("new-plugin", "rotor", "--kind", "experiment", cwd=tmp_path)
+    assert result.returncode == 2 and "invalid choice: 'experiment'" in result.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def new_plugin_parser() -> argparse.ArgumentParser:
+    subparsers = build_parser()._subparsers._group_actions[0]  # type: ignore[union-attr]
+    return subparsers.choices["new-plugin"]

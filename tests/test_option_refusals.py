@@ -56,9 +56,20 @@ class CartOnSpring(System):
         return diagonal_matrix(xp, q, [self.friction, self.friction])
 
 
+class CartToRest(CartOnSpring):
+    """The same plant with a second task, declared its default."""
+
+    name = "cart_to_rest"
+    tasks = {
+        **CartOnSpring.tasks,
+        "rest": Task("rest", (0.5, 0.5), (-1.0, 1.0), (-1.0, 1.0)),
+    }
+    default_task = "rest"
+
+
 @hookimpl
 def phbench_systems() -> list[type[System]]:
-    return [CartOnSpring]
+    return [CartOnSpring, CartToRest]
 
 
 def underactuated_plant() -> AbstractContextManager[None]:
@@ -170,3 +181,22 @@ def test_validate_names_every_refused_controller_in_one_call(
         "fully actuated plant (m = n), got n = 2, m = 1 (2 runs)"
         for name in ("oes", "pd_plus", "eb_pbc")
     ]
+
+
+@pytest.mark.parametrize(
+    ("system", "task"),
+    [("cart_on_spring", "regulation"), ("cart_to_rest", "rest"), ("planar", "swingup")],
+)
+def test_a_config_without_a_task_runs_the_systems_default_task(
+    tmp_path: Path, system: str, task: str
+) -> None:
+    """``default_task``, else swingup where declared, else the first task: a plant without
+    a swing-up needs no ``task:`` (nor ``--task``) on every command."""
+    config = {
+        "name": "default-task",
+        "experiment": {"kind": "policy"},
+        "base": {"system": {"name": system}, "options": {"controller": "neural", **SHORT}},
+    }
+    with underactuated_plant():
+        [run] = expand(parse_config(config, "c.yaml"), "c.yaml")
+    assert run.spec["task"] == task

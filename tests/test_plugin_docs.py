@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from phbench.registry import Registry
-from phbench.testing import contract_cases, run_case
+from phbench.registry import Registry, default_registry
+from phbench.testing import contract_cases, matrix_registry, run_case
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "plugins.md"
 SECTIONS = ("A system plugin in one file", "A controller plugin", "A backend plugin")
@@ -66,3 +66,21 @@ def test_the_controller_example_passes_on_every_builtin_plant(registry: Registry
 def test_the_backend_example_agrees_with_the_builtins(registry: Registry) -> None:
     checks = {"power_balance", "energy_conservation", "backend_parity"}
     assert _failures(registry, "tiny_torch", checks, {"torsional"}) == []
+
+
+def test_the_documented_case_count_of_the_example_plant_is_the_kits() -> None:
+    """docs/plugins.md states how many cases ``check-plugin duffing`` runs: the kit's count
+    (hermetic matrix: the built-ins and the example's own package)."""
+    stated = re.search(
+        r"`phbench check-plugin duffing` runs (\d+) cases, (\d+) per-call ones and (\d+) "
+        r"`sweep_run`",
+        PAGE.read_text().replace("\n", " "),
+    )
+    assert stated is not None
+    cases = contract_cases(matrix_registry(default_registry(), {"duffing"}), {"duffing"})
+    sweeps = sum(case.check == "sweep_run" for case in cases)
+    assert tuple(int(value) for value in stated.groups()) == (
+        len(cases),
+        len(cases) - sweeps,
+        sweeps,
+    )

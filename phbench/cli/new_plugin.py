@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from phbench.cli.templates import KINDS as TEMPLATES
 from phbench.errors import PhbenchError
 from phbench.registry import KINDS, default_registry
 
@@ -21,10 +22,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("name", help="the plugin name, e.g. rotor (a module and config name)")
     parser.add_argument(
         "--kind",
-        choices=KINDS,
+        choices=list(TEMPLATES),
         default="system",
         help="what the package provides: a system (default), a controller, a backend or a "
-        "learned model",
+        "learned model (an experiment kind is a module of its own: docs/sweep.md, "
+        "'Adding an experiment kind')",
     )
     parser.add_argument(
         "--dir", type=Path, default=Path("."), help="where to create phbench-NAME/ (default .)"

@@ -28,7 +28,7 @@ from pydantic.fields import FieldInfo
 from phbench.backend import DTYPES
 from phbench.errors import PhbenchError
 from phbench.report.options import default_text
-from phbench.sweep.config import DEFAULT_RESULTS, BackendConfig, BaseRunConfig
+from phbench.sweep.config import DEFAULT_RESULTS, BackendConfig
 from phbench.sweep.experiments import ExperimentKind, get_kind, kind_names
 
 
@@ -79,14 +79,15 @@ def add_kind_parser(subparsers: argparse._SubParsersAction, kind: ExperimentKind
         description=f"{summary} One run of the experiment kind {kind.name!r}, stored as a "
         "sweep of one run; the options are the kind's YAML keys (docs/sweep.md).",
     )
-    base_defaults = BaseRunConfig.model_fields
     backend = BackendConfig()
     parser.add_argument("system", help="system plugin name (see `phbench list`)")
     fields = kind.options.model_fields
     for name, field in fields.items():
         if field.is_required():
             parser.add_argument(name, help=field.description)
-    parser.add_argument("--task", default=base_defaults["task"].default, help="task name")
+    parser.add_argument(
+        "--task", default=None, help="task name (default: the system's default task)"
+    )
     parser.add_argument(
         "--param",
         action="append",

@@ -73,14 +73,13 @@ class StoredResult:
 
 @dataclass(frozen=True)
 class StoredRun:
-    """A finished run rebuilt from the store: its options, true system, task, seed and final
+    """A finished run rebuilt from the store: its options, true system, task and final
     parameters (``result``, what ``certificate_table`` and ``design_model`` read)."""
 
     options: Any
     system: Any
     task: Any
     backend: Any
-    seed: int
     result: StoredResult
 
     def closed_loop(self, backend: Any) -> tuple[Any, Any, Any, Any]:
@@ -88,7 +87,7 @@ class StoredRun:
         from phbench.core import PortHamiltonian
 
         plant = PortHamiltonian(self.system, backend)
-        design = self.options.design_model(self.system, self.result, backend, self.seed) or plant
+        design = self.options.design_model(self.system, self.result, backend) or plant
         return self.options.make_controller(), self.result.policy_params, plant, design
 
 
@@ -110,7 +109,7 @@ def stored_run(store: Store, run_id: str) -> StoredRun:
     from phbench.sweep.policy_kind import resolve
 
     system, task, backend = resolve(spec)
-    return StoredRun(options, system, task, backend, int(spec["seed"]), result)
+    return StoredRun(options, system, task, backend, result)
 
 
 def certify_run(store: Store, run_id: str, states: int | None = None) -> pd.DataFrame:
@@ -118,7 +117,7 @@ def certify_run(store: Store, run_id: str, states: int | None = None) -> pd.Data
     ``states``: the most sublevel states (None: the run's own settings)."""
     run = stored_run(store, run_id)
     if states is None:
-        table = run.options.certificate_table(run.system, run.task, run.result, run.seed)
+        table = run.options.certificate_table(run.system, run.task, run.result)
     else:
         table = _certificate_with_states(run, states)
     table = table.assign(run_id=run_id)[["run_id", *table.columns]]

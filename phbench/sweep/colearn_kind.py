@@ -144,10 +144,10 @@ class ColearnOptions(PolicyOptions):
             seed=seed,
         )
 
-    def design_model(self, system: Any, result: Any, backend: Any, seed: int) -> Any:
+    def design_model(self, system: Any, result: Any, backend: Any) -> Any:
         """The learned model (or the known one of ``exact`` / ``perturbed``), bound."""
         if self.paradigm != "learned":
-            return super().design_model(system, result, backend, seed)
+            return super().design_model(system, result, backend)
         from phbench.colearn.steps import bind
 
         model = self.model_choice().of(system, result.model_params)
@@ -176,7 +176,7 @@ def run_colearn(spec: dict[str, Any]) -> ExperimentResult:
     phases = options.colearn_settings(spec["seed"]).phases() if learned else 1
     with run_progress(phases, options.rounds if learned else 0) as report:
         result = run_options(options, system, task, backend, spec["seed"], report)
-    return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
+    return result_tables(result, options.figure_tables(system, task, backend, result))
 
 
 @hookimpl

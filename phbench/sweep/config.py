@@ -60,7 +60,7 @@ class BaseRunConfig(Strict):
     """One run before the axes apply; ``options`` are checked by the experiment kind."""
 
     system: SystemConfig
-    task: str = "swingup"
+    task: str | None = None  # None: the system's task_by_default()
     backend: BackendConfig = Field(default_factory=BackendConfig)
     options: dict[str, Any] = Field(default_factory=dict)
 

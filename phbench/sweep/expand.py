@@ -157,7 +157,7 @@ class _Resolver:
                 raise self.fail(f"base.system.parameters.{key}", str(error), point) from None
         return dict(factory(**values).values)
 
-    def _options(self, base: BaseRunConfig, point: Point) -> dict[str, Any]:
+    def _options(self, base: BaseRunConfig, task: str, point: Point) -> dict[str, Any]:
         try:
             options = self.kind.options.model_validate(base.options)
         except ValidationError as error:
@@ -165,7 +165,7 @@ class _Resolver:
             raise self.fail(".".join(filter(None, ("base.options", key))), text, point) from None
         factory = self.registry.info("system", base.system.name).factory
         try:
-            options.check(factory, factory.tasks[base.task])
+            options.check(factory, factory.tasks[task])
         except OptionError as error:
             raise self.fail(f"base.options.{error.key}", str(error), point) from None
         except PhbenchError as error:
@@ -214,19 +214,20 @@ class _Resolver:
         base = self._base(point)
         system_version = self._lookup("system", base.system.name, "base.system.name", point)
         backend_version = self._lookup("backend", base.backend.name, "base.backend.name", point)
-        tasks = self.registry.info("system", base.system.name).factory.tasks
-        if base.task not in tasks:
-            known = ", ".join(sorted(tasks))
-            message = f"system {base.system.name!r} has no task {base.task!r} (known: {known})"
+        factory = self.registry.info("system", base.system.name).factory
+        task = base.task if base.task is not None else factory.task_by_default()
+        if task not in factory.tasks:
+            known = ", ".join(sorted(factory.tasks))
+            message = f"system {base.system.name!r} has no task {task!r} (known: {known})"
             raise self.fail("base.task", message, point)
         spec = {
             "system": {
                 "name": base.system.name,
                 "parameters": self._parameters(base, seed, point),
             },
-            "task": base.task,
+            "task": task,
             "backend": base.backend.model_dump(mode="json"),
-            "experiment": {"kind": self.kind.name, "options": self._options(base, point)},
+            "experiment": {"kind": self.kind.name, "options": self._options(base, task, point)},
             "seed": seed,
         }
         versions = code_versions(

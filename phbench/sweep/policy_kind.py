@@ -293,17 +293,16 @@ class PolicyOptions(ExperimentOptions):
             report=report,
         )
 
-    def design_model(self, system: Any, result: Any, backend: Any, seed: int) -> Any:
-        """The design model of a finished run as a ``PortHamiltonian``; None when exact."""
+    def design_model(self, system: Any, result: Any, backend: Any) -> Any:
+        """The design model of a finished run (its ``RunResult``: a learned model's
+        parameters, for kinds that learn one) bound to ``backend``; None when exact."""
         from phbench.core import PortHamiltonian
 
         if self.paradigm == "exact":
             return None
         return PortHamiltonian(self.design_system(system), backend)
 
-    def figure_tables(
-        self, system: Any, task: Any, backend: Any, result: Any, seed: int
-    ) -> dict[str, Any]:
+    def figure_tables(self, system: Any, task: Any, backend: Any, result: Any) -> dict[str, Any]:
         """The tables of ``phbench.sweep.figure_data`` for a finished run."""
         import pandas as pd
 
@@ -311,7 +310,7 @@ class PolicyOptions(ExperimentOptions):
         from phbench.policy.evaluation import evaluate_on_sampled_plants
         from phbench.sweep.figure_data import FigureSettings, figure_tables, parameter_table
 
-        design = self.design_model(system, result, backend, seed) if result.status == "ok" else None
+        design = self.design_model(system, result, backend) if result.status == "ok" else None
         sizes = FigureSettings(self.saved_trajectories, self.test, self.eval_horizon, self.eval_dt)
         plant = PortHamiltonian(system, backend)
         controller = self.make_controller()
@@ -320,7 +319,7 @@ class PolicyOptions(ExperimentOptions):
             model_rows = parameter_table(result.model_params, "model")
             tables["parameters"] = pd.concat([tables["parameters"], model_rows], ignore_index=True)
         if self.certificate and result.status == "ok":
-            tables["certificates"] = self.certificate_table(system, task, result, seed)
+            tables["certificates"] = self.certificate_table(system, task, result)
         if self.robust_plants and result.status == "ok":
             tables["robust_episodes"] = evaluate_on_sampled_plants(
                 controller,
@@ -347,7 +346,7 @@ class PolicyOptions(ExperimentOptions):
             eval_dt=self.eval_dt,
         )
 
-    def certificate_table(self, system: Any, task: Any, result: Any, seed: int) -> Any:
+    def certificate_table(self, system: Any, task: Any, result: Any) -> Any:
         """The certificate of the trained controller, on the reference backend in float64 (the
         design model rebound there)."""
         from phbench.certify import certify
@@ -356,7 +355,7 @@ class PolicyOptions(ExperimentOptions):
 
         backend = default_registry().reference_backend()
         plant = PortHamiltonian(system, backend)
-        design = self.design_model(system, result, backend, seed) or plant
+        design = self.design_model(system, result, backend) or plant
         controller = self.make_controller()
         settings = self.certificate_settings()
         return certify(controller, result.policy_params, plant, design, task, settings)
@@ -418,7 +417,7 @@ def run_known_plant(options: PolicyOptions, spec: dict[str, Any]) -> ExperimentR
     system, task, backend = resolve(spec)
     with run_progress(phases=1, iterations=0) as report:
         result = options.train_on_known_plant(system, task, backend, spec["seed"], report)
-    return result_tables(result, options.figure_tables(system, task, backend, result, spec["seed"]))
+    return result_tables(result, options.figure_tables(system, task, backend, result))
 
 
 @experiment("policy", options=PolicyOptions, version="3", command="train-policy")

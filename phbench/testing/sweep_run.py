@@ -33,7 +33,7 @@ from phbench._hookspecs import hookimpl
 from phbench.errors import PhbenchError
 from phbench.results import load, summary
 from phbench.shapes import ShapeError
-from phbench.sweep.config import BaseRunConfig, SweepConfig, parse_config
+from phbench.sweep.config import SweepConfig, parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.experiments import (
     ExperimentKind,
@@ -89,12 +89,6 @@ def run_contract_policy(spec: dict[str, Any]) -> ExperimentResult:
     )
 
 
-def task_of(system: type) -> str:
-    """The task a sweep of ``system`` runs by default, else its first one."""
-    default = BaseRunConfig.model_fields["task"].default
-    return default if default in system.tasks else next(iter(system.tasks), default)
-
-
 def one_run(system: type, controller: str, backend: str) -> SweepConfig:
     """The config of the check's single run."""
     return parse_config(
@@ -103,7 +97,7 @@ def one_run(system: type, controller: str, backend: str) -> SweepConfig:
             "experiment": {"kind": KIND, "module": __name__},
             "base": {
                 "system": {"name": system.name},
-                "task": task_of(system),
+                "task": system.task_by_default(),
                 "backend": {"name": backend, "dtype": "float64", "device": "cpu"},
                 "options": read_options(
                     ContractPolicyOptions, TINY | {"controller": controller}, system

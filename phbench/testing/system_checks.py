@@ -85,6 +85,9 @@ def check_declaration(factory: type) -> None:
             raise ContractError(f"{key} must be a dict of str -> {kind.__name__}")
     if not factory.tasks:
         raise ContractError("no task declared (tasks is empty)")
+    if factory.task_by_default() not in factory.tasks:
+        known = ", ".join(sorted(factory.tasks))
+        raise ContractError(f"default_task {factory.default_task!r} is not a task ({known})")
     for role, names in factory.perturbation_roles.items():
         if role not in PERTURBATION_ROLES:
             raise ContractError(
