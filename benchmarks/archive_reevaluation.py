@@ -1,7 +1,7 @@
 """The archived policies scored again under the current evaluation on the true plant.
 
 For every finished ``policy`` and ``colearn`` run of the archive folders named, the stored
-policy is rebuilt (``phbench.sweep.certificates.stored_run``: its options, plant, task,
+policy is rebuilt (``phbench.experiments.stored_runs.stored_run``: its options, plant, task,
 backend, design model and parameters) and evaluated as a run now evaluates it
 (``phbench.policy.evaluation.evaluate_controller``, the run's own test states, horizon and
 step): K*(t, z) with its time input held at the training horizon, and every episode
@@ -32,6 +32,7 @@ import pandas as pd
 
 from benchmarks.common import provenance, write_results
 from phbench.errors import PhbenchError
+from phbench.experiments.stored_runs import stored_run
 from phbench.policy.evaluation import (
     STEP_EFFORT_TOLERANCE,
     STEP_SUCCESS_TOLERANCE,
@@ -39,7 +40,6 @@ from phbench.policy.evaluation import (
     step_dependent,
     summarize,
 )
-from phbench.sweep.certificates import stored_run
 from phbench.sweep.store import Store
 
 BENCHMARK = "archive-reevaluation"

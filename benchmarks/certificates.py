@@ -34,9 +34,9 @@ from benchmarks.common import (
     provenance,
     write_results,
 )
+from phbench.experiments.policy import PolicyOptions
 from phbench.policy.paradigms import SEED_PERTURBATION
 from phbench.registry import default_registry
-from phbench.sweep.policy_kind import PolicyOptions
 
 BENCHMARK = "certificates"
 CHECKS = {

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 from datetime import date
 from pathlib import Path
 
-from phbench.sweep.claims import Sweep
 from phbench.sweep.executors import Executor, Finished
+from phbench.sweep.locks import Sweep
 from phbench.sweep.spec import RunSpec
 
 #: Distributions whose versions are recorded with every measurement.

@@ -4,7 +4,7 @@ One ``colearn`` run of the torsional swing-up with ``oes`` on jax float32, as a 
 it (``phbench sweep`` of a one-run config, in this process, into a temporary folder):
 Phase 0 (step-excited data, the warm-up model fit), K = 3 outer iterations of theta-step
 and phi-step, then the evaluation on the true plant (200 test states, 5 s) and the stability
-certificate. The settings are the loop's defaults (``phbench.sweep.colearn_kind.
+certificate. The settings are the loop's defaults (``phbench.experiments.colearn.
 ColearnOptions``): the seed's solver steps (rk4, 0.01 s for the model data, 0.02 s for the
 policy), 0.15 s step-excited trajectories, T = 3 s, eta 1e-2; a NeuralPH of 2 x 64 tanh
 layers per network and 200 policy steps of batch 64 per phi-step (``--model-hidden``,

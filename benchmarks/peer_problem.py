@@ -11,19 +11,24 @@ The problem (the energy-shaping example that the torchdyn library ships as a tut
 - a batch of 2048 initial states q0, p0 ~ U(-2 pi, 2 pi) per step; fixed-step rk4 on 30
   nodes over [0, 3] s (29 steps of 3/29 s), the effort integral c = int |u| dt integrated as
   an extra state;
-- cost NLL(z_T | N(0, 1e-3 I)) + 0.01 mean c_T (the log-likelihood's normaliser included);
-  one Adam step (lr 5e-3, no weight decay) per iteration.
+- cost: the negative log-likelihood of z_T under N(0, sigma^2 I) (its normaliser included)
+  plus the weighted effort, mean_i [ |z_T,i|^2 / (2 sigma^2) + log(2 pi sigma^2) ]
+  + eta mean_i c_T,i with sigma^2 = 1e-3, eta = 0.01; one Adam step (lr 5e-3, no weight
+  decay) per iteration.
 
-phbench runs it as a ``phbench.policy.training.PolicyObjective`` (regulation cost, no
-dissipation regularizer) of a controller with these two networks, ``PeerEnergyShaping``,
-on each backend; dV*/dq is a forward tangent through V* (``phbench.nn.
-mlp_apply_with_tangents``), so no autodiff runs inside the vector field. torchdyn (when it
-is installed: ``pip install torchdyn==1.0.6``, then ``pip uninstall torchvision``, whose
-CUDA build fails to import beside the CPU torch) runs the same problem through its own
-``ODEProblem`` with ``solver="rk4"``, the vector field written the way its users write it
-(dV*/dq by ``torch.autograd.grad`` with ``create_graph=True``). The tableaus differ (phbench:
-Kutta's 3/8 rule; torchdyn: the classic rk4), with the same four stages per step: the
-``first_loss`` column shows both give the same loss to a few digits.
+phbench runs it as a ``phbench.policy.training.PolicyObjective`` of a controller with these
+two networks, ``PeerEnergyShaping``, on each backend, for a task that declares the cost
+above (``TASK``: ``cost="likelihood"`` of ``phbench.policy.costs``, whose running cost is
+the L1 effort |u|), without the dissipation regularizer; dV*/dq is a forward tangent
+through V* (``phbench.nn.mlp_apply_with_tangents``), so no autodiff runs inside the vector
+field. torchdyn (when it is installed: ``pip install torchdyn==1.0.6``, then ``pip
+uninstall torchvision``, whose CUDA build fails to import beside the CPU torch) runs the
+same problem through its own ``ODEProblem`` with ``solver="rk4"``, the vector field written
+the way its users write it (dV*/dq by ``torch.autograd.grad`` with ``create_graph=True``).
+The tableaus differ (phbench: Kutta's 3/8 rule; torchdyn: the classic rk4), with the same
+four stages per step: the ``first_loss`` column shows both give the same loss to a few
+digits (``tests/test_peer_problem.py`` checks phbench's first loss against torchdyn's, where
+it is installed, and against a numpy evaluation of the same cost, within 1e-4 relative).
 
 JAX rows are run with ``shards`` 1 and 2 (``--shards``): with 2, the backend splits every
 step's batch over two CPU devices (``JaxBackend(shards=2)``), one core each.
@@ -44,7 +49,9 @@ Usage::
 
     python -m benchmarks.peer_problem [--implementations phbench-jax phbench-torch torchdyn]
         [--gradients backprop adjoint] [--torch-threads 1 2] [--batch 2048] [--steps 10]
-        [--out benchmarks/results]
+        [--out benchmarks/results] [--note TEXT]
+
+``--note`` adds a line to the record's notes (e.g. what else used the machine).
 """
 
 from __future__ import annotations
@@ -63,13 +70,18 @@ import torch
 
 from benchmarks.common import Timing, provenance, start_jax_with_cpu_devices, write_results
 from benchmarks.roofline import machine_peak, steps_costs, unrolled_odeint, xla_costs
-from phbench import PortHamiltonian, default_registry
-from phbench.controller import Controller
-from phbench.nn import mlp_apply, mlp_apply_with_tangents, mlp_init
-from phbench.optim import OptimizerSettings
+from phbench import (
+    Controller,
+    OptimizerSettings,
+    PortHamiltonian,
+    Task,
+    default_registry,
+    mlp_apply,
+    mlp_apply_with_tangents,
+    mlp_init,
+)
 from phbench.policy.costs import CostSettings
 from phbench.policy.training import PolicyObjective, PolicySettings
-from phbench.system import Task
 
 BENCHMARK = "peer-problem"
 IMPLEMENTATIONS = ("phbench-jax", "phbench-torch", "torchdyn")
@@ -87,6 +99,7 @@ TASK = Task(
     q_box=(-2 * math.pi, 2 * math.pi),
     qdot_box=(-2 * math.pi, 2 * math.pi),
     doc="the peer problem: regulate to z* = 0 from U(-2 pi, 2 pi)^2",
+    cost="likelihood",
 )
 COLUMNS = (
     "implementation",
@@ -374,6 +387,9 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--batch", type=int, default=2048)
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
+    parser.add_argument(
+        "--note", default="", help="a line for the record's notes (what else used the machine)"
+    )
     args = parser.parse_args(argv)
     unknown = sorted(set(args.implementations) - set(IMPLEMENTATIONS))
     if unknown:
@@ -398,6 +414,20 @@ def measure(args: argparse.Namespace) -> list[dict[str, Any]]:
     return rows
 
 
+def record_notes(arguments: Sequence[str], torchdyn: str, note: str) -> str:
+    """The record's notes: the command, torchdyn's version, how the cases ran and, when
+    given, ``note`` (e.g. what else used the machine) as a line of its own."""
+    notes = (
+        f"- command: `python -m benchmarks.peer_problem {shlex.join(arguments)}`\n"
+        f"- torchdyn {torchdyn}; the problem, the timing and the columns are "
+        "described in `benchmarks/peer_problem.py`. JAX keeps XLA's default CPU threading; "
+        "torch rows run at `torch_threads` intra-op threads; jax rows with `shards` 2 split "
+        "each step's batch over 2 CPU devices (one thread each, gradients averaged). The "
+        "timed steps run in rounds of one step of every case, so that drift falls on all."
+    )
+    return notes + (f"\n- {note}" if note else "")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     arguments = sys.argv[1:] if argv is None else list(argv)
     args = parse(arguments)
@@ -408,14 +438,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         machine["torchdyn"] = package_version("torchdyn")
     rows = measure(args)
-    notes = (
-        f"- command: `python -m benchmarks.peer_problem {shlex.join(arguments)}`\n"
-        f"- torchdyn {machine['torchdyn']}; the problem, the timing and the columns are "
-        "described in `benchmarks/peer_problem.py`. JAX keeps XLA's default CPU threading; "
-        "torch rows run at `torch_threads` intra-op threads; jax rows with `shards` 2 split "
-        "each step's batch over 2 CPU devices (one thread each, gradients averaged). The "
-        "timed steps run in rounds of one step of every case, so that drift falls on all."
-    )
+    notes = record_notes(arguments, machine["torchdyn"], args.note)
     print(write_results(args.out, BENCHMARK, machine, rows, COLUMNS, "Peer problem", notes))
     return 0
 

@@ -44,11 +44,11 @@ from benchmarks.roofline import machine_peak, steps_costs, unrolled_odeint, xla_
 from benchmarks.run_profile import run_arguments, select
 from phbench.colearn.steps import bind
 from phbench.errors import PhbenchError
+from phbench.experiments.base import resolve
+from phbench.experiments.colearn import ColearnOptions
 from phbench.policy.known_plant import initial_policy
 from phbench.policy.training import PolicyObjective, PolicySettings
 from phbench.seeds import stream
-from phbench.sweep.colearn_kind import ColearnOptions
-from phbench.sweep.policy_kind import resolve
 
 BENCHMARK = "policy-floor"
 COLUMNS = (

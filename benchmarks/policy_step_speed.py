@@ -33,7 +33,8 @@ import torch
 
 from benchmarks.common import machine_summary, markdown_table, provenance, write_markdown
 from phbench import PortHamiltonian, default_registry
-from phbench.controller import left_pseudo_inverse_apply, split_constants
+from phbench.control_helpers import left_pseudo_inverse_apply
+from phbench.controller import split_constants
 from phbench.nn import tree_map
 from phbench.optim import OptimizerSettings
 from phbench.policy.costs import CostSettings

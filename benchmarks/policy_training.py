@@ -52,8 +52,9 @@ from phbench.controller import ControllerSettings
 from phbench.optim import OptimizerSettings
 from phbench.policy.baselines import gain_tree, grid_for_run, grid_search
 from phbench.policy.costs import CostSettings
-from phbench.policy.evaluation import TEST_SEED, evaluate_controller, summarize
+from phbench.policy.evaluation import evaluate_controller, summarize
 from phbench.policy.training import PolicyObjective, PolicySettings, train_policy
+from phbench.seeds import TEST_SEED
 from phbench.simulate import sample_initial_states
 
 BENCHMARK = "policy-training"

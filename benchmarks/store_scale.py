@@ -41,8 +41,8 @@ from phbench.results import summary
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.runner import run_sweep
+from phbench.sweep.spec import RunOutcome
 from phbench.sweep.store import Store
-from phbench.sweep.worker import RunOutcome
 
 BENCHMARK = "store-scale"
 COLUMNS = (

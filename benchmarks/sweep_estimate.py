@@ -38,10 +38,10 @@ from typing import Any
 
 from benchmarks.common import provenance, write_results
 from benchmarks.run_profile import matches
+from phbench.progress import swept_text
 from phbench.sweep.config import load_config
 from phbench.sweep.estimate import Apart, ShapeEstimate, calibrate_apart, schedule, shapes
 from phbench.sweep.expand import expand
-from phbench.sweep.progress import swept_text
 from phbench.sweep.spec import RunSpec
 
 BENCHMARK = "sweep-estimate"

@@ -36,10 +36,7 @@ from phbench.backend import (
     check_method,
     time_grid,
 )
-from phbench.controller import (
-    Controller,
-    ControllerSettings,
-    GainController,
+from phbench.control_helpers import (
     configuration_features,
     configuration_width,
     diagonal_matrices,
@@ -52,16 +49,16 @@ from phbench.controller import (
     potential_gradient,
     quadratic_shaped_energy,
     quadratic_shaped_energy_rate,
-    require_applicable,
-    split_constants,
     state_features,
     state_width,
     target_error,
     wrap_error,
 )
+from phbench.controller import Controller, ControllerSettings, require_applicable, split_constants
 from phbench.core import STRUCTURES, Hamiltonian, PortHamiltonian, VectorField, bind, carries
 from phbench.errors import PhbenchError, PluginError
-from phbench.model import (
+from phbench.gain_controller import GainController
+from phbench.learned_model import (
     LearnedModel,
     NetworkSettings,
     check_widths,

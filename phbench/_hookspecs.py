@@ -61,9 +61,9 @@ def phbench_models() -> list[type[Any]]:
 
 @hookspec
 def phbench_experiments() -> list[Any]:
-    """Return experiment kinds (``phbench.sweep.experiments.ExperimentKind``: a name, an
+    """Return experiment kinds (``phbench.experiments.base.ExperimentKind``: a name, an
     options model and ``run(spec) -> ExperimentResult``; declared with
-    ``@phbench.sweep.experiments.experiment``, returned as ``kind_of(run)``).
+    ``@phbench.experiments.base.experiment``, returned as ``kind_of(run)``).
 
     Called once when the registry loads. A kind is what one run of a sweep does; the
     built-in ``simulate``, ``fit``, ``policy`` and ``colearn`` register through this hook.

@@ -24,8 +24,9 @@ changes (docs/reports.md, "What a seed changes"):
 | ``plant_batch`` | the plant of each initial state (``plants: sampled``) |
 | ``policy_plants`` | the plants of one randomised optimizer step (index: step) |
 
-The test states of the true-plant evaluation (``phbench.policy.evaluation.TEST_SEED``) and
-of the model records (``phbench.policy.records.RECORD_SEED``) are fixed constants, never
+The test states of the true-plant evaluation and of a fitted model's evaluation
+(``TEST_SEED``) and of the model records (``phbench.policy.records.RECORD_SEED``) are fixed
+constants, never
 derived from the run's seed: every seed and every controller is scored on the same states,
 so comparisons across them are paired. A run's plant parameters drawn from the system's
 distribution (``parameters: sample``) come from their own stream of the sweep
@@ -37,6 +38,12 @@ from __future__ import annotations
 import numpy as np
 
 from phbench.errors import PhbenchError
+
+#: The seed of the fixed test initial states: the true-plant evaluation of a controller
+#: (``phbench.policy.evaluation``), its certificate's test episodes (``phbench.certify``), the
+#: figure tables (``phbench.experiments.figure_data``) and a fitted model's test rollouts
+#: (``phbench.models.study``); disjoint from the run seeds 0, 1, ...
+TEST_SEED = 2_000_003
 
 #: The purposes of a run's random streams; the codes are fixed forever (changing one
 #: changes every result drawn from it).

@@ -17,7 +17,7 @@ import pandas as pd
 from pydantic import Field
 
 from phbench import hookimpl
-from phbench.sweep.experiments import (
+from phbench.experiments.base import (
     ExperimentKind,
     ExperimentOptions,
     ExperimentResult,

@@ -17,7 +17,7 @@ from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings
 from tiny_stores import build
 
 from phbench.errors import PhbenchError
-from phbench.model import ModelChoice
+from phbench.learned_model import ModelChoice
 from phbench.models import load_dataset, load_model, save_model
 
 Make = Callable[[Path], None]

@@ -27,7 +27,7 @@ from phbench.certify.summary import summary_table
 from phbench.cli.main import main
 from phbench.controller import ControllerSettings
 from phbench.policy.paradigms import SEED_PERTURBATION, perturbed_system
-from phbench.sweep.certificates import certify_folder
+from phbench.sweep.backfill import certify_folder
 
 REGISTRY = default_registry()
 SMALL = CertifySettings(

@@ -19,17 +19,17 @@ from phbench.colearn.loop import ColearnSettings, colearn
 from phbench.colearn.steps import mixture, windows
 from phbench.controller import ControllerSettings
 from phbench.errors import PhbenchError
-from phbench.model import ModelChoice
+from phbench.learned_model import ModelChoice
 from phbench.models import TrainSettings, collect, step_excitation
 from phbench.nn import flatten_tree
 from phbench.optim import OptimizerSettings
 from phbench.policy.evaluation import evaluate_controller
 from phbench.policy.known_plant import train_on_plant
 from phbench.policy.paradigms import SEED_PERTURBATION, parameter_errors, perturbed_system
-from phbench.policy.progress import PhaseProgress
 from phbench.policy.recorder import Recorder
 from phbench.policy.records import RecordSettings, policy_of
 from phbench.policy.training import PolicyDivergedError, PolicySettings
+from phbench.progress import PhaseProgress
 from phbench.simulate import sample_initial_states
 
 REGISTRY = default_registry()

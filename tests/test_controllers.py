@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from phbench import PortHamiltonian, default_registry
-from phbench.controller import Controller, ControllerSettings, left_pseudo_inverse_apply
+from phbench.control_helpers import left_pseudo_inverse_apply
+from phbench.controller import Controller, ControllerSettings
 from phbench.nn import flatten_tree, tree_leaves, tree_map
 from phbench.policy.training import PolicyObjective, PolicySettings
 

@@ -49,7 +49,7 @@ def test_every_archived_run_is_a_run_of_its_config() -> None:
 
     import pandas as pd
 
-    from phbench.sweep.certificates import spec_of
+    from phbench.experiments.stored_runs import spec_of
     from phbench.sweep.config import load_config
     from phbench.sweep.expand import expand
     from phbench.sweep.spec import run_hash

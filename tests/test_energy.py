@@ -45,7 +45,7 @@ def test_energy_decreases_with_damping(make_ph: MakePH, backend_name: str) -> No
 def test_energy_drift_is_relative_to_the_largest_energy_not_to_h0() -> None:
     """From rest at H(0) ~ 0 a constant input's work is no drift of 1e12: the change is
     measured against max |H(t)|, so the ratio stays in [0, 2]; the absolute change is kept."""
-    from phbench.sweep.simulate_kind import episode_table
+    from phbench.experiments.simulate import episode_table
 
     times = 5
     energies = {0: [1e-12, 0.5, 1.0, 2.0, 3.0], 1: [4.0, 4.0, 3.9, 4.0, 4.0]}

@@ -19,7 +19,7 @@ from cli_runner import run_cli
 from tiny_stores import CONFIGS, build
 
 from phbench.certify import CertifySettings
-from phbench.sweep.policy_kind import PolicyOptions
+from phbench.experiments.policy import PolicyOptions
 
 COMMANDS = ("summary", "report", "plot", "certify")
 #: what a command prints to stderr besides warnings: certify's line per run as it goes

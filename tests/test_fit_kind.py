@@ -59,7 +59,7 @@ def test_a_metric_past_the_evaluated_horizon_is_absent() -> None:
 
     import pandas as pd
 
-    from phbench.sweep.fit_kind import FitOptions, study_metrics
+    from phbench.experiments.fit import FitOptions, study_metrics
 
     def study(horizon: float) -> SimpleNamespace:
         times = np.round(np.arange(0.0, horizon + 1e-9, 0.01), 10)

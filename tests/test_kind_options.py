@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 
 from phbench.errors import PhbenchError
+from phbench.experiments.base import get_kind, kind_names
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.expand import expand
-from phbench.sweep.experiments import get_kind, kind_names
 from phbench.sweep.runner import run_sweep
 from phbench.testing.sweep_run import TINY
 

@@ -15,7 +15,7 @@ import pytest
 from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 
 from phbench import System, default_registry
-from phbench.model import ModelChoice
+from phbench.learned_model import ModelChoice
 from phbench.models import load_model
 from phbench.nn import flatten_tree, mlp_apply
 from phbench.testing import ContractError

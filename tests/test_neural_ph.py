@@ -7,7 +7,7 @@ import pytest
 from phbench_plugins.models.neural_ph import NeuralPH, NeuralPHSettings, init_params
 
 from phbench import PhbenchError, PortHamiltonian, default_registry
-from phbench.model import ModelChoice
+from phbench.learned_model import ModelChoice
 from phbench.models import load_model, save_model
 from phbench.models.data import Dataset
 from phbench.models.training import TrainSettings, per_example_loss

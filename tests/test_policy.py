@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from phbench import PortHamiltonian, default_registry
-from phbench.controller import ControllerSettings, input_scales
+from phbench.control_helpers import input_scales
+from phbench.controller import ControllerSettings
 from phbench.errors import PhbenchError
 from phbench.optim import OptimizerSettings
 from phbench.policy import training

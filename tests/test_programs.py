@@ -15,9 +15,9 @@ import pytest
 from phbench import programs
 from phbench.backend import time_grid
 from phbench.core import PortHamiltonian
+from phbench.experiments.simulate import SimulateOptions, run_simulate
 from phbench.registry import default_registry
 from phbench.simulate import constant_input_rollout, sample_initial_states, trajectory_table
-from phbench.sweep.simulate_kind import SimulateOptions, run_simulate
 
 TS = time_grid(0.5, 0.01)
 

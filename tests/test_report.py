@@ -19,16 +19,16 @@ from tiny_options import COLEARN, POLICY
 import phbench.results as results
 from phbench.cli.main import main
 from phbench.cli.plot import KIND_HELP
+from phbench.experiments.figure_data import parameter_table, parameter_tree
 from phbench.report.bootstrap import mean_interval
 from phbench.report.data import Results
 from phbench.report.figures import KIND_NAMES
 from phbench.report.result_figures import POLICY_PHASES, value_text
 from phbench.report.style import COLUMN, DPI, TEXT, safe_stem
 from phbench.report.tables import comparison_table
-from phbench.sweep.certificates import certify_folder
+from phbench.sweep.backfill import certify_folder
 from phbench.sweep.config import load_config, parse_config
 from phbench.sweep.executors import InProcess
-from phbench.sweep.figure_data import parameter_table, parameter_tree
 from phbench.sweep.runner import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]

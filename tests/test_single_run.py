@@ -14,7 +14,7 @@ from tiny_options import COLEARN, FIT, POLICY
 
 import phbench.results as results
 from phbench.cli.main import build_parser
-from phbench.sweep.experiments import get_kind, kind_names
+from phbench.experiments.base import get_kind, kind_names
 
 #: The shared toy options of each command, as flags (the YAML keys of its kind); the
 #: controller is the command's argument, not a flag.

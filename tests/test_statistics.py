@@ -28,8 +28,8 @@ from phbench.report.generated import regenerate, regenerate_files
 from phbench.report.tables import caption, comparison_table, markdown_table
 from phbench.report.training import stable_from, training_table
 from phbench.seeds import PURPOSES, stream
+from phbench.sweep.spec import RunOutcome
 from phbench.sweep.store import Store
-from phbench.sweep.worker import RunOutcome
 
 CONTROLLER = "experiment.options.controller"
 STATES = 40

@@ -18,8 +18,8 @@ from phbench.sweep.compaction import FOLDER, INDEX
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.runner import run_sweep
+from phbench.sweep.spec import RunOutcome
 from phbench.sweep.store import Store
-from phbench.sweep.worker import RunOutcome
 
 
 def outcome(index: int, value: float = 0.0) -> RunOutcome:

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from phbench.cli.main import main
-from phbench.sweep.claims import CLAIM
+from phbench.sweep.locks import CLAIM
 from phbench.sweep.store import MARKER, Store
 
 ROOT = Path(__file__).resolve().parents[1]

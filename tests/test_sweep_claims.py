@@ -14,11 +14,11 @@ from pathlib import Path
 import yaml
 from test_sweep_run import probe_config
 
-from phbench.sweep import claims
-from phbench.sweep.claims import CLAIM, is_stale, release, try_claim
+from phbench.sweep import locks
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import PARENT_POLL_S
 from phbench.sweep.expand import expand
+from phbench.sweep.locks import CLAIM, is_stale, release, try_claim
 from phbench.sweep.worker import execute
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_one_claim_wins_and_a_live_claim_is_refused(tmp_path: Path) -> None:
     first = try_claim(tmp_path / "run")
-    assert first is not None and claims.held(first)
+    assert first is not None and locks.held(first)
     assert try_claim(tmp_path / "run") is None  # this live process holds it
     release(first)
     assert not (tmp_path / "run" / CLAIM).exists()
@@ -43,14 +43,14 @@ def test_stale_claims_are_taken_over(tmp_path: Path) -> None:
     (folder / CLAIM).write_text(json.dumps(owner))
     assert is_stale(folder / CLAIM)  # its owner on this host is gone
     taken = try_claim(folder)
-    assert taken is not None and claims.held(taken)
+    assert taken is not None and locks.held(taken)
     other = {"host": "another-host", "pid": 1, "token": "y"}
     (folder / CLAIM).write_text(json.dumps(other))
     assert not is_stale(folder / CLAIM)  # fresh heartbeat, owner elsewhere
-    old = time.time() - claims.STALE_S - 1
+    old = time.time() - locks.STALE_S - 1
     os.utime(folder / CLAIM, (old, old))
     assert is_stale(folder / CLAIM)  # no heartbeat for longer than STALE_S
-    sweep = claims.this_sweep(tmp_path)
+    sweep = locks.this_sweep(tmp_path)
     mine = other | {"sweep": {"host": "another-host", "pid": 1, "id": sweep.id}}
     (folder / CLAIM).write_text(json.dumps(mine))
     assert not is_stale(folder / CLAIM)  # held for another sweep
@@ -60,14 +60,14 @@ def test_stale_claims_are_taken_over(tmp_path: Path) -> None:
     assert is_stale(folder / CLAIM)  # the sweep that would store it is gone
     (tmp_path / "live").mkdir()
     (tmp_path / "live" / CLAIM).write_text(json.dumps(mine))
-    claims.clear_stale(tmp_path)  # as a sweep starting does
+    locks.clear_stale(tmp_path)  # as a sweep starting does
     assert not (folder / CLAIM).exists() and (tmp_path / "live" / CLAIM).exists()
 
 
 def test_a_worker_that_does_not_see_the_results_folder_runs_unclaimed(tmp_path: Path) -> None:
     run = expand(parse_config(probe_config("apart", {}), "t.yaml"), "t.yaml")[0]
     absent = tmp_path / "elsewhere" / "runs"  # the results folder on the sweep's machine
-    assert execute(run, claims.this_sweep(absent)).status == "ok"
+    assert execute(run, locks.this_sweep(absent)).status == "ok"
     assert not absent.parent.exists()
 
 

@@ -25,9 +25,9 @@ from sweep_kinds import DELAY_ENV
 from test_sweep_run import assert_same_tables, probe_config
 
 import phbench.results as results
-from phbench.sweep.claims import CLAIM
 from phbench.sweep.config import load_config
 from phbench.sweep.executors import Dask, InProcess
+from phbench.sweep.locks import CLAIM
 from phbench.sweep.runner import run_sweep
 from phbench.sweep.store import MARKER
 

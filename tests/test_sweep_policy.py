@@ -10,10 +10,10 @@ from tiny_options import POLICY
 
 import phbench.results as results
 from phbench.errors import PhbenchError
+from phbench.experiments.base import kind_names
 from phbench.sweep.config import parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.expand import expand
-from phbench.sweep.experiments import kind_names
 from phbench.sweep.runner import run_sweep
 
 #: the shared toy policy (no certificate, no gain grid) as a pd_plus run of 3 test episodes

@@ -14,9 +14,9 @@ import pytest
 
 from phbench import PortHamiltonian, default_registry, softplus_with_slope_floor
 from phbench.controller import ControllerSettings
+from phbench.experiments.policy import SCALAR_LR, PolicyOptions, step_note
 from phbench.nn import tree_map
 from phbench.policy.evaluation import evaluate_controller, summarize
-from phbench.sweep.policy_kind import SCALAR_LR, PolicyOptions, step_note
 
 REGISTRY = default_registry()
 
@@ -130,7 +130,8 @@ def test_the_policy_optimizer_is_an_option() -> None:
 def test_the_controller_constants_follow_the_model_they_are_used_on() -> None:
     """After a model update the co-learning loop computes the controller's units again on
     the new model (``constants_on``); the trained parameters stay as they are."""
-    from phbench.controller import constants_on, split_constants
+    from phbench.control_helpers import constants_on
+    from phbench.controller import split_constants
     from phbench.policy.paradigms import perturbed_system
 
     plant = bound("two_link")

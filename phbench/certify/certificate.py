@@ -56,11 +56,13 @@ from phbench.certify.cover import Cover, cover_of
 from phbench.certify.domain import DomainSettings, domain_of, rest_samples, samples, times
 from phbench.certify.equilibrium import Equilibrium, equilibrium
 from phbench.certify.quantities import Closed, closed_loop_damping, distance, pointwise
-from phbench.controller import Controller, periodic_flags
+from phbench.control_helpers import periodic_flags
+from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.nn import tree_map
-from phbench.policy.evaluation import TEST_SEED, closed_loop_states
+from phbench.policy.evaluation import closed_loop_states
+from phbench.seeds import TEST_SEED
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
 

@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from phbench.controller import Controller, periodic_flags, wrap_error
+from phbench.control_helpers import periodic_flags, wrap_error
+from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.system import Task
 

@@ -2,7 +2,7 @@
 
 For every finished run: the stored ``certificates`` table, or, when the run has none (or
 ``--force``), the certificate computed now from its stored parameters and written into its
-folder (``phbench.sweep.certificates``), with ``--states`` the most states its sublevel sets
+folder (``phbench.sweep.backfill``), with ``--states`` the most states its sublevel sets
 are split on. While it goes it prints a line per run to stderr ("[2/4] run ID: computed in
 3.1 s: maxima over ... samples; certified share over ..."); then one line per run
 (``phbench.certify.summary``) to stdout; see docs/certificates.md.
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from phbench.certify.domain import MIN_STATES
     from phbench.certify.summary import summary_table
     from phbench.cli.table import format_table
-    from phbench.sweep.certificates import certify_folder
+    from phbench.sweep.backfill import certify_folder
 
     if args.states is not None and args.states < MIN_STATES:
         raise PhbenchError(f"--states must be at least {MIN_STATES}, got {args.states}")

@@ -3,7 +3,7 @@
 For every finished run: the stored ``robust_episodes`` table, or, when the run has none (or
 ``--force``), the policy scored now over ``--plants`` plants drawn from the system's
 distribution, one per test state, and written into its folder
-(``phbench.sweep.robust``), as option ``robust_plants`` does during a run. Prints one line
+(``phbench.sweep.backfill``), as option ``robust_plants`` does during a run. Prints one line
 per run: plants, success rate, diverged rate and mean effort. ``phbench report FOLDER
 --plants drawn`` then compares the runs over those plants.
 """
@@ -30,7 +30,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from phbench.cli.table import format_table
-    from phbench.sweep.robust import score_folder
+    from phbench.sweep.backfill import score_folder
 
     if args.plants < 1:
         raise PhbenchError(f"--plants must be at least 1, got {args.plants}")

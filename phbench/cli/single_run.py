@@ -27,9 +27,9 @@ from pydantic.fields import FieldInfo
 
 from phbench.backend import DTYPES
 from phbench.errors import PhbenchError
+from phbench.experiments.base import ExperimentKind, get_kind, kind_names
 from phbench.report.options import default_text
 from phbench.sweep.config import DEFAULT_RESULTS, BackendConfig
-from phbench.sweep.experiments import ExperimentKind, get_kind, kind_names
 
 
 def _scalar(annotation: Any) -> Any:

@@ -78,8 +78,8 @@ def _dry_run(args: argparse.Namespace) -> int:
 
 
 def _estimate(runs: list[RunSpec], folder: Path, workers: int) -> int:
+    from phbench.progress import swept_text
     from phbench.sweep.estimate import calibrate_apart, schedule, shapes
-    from phbench.sweep.progress import swept_text
     from phbench.sweep.store import Store
 
     finished = Store(folder).finished() if folder.is_dir() else {}

@@ -3,7 +3,7 @@
 Phase 0 (warm-up): ``warmup_states`` initial states from the task, each rolled out on the
 TRUE plant under every constant input of ``input_levels`` for ``step_horizon`` s
 (``step_excitation``); the learned model (``model``: a model plugin and its settings,
-``phbench.model.ModelChoice``) is fitted to it (``warmup_fit``) and the
+``phbench.learned_model.ModelChoice``) is fitted to it (``warmup_fit``) and the
 initial policy phi_0 is made on the warm-up model (``phbench.policy.known_plant``).
 
 Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
@@ -14,7 +14,7 @@ Phase 1, k = 1..K (``iters``), ``mode = "alternating"``:
     ``dropped_windows``: a policy designed on a poor model can blow the plant up); the model is
     refitted (``refit``, warm start) on the mixture of ``steps.mixture``; phi frozen, its
     fixed constants (the controller's units, ``Controller.constants``) computed again on
-    the refitted model (``phbench.controller.constants_on``);
+    the refitted model (``phbench.control_helpers.constants_on``);
 (b) phi-step: the policy is re-optimized (``policy``, warm start) on the updated model with
     the task cost plus the dissipation regularizer; theta frozen. A step whose loss is not
     finite is taken again without the states whose closed loop on the learned model is
@@ -48,18 +48,19 @@ from phbench.colearn.steps import (
     mixture,
     windows,
 )
-from phbench.controller import Controller, constants_on
+from phbench.control_helpers import constants_on
+from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
-from phbench.model import ModelChoice
+from phbench.learned_model import ModelChoice
 from phbench.models.data import collect, step_excitation
 from phbench.models.training import TrainSettings, fit
 from phbench.policy.evaluation import BLOW_UP
 from phbench.policy.known_plant import initial_policy, phi_step
-from phbench.policy.progress import Reporter
 from phbench.policy.recorder import Recorder, RunResult
 from phbench.policy.records import RecordSettings, policy_of
 from phbench.policy.training import PolicyDivergedError, PolicySettings
+from phbench.progress import Reporter
 from phbench.seeds import stream
 from phbench.simulate import sample_initial_states
 from phbench.system import System, Task

@@ -33,7 +33,7 @@ from phbench.controller import Controller, split_constants
 from phbench.core import Bound
 from phbench.core import bind as bind_system
 from phbench.errors import PhbenchError
-from phbench.model import LearnedModel
+from phbench.learned_model import LearnedModel
 from phbench.models.data import Dataset
 from phbench.models.losses import derivative_loss
 from phbench.models.training import TrainSettings, examples, minibatches

@@ -21,7 +21,7 @@ full grid of 5^m input vectors (25 for the two-link pendulum). The result has
 N * 5^m trajectories, ordered initial state major, input minor.
 
 Files are ``.npz`` with the arrays above plus ``observation`` (a 0-d string); they are read
-with ``np.load(allow_pickle=False)`` (``phbench.inputs.read_npz``) and checked against the
+with ``np.load(allow_pickle=False)`` (``phbench.input_files.read_npz``) and checked against the
 schema, one line naming the file for any problem.
 """
 
@@ -38,7 +38,7 @@ import numpy as np
 from phbench.backend import Method, time_grid
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
-from phbench.inputs import array_of, read_npz, text_of
+from phbench.input_files import array_of, read_npz, text_of
 from phbench.programs import plant_program
 from phbench.seeds import stream
 from phbench.simulate import held_step, sample_initial_states

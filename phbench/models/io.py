@@ -4,7 +4,7 @@ Layout: one array per parameter leaf, keyed by its path in the tree with ``/`` b
 the parts (``mass_inv/0/w``: layer 0's weight of the M^-1 network; integer parts are list
 indices), plus ``__model__`` (the model plugin's name), ``__settings__`` (its settings as a
 JSON string) and ``__system__`` (the true system's plugin name). Read with
-``np.load(allow_pickle=False)`` (``phbench.inputs.read_npz``), every problem one line
+``np.load(allow_pickle=False)`` (``phbench.input_files.read_npz``), every problem one line
 naming the file. A file without ``__model__`` (written before model classes were plugins)
 holds the default model; the plugin reads its settings (``LearnedModel.file_settings``,
 which completes the settings of older files).
@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from phbench.errors import PhbenchError
-from phbench.inputs import array_of, read_npz, text_of
-from phbench.model import ModelChoice
+from phbench.input_files import array_of, read_npz, text_of
+from phbench.learned_model import ModelChoice
 from phbench.nn import flatten_tree, unflatten_tree
 from phbench.registry import DEFAULT_MODEL, Registry, default_registry
 

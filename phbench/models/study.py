@@ -3,7 +3,7 @@
 The run (``learn_model``) draws ``trajectories`` initial states from the task (seed stream
 ``warmup_data`` of the run seed, ``phbench.seeds``), excites the plant with every constant
 input of the step grid for ``step_horizon`` s (``phbench.models.data.step_excitation``),
-fits the learned model (a model plugin, ``phbench.model.ModelChoice``) from its
+fits the learned model (a model plugin, ``phbench.learned_model.ModelChoice``) from its
 ``init_params`` (stream ``model_init``) with
 ``phbench.models.training.fit``, and evaluates the best-validation parameters against the
 plant (``phbench.models.evaluation``):
@@ -30,7 +30,7 @@ import pandas as pd
 
 from phbench.backend import Backend
 from phbench.core import PortHamiltonian, bind
-from phbench.model import LearnedModel, ModelChoice
+from phbench.learned_model import LearnedModel, ModelChoice
 from phbench.models.data import Dataset, step_excitation
 from phbench.models.evaluation import (
     COMPONENT_COLUMNS,
@@ -42,8 +42,7 @@ from phbench.models.evaluation import (
 )
 from phbench.models.training import FitResult, TrainSettings, fit
 from phbench.nn import tree_map
-from phbench.policy.evaluation import TEST_SEED
-from phbench.seeds import stream
+from phbench.seeds import TEST_SEED, stream
 from phbench.simulate import sample_initial_states
 from phbench.system import System, Task
 

@@ -37,7 +37,7 @@ import pandas as pd
 from phbench.backend import METHODS, Backend
 from phbench.core import bind
 from phbench.errors import PhbenchError
-from phbench.model import LearnedModel
+from phbench.learned_model import LearnedModel
 from phbench.models.data import Dataset
 from phbench.models.losses import derivative_loss, rollout_loss
 from phbench.nn import tree_map

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from phbench.controller import periodic_flags, wrap_error
+from phbench.control_helpers import periodic_flags, wrap_error
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
 from phbench.system import Task

@@ -1,7 +1,7 @@
 """Evaluation of a controller on the TRUE plant: one row per test episode.
 
-A seeded set of test initial states (default 200, seed ``TEST_SEED``, disjoint from the
-training seeds 0, 1, ...) is drawn from the task distribution ON THE PLANT and integrated
+A seeded set of test initial states (default 200, seed ``phbench.seeds.TEST_SEED``, disjoint
+from the training seeds 0, 1, ...) is drawn from the task distribution ON THE PLANT and integrated
 in closed loop over T_eval = 5 s (rk4, dt = 0.02 s by default) with the effort integrals
 as extra state coordinates. The controller is computed from the model it was designed on
 (``model``; the plant itself by default), the state evolves under the plant.
@@ -30,7 +30,7 @@ Columns of the episode table (units for torque inputs):
   than ``STEP_SUCCESS_TOLERANCE`` (1 point) or its mean effort_u2 by more than
   ``STEP_EFFORT_TOLERANCE`` (``summarize``: ``step_success_change``,
   ``step_effort_change``), and such a run says so in its message
-  (``phbench.sweep.policy_kind.step_note``). rk4 at the paper's dt = 0.02 itself moves
+  (``phbench.experiments.policy.step_note``). rk4 at the paper's dt = 0.02 itself moves
   the two-link swing-up's mean effort by up to 1.7 % when halved, on runs that are not
   integrator-dependent (the archived policies, benchmarks/results/archive-reevaluation-*.md),
   hence 2 %, not 1 %.
@@ -52,11 +52,11 @@ from phbench.core import PortHamiltonian
 from phbench.nn import tree_map
 from phbench.policy.costs import state_error
 from phbench.programs import plant_batch
+from phbench.seeds import TEST_SEED
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
 
 Array = Any
-TEST_SEED = 2_000_003
 #: The plant draws of ``evaluate_on_sampled_plants``: fixed, like ``TEST_SEED``.
 PLANTS_SEED = 2_000_029
 BLOW_UP = 1e3

@@ -18,7 +18,6 @@ from phbench.backend import Backend
 from phbench.controller import Controller
 from phbench.core import PortHamiltonian
 from phbench.policy.baselines import grid_for_run, grid_search
-from phbench.policy.progress import Reporter
 from phbench.policy.recorder import Recorder, RunResult
 from phbench.policy.records import RecordSettings
 from phbench.policy.training import (
@@ -28,6 +27,7 @@ from phbench.policy.training import (
     TrainingResult,
     train_policy,
 )
+from phbench.progress import Reporter
 from phbench.seeds import stream
 from phbench.system import System, Task
 

@@ -1,11 +1,12 @@
-"""Model paradigms: which pH model a controller is trained on.
+"""Model paradigms: which design model a controller is trained on.
 
 The controller is always evaluated on the TRUE plant; only its design model differs:
 
 - ``exact``: the true plant itself;
 - ``perturbed``: the true plant with relative parameter errors, value -> value (1 + e);
-- ``learned``: a ``NeuralPH`` co-learned with the controller (``phbench.colearn.loop``,
-  not here).
+- ``learned``: a model of the run's model plugin (``model:``, default ``neural_ph``; any
+  ``phbench.LearnedModel`` whose structure the controller can use) co-learned with the
+  controller (``phbench.colearn.loop``, not here).
 
 Perturbations are given per *role* (the seed's sensitivity study: stiffness +12.56 %,
 damping +8.17 %, inertia +11.31 %, potential scale +16.44 %) or per parameter name. Each

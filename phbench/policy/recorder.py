@@ -21,9 +21,9 @@ import pandas as pd
 
 from phbench.controller import Controller
 from phbench.core import PortHamiltonian
-from phbench.policy.progress import Reporter
 from phbench.policy.records import RecordSettings, evaluate_policy, model_error_rows, policy_of
 from phbench.policy.training import Checkpoint
+from phbench.progress import Reporter
 from phbench.system import Task
 
 
@@ -73,7 +73,7 @@ class Recorder:
         plant: the TRUE plant every record is taken on.
         task: target and initial-state distribution.
         settings: sizes of the records.
-        report: called after each phase (``policy.progress.Reporter``), or None.
+        report: called after each phase (``phbench.progress.Reporter``), or None.
     """
 
     def __init__(

@@ -32,7 +32,7 @@ useless.
 Gradients are by direct backpropagation through the rk4 steps (default) or by the
 continuous adjoint (``adjoint=True``). Defaults of ``PolicySettings``: rk4, dt = 0.02 s,
 T = 3 s, B = 512, Adam, lr 1e-3, weight decay 1e-4 (the paper's). Sweeps and the CLI build
-their settings with ``phbench.sweep.policy_kind.PolicyOptions``, whose defaults for network
+their settings with ``phbench.experiments.policy.PolicyOptions``, whose defaults for network
 controllers are lr 3e-3 cosine-annealed to lr / 100 and the gradient norm clipped to 100
 (docs/controllers.md).
 """

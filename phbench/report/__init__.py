@@ -3,7 +3,8 @@
 - ``data``: the store's tables, the grouping columns (``--by``) and the groups of runs;
 - ``bootstrap``: seeded percentile confidence intervals over runs and episodes;
 - ``tables``: the comparison table and its Markdown and LaTeX forms;
-- ``document``: the files of ``phbench report`` (tables, ``report.md``);
+- ``document``: the files of ``phbench report`` (tables, ``report.md``), its certificate
+  section from ``certificate_section``;
 - ``style``: figure sizes, fonts and the fixed colour of each controller;
 - ``landscape``: controllers and plants rebuilt from a run's spec and stored parameters;
 - ``context``: what each figure function gets and returns;

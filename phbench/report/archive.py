@@ -50,7 +50,7 @@ def _commits(runs: pd.DataFrame) -> str:
 
 def _code(runs: pd.DataFrame) -> str:
     """``current``, or the kind versions that made the runs against today's (see the module)."""
-    from phbench.sweep.experiments import get_kind
+    from phbench.experiments.base import get_kind
 
     if VERSIONS not in runs:
         return "–"

@@ -6,7 +6,7 @@ H_d decays, red where it grows: the regions behind Theorem 1's residual xi), wit
 certified sublevel set of H_d (solid, level c*) and the bound's sublevel set (dashed, level
 c_r, when it lies in the plotted range) drawn, and the saved test trajectories on top.
 The controller and its design model are rebuilt from the store
-(``phbench.sweep.certificates.stored_run``), on the reference backend in float64. A run
+(``phbench.experiments.stored_runs.stored_run``), on the reference backend in float64. A run
 that is not drawn is said to be, with its cause (``Context.skip``): a plant with n >= 2
 (the map is over one q and one p), or a certificate that does not apply (a controller
 without passivity structure).
@@ -19,13 +19,13 @@ from typing import Any
 import numpy as np
 from matplotlib.colors import TwoSlopeNorm
 
+from phbench.experiments.stored_runs import stored_run
 from phbench.nn import tree_map
 from phbench.registry import default_registry
 from phbench.report import landscape
 from phbench.report.context import Context, Drawn, not_drawn_for
 from phbench.report.data import rows_of
 from phbench.report.style import COLUMN, coordinate_label, figure, momentum_label
-from phbench.sweep.certificates import stored_run
 from phbench.sweep.store import Store
 
 GRID = 121

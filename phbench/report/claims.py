@@ -1,6 +1,6 @@
 """The paper's claims against the archive: one row per claim, our paired result and a verdict.
 
-Claims are listed in a UTF-8 YAML file (``phbench.inputs.read_yaml``), a list of entries:
+Claims are listed in a UTF-8 YAML file (``phbench.input_files.read_yaml``), a list of entries:
 
 - ``kind: compare``: a paired comparison (``phbench.report.compare``) in ``folder`` of
   ``compare: COLUMN=A,B`` on ``metric`` (``effort_u2``, ``terminal_error`` or
@@ -41,7 +41,7 @@ from typing import Any
 import pandas as pd
 
 from phbench.errors import PhbenchError
-from phbench.inputs import read_yaml
+from phbench.input_files import read_yaml
 from phbench.report.bootstrap import RESAMPLES
 from phbench.report.compare import CompareSpec, comparison, parse_compare, side_text
 from phbench.report.data import (

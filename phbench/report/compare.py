@@ -6,7 +6,7 @@ that go with the compared column (one value on each side, such as ``iters`` zipp
 the controller: ``companions``). Within a
 group, A's and B's runs are paired by training seed (seeds that only one side has are left
 out and counted), and their episodes by test state: every run is scored on the same
-seeded test states (``phbench.policy.evaluation.TEST_SEED``), which the comparison checks.
+seeded test states (``phbench.seeds.TEST_SEED``), which the comparison checks.
 Per metric (``phbench.report.tables.METRICS``), ``phbench.report.bootstrap.paired_comparison``
 gives the difference and ratio of the means with 95 % intervals, the probability of
 improvement P(A better than B) and the verdict.

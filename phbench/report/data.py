@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from phbench.errors import PhbenchError
-from phbench.sweep.experiments import get_kind
+from phbench.experiments.base import get_kind
 from phbench.sweep.store import Store
 
 CONTROLLER = "experiment.options.controller"

@@ -19,7 +19,7 @@ import pandas as pd
 
 from phbench.errors import PhbenchError
 from phbench.report.bootstrap import RESAMPLES
-from phbench.report.certificates import certificate_section
+from phbench.report.certificate_section import certificate_section
 from phbench.report.compare import CompareSpec, comparison, markdown_comparison
 from phbench.report.data import Results, short_name
 from phbench.report.metrics import latex_metrics, markdown_metrics, metric_names, metrics_table

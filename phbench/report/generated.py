@@ -43,7 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from phbench.errors import PhbenchError
-from phbench.inputs import read_text
+from phbench.input_files import read_text
 from phbench.report.bootstrap import RESAMPLES
 from phbench.report.figure_blocks import refresh
 

@@ -3,7 +3,7 @@
 The plant is the run's TRUE system (``system.name`` and ``system.parameters.*`` of its
 ``runs`` row) and the task its ``task``; the controller comes from the registry with the
 run's ``hidden``, ``kappa`` and ``damping`` options and its stored final parameters (the
-``parameters`` table, ``phbench.sweep.figure_data``). Everything is evaluated on the
+``parameters`` table, ``phbench.experiments.figure_data``). Everything is evaluated on the
 reference backend (``Registry.reference_backend``) in float64 without autodiff graphs.
 
 - ``shaped_potential``: the natural potential V(q) of the plant, the closed loop's potential
@@ -25,10 +25,10 @@ import pandas as pd
 from phbench.controller import Controller, ControllerSettings
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
+from phbench.experiments.figure_data import parameter_tree
 from phbench.nn import flatten_tree, tree_map
 from phbench.registry import default_registry
 from phbench.report.data import CONTROLLER, Results, rows_of
-from phbench.sweep.figure_data import parameter_tree
 from phbench.system import Task
 
 PARAMETERS = "system.parameters."

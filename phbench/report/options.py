@@ -18,7 +18,7 @@ from typing import Any
 import annotated_types
 from pydantic.fields import FieldInfo
 
-from phbench.sweep.experiments import get_kind
+from phbench.experiments.base import get_kind
 
 HEADER = "| option | type | default | constraint | meaning |\n|:---|:---|:---|:---|:---|\n"
 

@@ -28,7 +28,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from phbench import inputs
+from phbench import input_files
 from phbench.backend import DTYPES
 from phbench.errors import PhbenchError
 
@@ -226,8 +226,8 @@ def describe(error: ValidationError, model: type[BaseModel]) -> tuple[str, str]:
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    """The mapping in a YAML config file (``phbench.inputs.read_yaml``); one-line errors."""
-    data = inputs.read_yaml(path, "config")
+    """The mapping in a YAML config file (``phbench.input_files.read_yaml``); one-line errors."""
+    data = input_files.read_yaml(path, "config")
     if not isinstance(data, dict):
         raise PhbenchError(f"{path}: expected a mapping of keys at the top level")
     return data

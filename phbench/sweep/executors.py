@@ -19,9 +19,9 @@ from typing import Any, Protocol
 
 from phbench.errors import PhbenchError
 from phbench.registry import default_registry
-from phbench.sweep.claims import Sweep
-from phbench.sweep.spec import RunSpec
-from phbench.sweep.worker import RunOutcome, execute
+from phbench.sweep.locks import Sweep
+from phbench.sweep.spec import RunOutcome, RunSpec
+from phbench.sweep.worker import execute
 
 Finished = tuple[RunSpec, RunOutcome | BaseException]
 

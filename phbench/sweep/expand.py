@@ -27,7 +27,9 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from phbench.dotted import set_dotted
 from phbench.errors import PhbenchError
+from phbench.experiments.base import ExperimentKind, OptionError, get_kind
 from phbench.registry import Registry, default_registry
 from phbench.sweep.config import (
     SWEEP_PREFIX,
@@ -38,8 +40,6 @@ from phbench.sweep.config import (
     SweepConfig,
     describe,
 )
-from phbench.sweep.dotted import set_dotted
-from phbench.sweep.experiments import ExperimentKind, OptionError, get_kind
 from phbench.sweep.spec import RunSpec, code_versions, run_hash
 
 #: Parameter draws use SeedSequence([seed, PARAMETER_STREAM]), apart from initial states.

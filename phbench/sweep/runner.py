@@ -8,12 +8,12 @@ from pathlib import Path
 from typing import Literal, TextIO
 
 from phbench import __version__
-from phbench.sweep.claims import clear_stale, this_sweep
+from phbench.progress import SweepProgress
 from phbench.sweep.config import DEFAULT_RESULTS, SweepConfig
 from phbench.sweep.executors import Executor
 from phbench.sweep.expand import expand
 from phbench.sweep.files import WriteError
-from phbench.sweep.progress import Progress
+from phbench.sweep.locks import clear_stale, this_sweep
 from phbench.sweep.spec import RunSpec
 from phbench.sweep.store import Store
 from phbench.sweep.worker import ELSEWHERE
@@ -77,7 +77,7 @@ def run_sweep(
             del finished[run.run_id]
     todo = [run for run in runs if run.run_id not in finished]
     clear_stale(store.runs)  # claims that a killed sweep of this host left on any worker
-    progress = Progress(len(runs), len(runs) - len(todo), stream)
+    progress = SweepProgress(len(runs), len(runs) - len(todo), stream)
     stopped = None
     stored = 0
     with executor:

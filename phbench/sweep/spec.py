@@ -1,4 +1,4 @@
-"""Resolved run specs and their stable hashes.
+"""Resolved run specs, their stable hashes and what a finished run hands back.
 
 A run spec is a plain JSON-able dict with everything a run depends on::
 
@@ -10,7 +10,9 @@ A run spec is a plain JSON-able dict with everything a run depends on::
 
 Its ``run_id`` is the first 16 hex digits of the sha256 of the canonical JSON of the spec
 together with the versions of phbench, the system and backend plugins and the experiment
-kind: the same content and code give the same id, so a rerun finds its finished runs.
+kind: the same content and code give the same id, so a rerun finds its finished runs. A
+run's worker (``phbench.sweep.worker``) hands its ``RunOutcome`` to the sweep, which stores
+it (``phbench.sweep.store``).
 """
 
 from __future__ import annotations
@@ -18,9 +20,12 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from phbench import __version__
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 RUN_ID_LENGTH = 16
 
@@ -65,3 +70,14 @@ class RunSpec:
     versions: dict[str, str]
     swept: dict[str, Any]
     module: str
+
+
+@dataclass
+class RunOutcome:
+    """A finished run: its status, message, wall time and tables (``runs`` among them)."""
+
+    run_id: str
+    status: str
+    message: str
+    wall_time_s: float
+    tables: dict[str, pd.DataFrame]

@@ -40,11 +40,11 @@ from typing import Any
 import pandas as pd
 
 from phbench.errors import PhbenchError
-from phbench.sweep.claims import CLAIM
 from phbench.sweep.compaction import CompactedCopy, read_copy, run_entry, write_copy
 from phbench.sweep.files import WriteError, read_json, write_atomically, write_json, writing
 from phbench.sweep.integrity import Damage, damage, file_records, table_path
-from phbench.sweep.worker import RunOutcome
+from phbench.sweep.locks import CLAIM
+from phbench.sweep.spec import RunOutcome
 
 MARKER = "complete.json"
 MANIFEST = "sweep.json"

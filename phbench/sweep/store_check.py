@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from phbench.errors import PhbenchError
-from phbench.sweep.claims import CLAIM, describe
+from phbench.sweep.locks import CLAIM, describe
 from phbench.sweep.store import MANIFEST, MARKER, Store
 
 DAMAGED = "damaged"

@@ -5,7 +5,7 @@ returns the tables to the caller, which stores them. Before the experiment runs,
 shapes of the run's system's functions are probed on the reference backend
 (``probe_system``). Whatever the experiment raises becomes a ``failed`` row with the
 message (``failure_message``); the tables of a failed run are dropped. Given the sweep
-that stores it (its runs folder, ``phbench.sweep.claims.Sweep``), a run is first claimed:
+that stores it (its runs folder, ``phbench.sweep.locks.Sweep``), a run is first claimed:
 a run that another live sweep holds, or that has finished meanwhile, comes back as
 ``elsewhere`` without being computed. A worker that does not see the results folder (a
 Dask worker on a machine that does not share it) computes the run unclaimed.
@@ -16,36 +16,24 @@ from __future__ import annotations
 import json
 import time
 import traceback
-from dataclasses import dataclass
 from typing import Any
 
 import pandas as pd
 
+from phbench.dotted import flatten
+from phbench.experiments.base import ExperimentResult, get_kind
+from phbench.progress import running, swept_text
 from phbench.registry import REFERENCE_BACKEND, default_registry
 from phbench.shapes import ShapeError, check_system
-from phbench.sweep.claims import Sweep, heartbeat, release, try_claim
-from phbench.sweep.dotted import flatten
-from phbench.sweep.experiments import ExperimentResult, get_kind
-from phbench.sweep.progress import swept_text
+from phbench.sweep.locks import Sweep, heartbeat, release, try_claim
 from phbench.sweep.provenance import now, process_provenance
-from phbench.sweep.run_progress import running
-from phbench.sweep.spec import RunSpec
+from phbench.sweep.spec import RunOutcome, RunSpec
+from phbench.sweep.store import Store
 from phbench.system import System
 
 RUNS = "runs"
 STATUSES = ("ok", "failed", "diverged")
 ELSEWHERE = "elsewhere"  # claimed by another sweep, or finished by one meanwhile
-
-
-@dataclass
-class RunOutcome:
-    """A finished run: its status, message, wall time and tables (``runs`` among them)."""
-
-    run_id: str
-    status: str
-    message: str
-    wall_time_s: float
-    tables: dict[str, pd.DataFrame]
 
 
 def spec_columns(spec: dict[str, Any]) -> dict[str, Any]:
@@ -108,8 +96,6 @@ def execute(run: RunSpec, sweep: Sweep | None = None) -> RunOutcome:
     for an error of the experiment."""
     if sweep is None or not sweep.runs_folder.parent.is_dir():
         return compute(run)  # unclaimed, or on a worker that does not see the results folder
-    from phbench.sweep.store import Store
-
     claim = try_claim(sweep.runs_folder / run.run_id, sweep)
     if claim is not None and Store(sweep.runs_folder.parent).is_finished(run.run_id):
         release(claim)

@@ -1,4 +1,4 @@
-"""Contract checks of an experiment-kind plugin (``phbench.sweep.experiments``).
+"""Contract checks of an experiment-kind plugin (``phbench.experiments.base``).
 
 A kind is checked for what a sweep relies on before it runs anything: an
 ``ExperimentKind`` whose options model is an ``ExperimentOptions`` (unknown keys refused,
@@ -14,7 +14,7 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from phbench.sweep.experiments import ExperimentKind, ExperimentOptions
+from phbench.experiments.base import ExperimentKind, ExperimentOptions
 from phbench.testing.failures import ContractError
 
 

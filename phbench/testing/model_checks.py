@@ -50,7 +50,7 @@ import numpy as np
 from phbench.backend import Backend
 from phbench.core import STRUCTURES, bind
 from phbench.errors import PhbenchError
-from phbench.model import LearnedModel
+from phbench.learned_model import LearnedModel
 from phbench.nn import tree_map
 from phbench.simulate import sample_initial_states
 from phbench.system import System, Task

@@ -31,18 +31,18 @@ from typing import Any
 
 from phbench._hookspecs import hookimpl
 from phbench.errors import PhbenchError
-from phbench.results import load, summary
-from phbench.shapes import ShapeError
-from phbench.sweep.config import SweepConfig, parse_config
-from phbench.sweep.executors import InProcess
-from phbench.sweep.experiments import (
+from phbench.experiments.base import (
     ExperimentKind,
     ExperimentResult,
     experiment,
     kind_of,
     read_options,
 )
-from phbench.sweep.policy_kind import PolicyOptions, run_known_plant
+from phbench.experiments.policy import PolicyOptions, run_known_plant
+from phbench.results import load, summary
+from phbench.shapes import ShapeError
+from phbench.sweep.config import SweepConfig, parse_config
+from phbench.sweep.executors import InProcess
 from phbench.sweep.runner import run_sweep
 from phbench.testing.failures import ContractError, raised, raised_in
 

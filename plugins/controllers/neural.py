@@ -3,7 +3,7 @@
 pi: (2n + 1) -> 64 softplus -> 64 softplus -> m (linear output), input (q, p, t) with
 periodic q_i as (cos q_i, sin q_i), the same normalised features as the injected damping
 K*(t, z) of ``oes``, and u = s_u * pi with s_u the torque unit of
-``phbench.controller.input_scales`` (the same treatment as the added potential of
+``phbench.input_scales`` (the same treatment as the added potential of
 ``oes``). The last layer starts at zero, so training starts from the natural dynamics
 (u = 0). u in the model's input units (N m for torques). It needs only the design model's
 vector field (``needs_structure = "vector_field"``), so it trains on any learned model.

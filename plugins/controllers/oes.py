@@ -17,7 +17,7 @@ Networks (units: V* in J, K* in N m s/rad for torque inputs):
 - V* = E * phi(q): phi an n -> 64 softplus -> 64 softplus -> 64 tanh -> 1 network (linear
   output), E = ``energy_scale`` (default 2) times the spread of H over the task's initial
   states (J); periodic q_i enter as
-  (cos q_i, sin q_i), the others as q_i / s_q,i (``phbench.controller.input_scales``);
+  (cos q_i, sin q_i), the others as q_i / s_q,i (``phbench.input_scales``);
 - K*, diagonal (m x m, m = n for the built-in systems): ``tz`` (2n + 1) -> 64 softplus ->
   64 softplus -> m, input (q / s_q, p / s_p, t); ``z`` the same without t; ``constant`` one
   parameter per input channel; K* = kappa I + diag(s(.)), s the softplus in value with its

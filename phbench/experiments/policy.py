@@ -14,7 +14,7 @@ Tables: ``episodes`` (one row per test episode), ``curves`` (the policy loss per
 the summary (mean effort, terminal error, success rate, final loss) also goes to ``metrics``.
 The report figures' tables (``trajectories``, ``parameters`` and, for a design model that is
 not the plant, ``rollout_error`` and ``model_components``) come from
-``phbench.sweep.figure_data``; a learned model's parameters join ``parameters`` (component
+``phbench.experiments.figure_data``; a learned model's parameters join ``parameters`` (component
 ``model``). ``certificates`` (option ``certificate``, default on) is the stability
 certificate of the trained controller (``phbench.certify``), computed on the reference
 backend in float64 (``Registry.reference_backend``). ``robust_episodes`` (option
@@ -31,15 +31,16 @@ from pydantic import Field, model_validator
 from phbench._hookspecs import hookimpl
 from phbench.backend import time_grid
 from phbench.errors import PhbenchError
-from phbench.sweep.experiments import (
+from phbench.experiments.base import (
     ExperimentKind,
     ExperimentOptions,
     ExperimentResult,
     OptionError,
     experiment,
     kind_of,
+    resolve,
 )
-from phbench.sweep.run_progress import run_progress
+from phbench.progress import run_progress
 
 NETWORK_LR = 3e-3  # default learning rate of network parameters (docs/controllers.md)
 SCALAR_LR = 0.1  # default learning rate of scalar parameters (the seed's later revision)
@@ -303,12 +304,16 @@ class PolicyOptions(ExperimentOptions):
         return PortHamiltonian(self.design_system(system), backend)
 
     def figure_tables(self, system: Any, task: Any, backend: Any, result: Any) -> dict[str, Any]:
-        """The tables of ``phbench.sweep.figure_data`` for a finished run."""
+        """The tables of ``phbench.experiments.figure_data`` for a finished run."""
         import pandas as pd
 
         from phbench.core import PortHamiltonian
+        from phbench.experiments.figure_data import (
+            FigureSettings,
+            figure_tables,
+            parameter_table,
+        )
         from phbench.policy.evaluation import evaluate_on_sampled_plants
-        from phbench.sweep.figure_data import FigureSettings, figure_tables, parameter_table
 
         design = self.design_model(system, result, backend) if result.status == "ok" else None
         sizes = FigureSettings(self.saved_trajectories, self.test, self.eval_horizon, self.eval_dt)
@@ -359,18 +364,6 @@ class PolicyOptions(ExperimentOptions):
         controller = self.make_controller()
         settings = self.certificate_settings()
         return certify(controller, result.policy_params, plant, design, task, settings)
-
-
-def resolve(spec: dict[str, Any]) -> tuple[Any, Any, Any]:
-    """(system, task, backend) of a resolved run spec."""
-    from phbench.registry import default_registry
-
-    registry = default_registry()
-    system = registry.system(spec["system"]["name"], **spec["system"]["parameters"])
-    backend = registry.backend(
-        spec["backend"]["name"], dtype=spec["backend"]["dtype"], device=spec["backend"]["device"]
-    )
-    return system, system.task(spec["task"]), backend
 
 
 def result_tables(result: Any, figures: dict[str, Any]) -> ExperimentResult:

@@ -28,8 +28,7 @@ from typing import Any, Literal
 from pydantic import Field
 
 from phbench._hookspecs import hookimpl
-from phbench.registry import DEFAULT_MODEL
-from phbench.sweep.experiments import (
+from phbench.experiments.base import (
     ExperimentKind,
     ExperimentOptions,
     ExperimentResult,
@@ -37,9 +36,10 @@ from phbench.sweep.experiments import (
     experiment,
     kind_of,
     model_check,
+    resolve,
 )
-from phbench.sweep.policy_kind import resolve
-from phbench.sweep.run_progress import run_progress
+from phbench.progress import run_progress
+from phbench.registry import DEFAULT_MODEL
 
 Widths = list[int]
 #: The options that are settings of the model plugin, passed on only when set.
@@ -88,7 +88,7 @@ class FitOptions(ExperimentOptions):
     def model_choice(self) -> Any:
         """The model plugin with ``model_options`` and the architecture options that are not
         at their default (a run's spec holds every option, so "set" means "not default")."""
-        from phbench.model import ModelChoice
+        from phbench.learned_model import ModelChoice
 
         fields = type(self).model_fields
         chosen = {

@@ -1,5 +1,5 @@
-"""Claims: which sweep process runs a run, so that several sweeps of one folder split the
-runs instead of computing each of them several times.
+"""Run locks (claims): which sweep process runs a run, so that several sweeps of one folder
+split the runs instead of computing each of them several times.
 
 A run is claimed just before it starts by creating ``runs/<run_id>/claim.json`` with
 ``O_CREAT | O_EXCL``: of several processes, on one machine or on several machines sharing

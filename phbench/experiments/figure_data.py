@@ -42,7 +42,8 @@ from phbench.models.evaluation import (
     rollouts,
 )
 from phbench.nn import flatten_tree, unflatten_tree
-from phbench.policy.evaluation import TEST_SEED, closed_loop_states
+from phbench.policy.evaluation import closed_loop_states
+from phbench.seeds import TEST_SEED
 from phbench.simulate import sample_initial_states
 from phbench.system import Task
 

@@ -1,13 +1,14 @@
-"""Experiment kinds: what one run of a sweep does.
+"""What an experiment kind is: what one run of a sweep (or of a single-run command) does.
 
 An experiment kind has a name, a pydantic model of its options (the ``base.options`` of a
 sweep config, validated before anything runs) and a function ``run(spec)`` that takes a
 fully resolved run spec (a plain dict, see ``phbench.sweep.expand``) and returns an
-``ExperimentResult``. The ``experiment`` decorator declares a run function a kind; kinds
-are plugins like systems, controllers and backends: a module's ``phbench_experiments``
-hook returns them and an entry point of the group ``phbench`` lists the module (the
-built-in kinds ``simulate``, ``fit``, ``policy`` and ``colearn`` too). A config may also
-name the module of a project-local kind that no entry point lists
+``ExperimentResult``; ``resolve(spec)`` gives the system, task and backend it runs on. The
+``experiment`` decorator declares a run function a kind; kinds are plugins like systems,
+controllers and backends: a module's ``phbench_experiments`` hook returns them and an entry
+point of the group ``phbench`` lists the module (the built-in kinds ``simulate``, ``fit``,
+``policy`` and ``colearn`` too, ``phbench.experiments.*``). A config may also name the
+module of a project-local kind that no entry point lists
 (``experiment: {kind: mine, module: mypackage.kinds}``); it is registered on first use.
 
 A run that raises becomes a ``failed`` row of the ``runs`` table; a run that returns
@@ -199,7 +200,7 @@ def kind_of(run: Callable[[Spec], ExperimentResult]) -> ExperimentKind:
     """The experiment kind that ``@experiment`` declared on the function ``run``."""
     kind = getattr(run, KIND_ATTRIBUTE, None)
     if not isinstance(kind, ExperimentKind):
-        raise PluginError(f"{run!r} is not declared with @phbench.sweep.experiments.experiment")
+        raise PluginError(f"{run!r} is not declared with @phbench.experiments.base.experiment")
     return kind
 
 
@@ -224,3 +225,16 @@ def kind_names() -> list[str]:
     from phbench.registry import default_registry
 
     return default_registry().names("experiment")
+
+
+def resolve(spec: Spec) -> tuple[Any, Any, Any]:
+    """(system, task, backend) of a resolved run spec: the system plugin at the spec's
+    parameters, its task and the backend plugin with the spec's dtype and device."""
+    from phbench.registry import default_registry
+
+    registry = default_registry()
+    system = registry.system(spec["system"]["name"], **spec["system"]["parameters"])
+    backend = registry.backend(
+        spec["backend"]["name"], dtype=spec["backend"]["dtype"], device=spec["backend"]["device"]
+    )
+    return system, system.task(spec["task"]), backend

@@ -21,15 +21,15 @@ from pydantic import Field, model_validator
 from phbench._hookspecs import hookimpl
 from phbench.backend import time_grid
 from phbench.errors import PhbenchError
-from phbench.registry import default_registry
-from phbench.seeds import stream
-from phbench.sweep.experiments import (
+from phbench.experiments.base import (
     ExperimentKind,
     ExperimentOptions,
     ExperimentResult,
     experiment,
     kind_of,
+    resolve,
 )
+from phbench.seeds import stream
 
 
 class SimulateOptions(ExperimentOptions):
@@ -106,18 +106,14 @@ def run_simulate(spec: dict[str, Any]) -> ExperimentResult:
     from phbench.simulate import constant_input_rollout, sample_initial_states, trajectory_table
 
     options = SimulateOptions.model_validate(spec["experiment"]["options"])
-    registry = default_registry()
-    system = registry.system(spec["system"]["name"], **spec["system"]["parameters"])
-    backend = registry.backend(
-        spec["backend"]["name"], dtype=spec["backend"]["dtype"], device=spec["backend"]["device"]
-    )
+    system, task, backend = resolve(spec)
     if options.plants == "sampled":
         rng = np.random.default_rng(stream(spec["seed"], "plant_batch"))
         draws = [system.sample_plant(rng) for _ in range(options.batch)]
         system = plant_batch(system, draws, backend)
     ph = PortHamiltonian(system, backend)
     ts = time_grid(options.horizon, options.dt)
-    z0 = sample_initial_states(ph, system.task(spec["task"]), options.batch, spec["seed"])
+    z0 = sample_initial_states(ph, task, options.batch, spec["seed"])
     u = backend.asarray(np.full((options.batch, system.m), options.u))
     with backend.no_graph():
         traj = constant_input_rollout(ph, ts, method=options.method)(z0, u)

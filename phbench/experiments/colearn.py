@@ -7,7 +7,7 @@ outer iterations; ``mode: joint`` for the naive end-to-end ablation) on the lear
 ``perturbed`` train on a known plant as the ``policy`` kind does, so one config can sweep
 the paradigms. Every option of ``policy`` applies (``iters`` is the policy steps per
 phi-step). Its phases and their steps are reported on stderr while the run goes on
-(``phbench.sweep.run_progress``). Tables: ``episodes`` (final policy on the true plant),
+(``phbench.progress.run_progress``). Tables: ``episodes`` (final policy on the true plant),
 ``curves`` (loss per step of every phase), ``model_error`` (per phase and distribution),
 ``iterations`` (the policy summary per phase) and the figure tables of ``policy``; a
 diverged model fit marks the run ``diverged`` (its figure tables then leave the model out).
@@ -20,17 +20,18 @@ from typing import Any, Literal
 from pydantic import Field, model_validator
 
 from phbench._hookspecs import hookimpl
-from phbench.registry import DEFAULT_MODEL
-from phbench.sweep.experiments import (
+from phbench.experiments.base import (
     ExperimentKind,
     ExperimentResult,
     OptionError,
     experiment,
     kind_of,
     model_check,
+    resolve,
 )
-from phbench.sweep.policy_kind import PolicyOptions, resolve, result_tables
-from phbench.sweep.run_progress import run_progress
+from phbench.experiments.policy import PolicyOptions, result_tables
+from phbench.progress import run_progress
+from phbench.registry import DEFAULT_MODEL
 
 #: The options only the co-learning loop (``paradigm: learned``) reads.
 LOOP_OPTIONS = (
@@ -111,7 +112,7 @@ class ColearnOptions(PolicyOptions):
 
     def model_choice(self) -> Any:
         """The learned model: the plugin ``model`` with ``model_options`` and the widths."""
-        from phbench.model import ModelChoice
+        from phbench.learned_model import ModelChoice
 
         widths = (self.model_hidden,) * self.model_layers
         return ModelChoice.named(self.model, widths, **self.model_options)
