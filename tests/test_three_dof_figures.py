@@ -66,14 +66,14 @@ def context_of(results: Results) -> Context:
 def drawn(results: Results, name: str) -> list[Drawn]:
     """The figures of the kind ``name``; fails if it skipped anything."""
     (kind,) = [kind for kind in KINDS if kind.name == name]
-    figures, why = draw_kind(context_of(results), kind)
+    figures, why, _ = draw_kind(context_of(results), kind)
     assert why is None and figures, why
     return figures
 
 
 def why_skipped(results: Results, name: str) -> str | None:
     (kind,) = [kind for kind in KINDS if kind.name == name]
-    figures, why = draw_kind(context_of(results), kind)
+    figures, why, _ = draw_kind(context_of(results), kind)
     for figure in figures:
         plt.close(figure.figure)
     return why

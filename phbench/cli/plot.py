@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     results = load_results(args.folder)
     by = grouping(results, args.by)
     out = args.out if args.out is not None else args.folder / "figures"
-    entries, skipped = plot(results, by, kinds, out)
+    entries, skipped, _ = plot(results, by, kinds, out)
     for entry in entries:
         print(f"wrote {out / entry['png']} (+ .pdf), {entry['title']}")
     for line in skipped:

@@ -147,7 +147,7 @@ def draw(words: list[str], root: Path) -> list[BlockFigure]:
     (kind,) = check_kinds([args.kind])
     results = load_results(root / args.folder)
     by = grouping(results, args.by)
-    drawn, why = draw_kind(Context(results, by, groups(results, by)), kind)
+    drawn, why, _ = draw_kind(Context(results, by, groups(results, by)), kind)
     if not drawn:
         raise PhbenchError(f"docs block 'figure {' '.join(words)}': drew nothing ({why})")
     return [

@@ -100,34 +100,35 @@ def axis_labels(fig: Any) -> list[list[str]]:
     return [pair for pair in pairs if any(pair)]
 
 
-def draw_kind(context: Context, kind: FigureKind) -> tuple[list[Drawn], str | None]:
-    """(the figures of ``kind``, ``kind: why`` it left something out, or None). The why is
-    the reasons the drawing gave (``Context.skip``, joined by ``; ``; also when it drew
-    other figures), else, when it drew nothing, what ``kind`` needs; or the error that
-    stopped it. Call inside ``plt.rc_context(RC)`` for the fonts."""
+def draw_kind(context: Context, kind: FigureKind) -> tuple[list[Drawn], str | None, bool]:
+    """(the figures of ``kind``, ``kind: why`` it left something out, or None, whether an
+    error stopped it). The why is the reasons the drawing gave (``Context.skip``, joined by
+    ``; ``; also when it drew other figures), else, when it drew nothing, what ``kind``
+    needs; or the error that stopped it. Call inside ``plt.rc_context(RC)`` for the fonts."""
     context.skipped.clear()
     try:
         drawn = kind.draw(context)
     except PhbenchError as error:
-        return [], f"{kind.name}: {error}"
+        return [], f"{kind.name}: {error}", True
     if context.skipped:
-        return drawn, f"{kind.name}: {'; '.join(context.skipped)}"
-    return drawn, None if drawn else f"{kind.name}: needs {kind.needs}"
+        return drawn, f"{kind.name}: {'; '.join(context.skipped)}", False
+    return drawn, None if drawn else f"{kind.name}: needs {kind.needs}", False
 
 
 def plot(
     results: Results, by: list[str], kinds: list[FigureKind], out: Path, draft: bool = False
-) -> tuple[list[dict[str, Any]], list[str]]:
+) -> tuple[list[dict[str, Any]], list[str], list[str]]:
     """Draw ``kinds``; (index entries of the new figures, ``kind: why`` of each kind that
-    left something out: the cause, what it needs, or the error that stopped it;
-    ``draw_kind``). The index ``out/figures.json`` keeps other kinds' entries. ``draft``:
-    small PNGs only, no PDF (``phbench.report.style.save``)."""
+    left something out: the cause, what it needs, or the error that stopped it, and the
+    lines among those of an error; ``draw_kind``). The index ``out/figures.json`` keeps
+    other kinds' entries. ``draft``: small PNGs only, no PDF (``phbench.report.style.save``)."""
     context = Context(results, by, groups(results, by))
-    entries, skipped = [], []
+    entries, skipped, failed = [], [], []
     with plt.rc_context(RC):
         for kind in kinds:
-            drawn, why = draw_kind(context, kind)
+            drawn, why, error = draw_kind(context, kind)
             skipped += [why] if why else []
+            failed += [why] if why and error else []
             for figure in drawn:
                 width, height = figure.figure.get_size_inches()
                 png, pdf = save(figure.figure, out, figure.stem, draft)
@@ -149,4 +150,4 @@ def plot(
     index = sorted(kept + entries, key=lambda entry: order.get(entry["kind"], len(order)))
     out.mkdir(parents=True, exist_ok=True)
     (out / FIGURE_INDEX).write_text(json.dumps(index, indent=1))
-    return entries, skipped
+    return entries, skipped, failed

@@ -142,15 +142,13 @@ def make_outputs(folder: Path, label: str) -> None:
         results = load_results(folder)
         by = grouping(results, None)
         step = "phbench plot"
-        _, skipped = plot(results, by, list(KINDS), folder / "figures", draft=True)
+        _, _, failed = plot(results, by, list(KINDS), folder / "figures", draft=True)
         step = "phbench report"
         write_report(results, by, ["md", "tex", "csv"], folder / "report", folder / "figures")
     except Exception as error:
         raise ContractError(f"{step} of the sweep run of {label} failed: {raised(error)}") from None
-    unmet = {f"{kind.name}: needs {kind.needs}" for kind in KINDS}
-    errors = [line for line in skipped if line not in unmet]
-    if errors:
-        raise ContractError(f"phbench plot of the sweep run of {label} could not draw {errors[0]}")
+    if failed:
+        raise ContractError(f"phbench plot of the sweep run of {label} could not draw {failed[0]}")
 
 
 def check_sweep_run(system: type, controller: str, backend: str) -> None:
