@@ -109,21 +109,19 @@ class ExperimentOptions(BaseModel):
         every run before anything runs. Raise ``OptionError`` to name the option.
         Default: nothing to check."""
 
-    def unused_options(self, system: Any) -> dict[str, str]:
-        """The options this run does not read (given its other options and ``system``, the
-        plugin's class), each with why: a sweep refuses a swept value of one and an option
-        set that no run reads (``phbench.sweep.expand``), so that two run ids never compute
-        the same thing. Default: every option is read."""
+    def unused_options(self) -> dict[str, str]:
+        """The options this run does not read (given its other options), each with why. A
+        sweep refuses two runs that differ only in such options and an option of its base
+        that no run reads (``phbench.sweep.expand``), so that two run ids never compute the
+        same thing. Default: every option is read."""
         return {}
 
 
-def read_options(
-    model: type[ExperimentOptions], options: dict[str, Any], system: Any
-) -> dict[str, Any]:
-    """``options`` less those a run of them on ``system`` (its class) would not read
+def read_options(model: type[ExperimentOptions], options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` less those a run of them would not read
     (``unused_options``): one set of sizes applied to any controller, as the contract kit
     does, without the options a sweep refuses."""
-    unused = model.model_validate(options).unused_options(system)
+    unused = model.model_validate(options).unused_options()
     return {key: value for key, value in options.items() if key not in unused}
 
 

@@ -101,10 +101,10 @@ class ColearnOptions(PolicyOptions):
         if reason is not None:
             raise OptionError("model", f"model {self.model!r}: {reason}")
 
-    def unused_options(self, system: Any) -> dict[str, str]:
+    def unused_options(self) -> dict[str, str]:
         """Those of ``policy`` (``perturbation`` unless perturbed) and, unless ``learned``,
         the options of the loop and its model."""
-        unused = super().unused_options(system)
+        unused = super().unused_options()
         if self.paradigm != "learned":
             reason = f"paradigm {self.paradigm!r} does not run the co-learning loop"
             unused.update(dict.fromkeys(LOOP_OPTIONS, reason))

@@ -220,7 +220,7 @@ class PolicyOptions(ExperimentOptions):
         if reason is not None:
             raise OptionError("controller", reason)
 
-    def unused_options(self, system: Any) -> dict[str, str]:
+    def unused_options(self) -> dict[str, str]:
         """Options the run ignores: ``perturbation`` unless perturbed, the network options
         the controller does not read (``Controller.settings_used``), the gain grid of a
         controller without gains, dopri5's tolerances under rk4, the learning rates of

@@ -108,7 +108,6 @@ class _Resolver:
         self.given = set(config.base.options)  # the options set in the file's base
         self.read: set[str] = set()  # those some run reads
         self.unread: dict[str, str] = {}  # why a run does not read one
-        self.unused: dict[str, str] = {}  # the options the last resolved run does not read
         self.computations: dict[str, RunSpec] = {}  # spec without those -> first run
 
     def _kind(self) -> ExperimentKind:
@@ -157,7 +156,10 @@ class _Resolver:
                 raise self.fail(f"base.system.parameters.{key}", str(error), point) from None
         return dict(factory(**values).values)
 
-    def _options(self, base: BaseRunConfig, task: str, point: Point) -> dict[str, Any]:
+    def _options(
+        self, base: BaseRunConfig, task: str, point: Point
+    ) -> tuple[dict[str, Any], dict[str, str]]:
+        """The run's options as they enter its spec, and those it does not read (why)."""
         try:
             options = self.kind.options.model_validate(base.options)
         except ValidationError as error:
@@ -170,13 +172,11 @@ class _Resolver:
             raise self.fail(f"base.options.{error.key}", str(error), point) from None
         except PhbenchError as error:
             raise self.fail("base.options", str(error), point) from None
-        self._note_reads(options.unused_options(factory), point)
-        return options.spec_options()
+        return options.spec_options(), options.unused_options()
 
-    def _note_reads(self, unused: dict[str, str], point: Point) -> None:
-        """Keep what this run does not read (``unused``, ``duplicate``) and note which
-        options of base it reads (``unread_base_options`` refuses those no run reads)."""
-        self.unused = unused
+    def _note_reads(self, unused: dict[str, str]) -> None:
+        """Note which options of base a run that does not read ``unused`` reads
+        (``unread_base_options`` refuses those no run reads)."""
         for name in self.given:
             if name in unused:
                 self.unread.setdefault(name, unused[name])
@@ -192,23 +192,22 @@ class _Resolver:
             if name in self.unread
         ]
 
-    def duplicate(self, run: RunSpec, point: Point) -> str | None:
-        """The error line when ``run`` computes what an earlier run of another id does
-        (they differ only in options neither reads; it names the first such option), else
-        None."""
+    def _refuse_duplicate(self, run: RunSpec, unused: dict[str, str], point: Point) -> None:
+        """Refuse ``run`` when it computes what an earlier run of another id does: they
+        differ only in options that neither reads (``unused``); the error names the first."""
         options = run.spec["experiment"]["options"]
-        read = {key: value for key, value in options.items() if key not in self.unused}
+        read = {key: value for key, value in options.items() if key not in unused}
         computation = json.dumps({**run.spec, "experiment": read}, sort_keys=True, default=str)
         earlier = self.computations.setdefault(computation, run)
         if earlier.run_id == run.run_id:
-            return None
+            return
         before = earlier.spec["experiment"]["options"]
-        name = next(key for key in self.unused if options.get(key) != before.get(key))
+        name = next(key for key in unused if options.get(key) != before.get(key))
         message = (
-            f"{self.unused[name]}, so runs that differ only in it would compute the same "
+            f"{unused[name]}, so runs that differ only in it would compute the same "
             "thing under different ids"
         )
-        return str(self.fail(f"{SWEEP_PREFIX}options.{name}", message, point))
+        raise self.fail(f"{SWEEP_PREFIX}options.{name}", message, point)
 
     def resolve(self, point: Point, seed: int) -> RunSpec:
         base = self._base(point)
@@ -220,6 +219,8 @@ class _Resolver:
             known = ", ".join(sorted(factory.tasks))
             message = f"system {base.system.name!r} has no task {task!r} (known: {known})"
             raise self.fail("base.task", message, point)
+        options, unused = self._options(base, task, point)
+        self._note_reads(unused)
         spec = {
             "system": {
                 "name": base.system.name,
@@ -227,7 +228,7 @@ class _Resolver:
             },
             "task": task,
             "backend": base.backend.model_dump(mode="json"),
-            "experiment": {"kind": self.kind.name, "options": self._options(base, task, point)},
+            "experiment": {"kind": self.kind.name, "options": options},
             "seed": seed,
         }
         versions = code_versions(
@@ -235,7 +236,9 @@ class _Resolver:
         )
         swept = {column(key): value for key, (value, _) in point.items()}
         swept["seed"] = seed
-        return RunSpec(run_hash(spec, versions), spec, versions, swept, self.kind.module)
+        run = RunSpec(run_hash(spec, versions), spec, versions, swept, self.kind.module)
+        self._refuse_duplicate(run, unused, point)
+        return run
 
 
 def expand(config: SweepConfig, source: str, registry: Registry | None = None) -> list[RunSpec]:
@@ -254,9 +257,6 @@ def expand(config: SweepConfig, source: str, registry: Registry | None = None) -
         except PhbenchError as error:
             problems[str(error)] = problems.get(str(error), 0) + 1
             continue
-        repeated = resolver.duplicate(run, point)
-        if repeated is not None:
-            problems[repeated] = problems.get(repeated, 0) + 1
         runs.setdefault(run.run_id, run)
     for line in resolver.unread_base_options():
         problems.setdefault(line, 1)

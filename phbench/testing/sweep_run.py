@@ -99,9 +99,7 @@ def one_run(system: type, controller: str, backend: str) -> SweepConfig:
                 "system": {"name": system.name},
                 "task": system.task_by_default(),
                 "backend": {"name": backend, "dtype": "float64", "device": "cpu"},
-                "options": read_options(
-                    ContractPolicyOptions, TINY | {"controller": controller}, system
-                ),
+                "options": read_options(ContractPolicyOptions, TINY | {"controller": controller}),
             },
         },
         SOURCE,
