@@ -1,31 +1,12 @@
 """Soak test of the sweep and its store: many tiny runs through the process pool while the
 sweep is killed with SIGKILL at random moments and started again, until it ends by itself.
 
-The sweep is ``--runs`` tiny ``simulate`` runs (planar on torch, batch 4, ``--horizon`` s
-at dt 0.01, one run per seed; the config of ``benchmarks.sweep_throughput.small_sweep``),
-run as ``phbench sweep CONFIG --workers N`` in a session of its own. Each *life* of the
-sweep is killed with SIGKILL (the sweep process only: its pool workers are orphaned, as
-when an out-of-memory killer or a lost login takes the sweep) after a delay drawn
-uniformly from ``--kill-every`` x [0.5, 1.5] seconds, and a new sweep is started at once;
-the life in which the sweep exits by itself is the last. Every ``--sample`` seconds the
-resident memory (VmRSS) of the sweep process and of every other process of its session
-(the pool workers) is read from /proc.
-
-At the end the store is checked as a user would check it:
-
-- ``stored``: finished runs (completion markers) whose tables load;
-- ``lost``: runs of the config with no stored result (``expand`` of the config);
-- ``duplicated``: rows of the loaded ``runs`` table beyond one per run id;
-- ``damaged``: runs ``phbench store check`` finds damaged;
-- ``orphans_left``: processes of any of the soak's sessions alive 10 s after the end.
-
-One row per life (its length, how it ended, runs stored by its end, peak RSS of the sweep
-and of its largest worker) and a summary row. Memory is flat when the sweep's peak RSS in
-the last quarter of the lives that stored runs (with the most runs already in the store)
-stays within 1.2x of the first such life's; ``rss_ratio`` is the largest of those peaks
-over the first.
-
-    python -m benchmarks.soak [--runs 2000] [--workers 2] [--kill-every 30] [--out DIR]
+Each *life* of the sweep process (only it: its workers are orphaned) is SIGKILLed after
+``--kill-every`` x U(0.5, 1.5) s and restarted, the life after ``--max-lives`` runs to its
+end; the VmRSS (MiB) of the sweep and of its workers is read every ``--sample`` s. Then the
+store is checked (benchmarks/README.md, "Soak"); ``rss_ratio`` is the sweep's largest peak
+in the last quarter of the lives that stored runs over its peak in the first (flat: <=
+1.2). Exit status 1 unless every run is stored once.
 """
 
 from __future__ import annotations
@@ -33,56 +14,28 @@ from __future__ import annotations
 import argparse
 import json
 import random
-import shlex
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from benchmarks.common import cell_text, markdown_table, provenance, write_results
+from benchmarks.harness import benchmark_parser, markdown_table, phbench_command, rss_mb, start
 from benchmarks.sweep_throughput import small_sweep
 from phbench.sweep.config import parse_config
 from phbench.sweep.expand import expand
 from phbench.sweep.store import Store
 from phbench.sweep.store_check import check_store
 
-BENCHMARK = "soak"
-LIFE_COLUMNS = ("life", "seconds", "ended", "stored", "sweep_rss_mb", "worker_rss_mb")
-SUMMARY_COLUMNS = (
-    "runs",
-    "workers",
-    "lives",
-    "kills",
-    "stored",
-    "lost",
-    "duplicated",
-    "damaged",
-    "orphans_left",
-    "peak_sweep_rss_mb",
-    "peak_worker_rss_mb",
-    "rss_ratio",
-    "total_s",
-)
+NAME = "soak"
 ORPHAN_GRACE_S = 10.0
-
-
-def rss_mb(pid: int) -> float:
-    """Resident memory of process ``pid`` in MiB (0 when it is gone)."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return 0.0
+LIFE_COLUMNS = ("life", "seconds", "ended", "stored", "sweep_rss_mb", "worker_rss_mb")
 
 
 def session_members(session: int) -> list[int]:
@@ -100,29 +53,22 @@ def session_members(session: int) -> list[int]:
 
 @dataclass
 class Life:
-    """One sweep process from its start to its kill or its exit."""
+    """One sweep process from its start to its kill or its exit: its row of the lives table
+    (``LIFE_COLUMNS``: seconds, how it ended, runs stored by its end, peak RSS of the sweep and
+    of its largest worker, MiB), the runs stored before it and its session id."""
 
-    number: int
+    life: int
     seconds: float = 0.0
     ended: str = ""
-    stored_before: int = 0
     stored: int = 0
+    sweep_rss_mb: float = 0.0
+    worker_rss_mb: float = 0.0
+    stored_before: int = 0
     session: int = 0
-    sweep_rss: list[float] = field(default_factory=list)
-    worker_rss: list[float] = field(default_factory=list)
-
-    def row(self) -> dict[str, Any]:
-        return {
-            "life": self.number,
-            "seconds": self.seconds,
-            "ended": self.ended,
-            "stored": self.stored,
-            "sweep_rss_mb": max(self.sweep_rss, default=0.0),
-            "worker_rss_mb": max(self.worker_rss, default=0.0),
-        }
 
 
 def stored_count(store: Store) -> int:
+    """The runs with a completion marker in the store."""
     return len(list(store.runs.glob("*/complete.json")))
 
 
@@ -132,7 +78,7 @@ def live(
     """Run one life of the sweep: until it exits, or SIGKILL it at ``deadline``. Its output
     goes to ``life-<number>.log`` beside the store."""
     log_path = store.root.parent.parent / f"life-{number}.log"
-    start = time.perf_counter()
+    began = time.perf_counter()
     with log_path.open("wb") as log:
         process = subprocess.Popen(
             command, start_new_session=True, stdout=log, stderr=subprocess.STDOUT
@@ -144,18 +90,49 @@ def live(
                 process.wait()
                 life.ended = "killed"
                 break
-            life.sweep_rss.append(rss_mb(process.pid))
             workers = [pid for pid in session_members(process.pid) if pid != process.pid]
-            life.worker_rss.append(max((rss_mb(pid) for pid in workers), default=0.0))
+            life.sweep_rss_mb = max(life.sweep_rss_mb, rss_mb(process.pid))
+            life.worker_rss_mb = max([life.worker_rss_mb, *map(rss_mb, workers)])
             time.sleep(sample_s)
     if not life.ended:
         life.ended = f"exit {process.returncode}"
         if process.returncode:
             tail = log_path.read_text(errors="replace").strip().splitlines()[-1:]
             life.ended += f": {tail[0][:300]}" if tail else ""
-    life.seconds = time.perf_counter() - start
+    life.seconds = time.perf_counter() - began
     life.stored = stored_count(store)
     return life
+
+
+def lives_until_done(args: argparse.Namespace, config_path: Path, store: Store) -> list[Life]:
+    """The sweep's lives, each killed after a random delay, the last run to its end."""
+    results = str(store.root.parent)
+    command = phbench_command(
+        "sweep", str(config_path), "--results", results, "--workers", str(args.workers)
+    )
+    draw = random.Random(args.seed)
+    lives: list[Life] = []
+    while not lives or lives[-1].ended == "killed":
+        delay = args.kill_every * draw.uniform(0.5, 1.5)
+        last = len(lives) >= args.max_lives
+        deadline = None if last else time.perf_counter() + delay
+        lives.append(live(len(lives), command, deadline, args.sample, store))
+        print(json.dumps(asdict(lives[-1])), flush=True)
+    return lives
+
+
+def checked_store(expected: set[str], store: Store) -> dict[str, int]:
+    """The store's counts as a user would check them (see the module)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # damaged runs are counted below, not warned about
+        runs_table = store.read().tables.get("runs")
+    run_ids = [] if runs_table is None else list(runs_table["run_id"])
+    return {
+        "stored": len(set(run_ids)),
+        "lost": len(expected - set(run_ids)),
+        "duplicated": len(run_ids) - len(set(run_ids)),
+        "damaged": check_store(store).damaged,
+    }
 
 
 def soak(args: argparse.Namespace, folder: Path) -> tuple[list[Life], dict[str, Any]]:
@@ -164,54 +141,32 @@ def soak(args: argparse.Namespace, folder: Path) -> tuple[list[Life], dict[str, 
     config_path = folder / "soak.yaml"
     config_path.write_text(yaml.safe_dump(data), encoding="utf-8")
     planned = expand(parse_config(data, str(config_path)), str(config_path))
-    expected = {run.run_id for run in planned}
     store = Store(folder / "results" / "soak")
-    command = [
-        sys.executable, "-m", "phbench.cli.main", "sweep", str(config_path),
-        "--results", str(folder / "results"), "--workers", str(args.workers),
-    ]  # fmt: skip
-    draw = random.Random(args.seed)
-    lives: list[Life] = []
-    start = time.perf_counter()
-    while not lives or lives[-1].ended == "killed":
-        delay = args.kill_every * draw.uniform(0.5, 1.5)
-        if len(lives) >= args.max_lives:
-            delay = None  # the last life runs to its end
-        deadline = None if delay is None else time.perf_counter() + delay
-        lives.append(live(len(lives), command, deadline, args.sample, store))
-        print(json.dumps(lives[-1].row()), flush=True)
-    total_s = time.perf_counter() - start
+    began = time.perf_counter()
+    lives = lives_until_done(args, config_path, store)
+    total_s = time.perf_counter() - began
     time.sleep(ORPHAN_GRACE_S)
     orphans = sum(len(session_members(life.session)) for life in lives)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # damaged runs are counted below, not warned about
-        loaded = store.read()
-    runs_table = loaded.tables.get("runs")
-    run_ids = [] if runs_table is None else list(runs_table["run_id"])
-    checked = check_store(store)
-    working = [life for life in lives if life.stored > life.stored_before]
-    peaks = [max(life.sweep_rss, default=0.0) for life in working]
+    counts = checked_store({run.run_id for run in planned}, store)
+    peaks = [life.sweep_rss_mb for life in lives if life.stored > life.stored_before]
     tail = peaks[-max(1, len(peaks) // 4) :]
     summary = {
         "runs": args.runs,
         "workers": args.workers,
         "lives": len(lives),
         "kills": sum(life.ended == "killed" for life in lives),
-        "stored": len(set(run_ids)),
-        "lost": len(expected - set(run_ids)),
-        "duplicated": len(run_ids) - len(set(run_ids)),
-        "damaged": checked.damaged,
+        **counts,
         "orphans_left": orphans,
-        "peak_sweep_rss_mb": max(max(life.sweep_rss, default=0.0) for life in lives),
-        "peak_worker_rss_mb": max(max(life.worker_rss, default=0.0) for life in lives),
+        "peak_sweep_rss_mb": max(life.sweep_rss_mb for life in lives),
+        "peak_worker_rss_mb": max(life.worker_rss_mb for life in lives),
         "rss_ratio": max(tail) / peaks[0] if peaks else float("nan"),
         "total_s": total_s,
     }
     return lives, summary
 
 
-def parse(argv: Sequence[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.soak")
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = benchmark_parser(__spec__.name, __doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=2000)
     parser.add_argument("--horizon", type=float, default=0.05, help="seconds simulated per run")
     parser.add_argument("--workers", type=int, default=2)
@@ -219,36 +174,22 @@ def parse(argv: Sequence[str]) -> argparse.Namespace:
     parser.add_argument("--max-lives", type=int, default=200, help="then the sweep may finish")
     parser.add_argument("--sample", type=float, default=0.5, help="seconds between RSS reads")
     parser.add_argument("--seed", type=int, default=0, help="of the kill delays")
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
-    return parser.parse_args(argv)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    arguments = sys.argv[1:] if argv is None else list(argv)
-    args = parse(arguments)
-    machine = provenance()
+    invocation = start(parser, argv)
+    args = invocation.args
     with tempfile.TemporaryDirectory(prefix="phbench-soak-") as folder:
         lives, summary = soak(args, Path(folder))
-    notes = (
-        f"- command: `python -m benchmarks.soak {shlex.join(arguments)}`\n"
-        f"- {args.runs} simulate runs (planar, torch float64, batch 4, {args.horizon} s at "
-        f"dt 0.01) through a pool of {args.workers} workers; the sweep process SIGKILLed "
-        f"after {args.kill_every:g} x U(0.5, 1.5) s, restarted at once, until it ended.\n"
-        "- rss_ratio: the largest peak RSS of the sweep in the last quarter of the lives that "
-        "stored runs over its peak in the first such life (flat: <= 1.2).\n\n"
-        + write_lives_table(lives)
-    )
-    print(write_results(args.out, BENCHMARK, machine, [summary], SUMMARY_COLUMNS, "Soak", notes))
+    lives_table = markdown_table(LIFE_COLUMNS, [asdict(life) for life in lives])
+    invocation.write(
+        NAME, "Soak", [summary], list(summary),
+        f"{args.runs} simulate runs (planar, torch float64, batch 4, {args.horizon} s at dt "
+        f"0.01) through a pool of {args.workers} workers; the sweep process SIGKILLed after "
+        f"{args.kill_every:g} x U(0.5, 1.5) s, restarted at once, until it ended",
+        "rss_ratio: the largest peak RSS of the sweep in the last quarter of the lives that "
+        "stored runs over its peak in the first such life (flat: <= 1.2)",
+        f"lives:\n\n{lives_table}\n",
+    )  # fmt: skip
     ok = summary["lost"] == summary["duplicated"] == summary["damaged"] == 0
     return 0 if ok and summary["stored"] == args.runs else 1
-
-
-def write_lives_table(lives: Sequence[Life]) -> str:
-    """The lives as a Markdown table (the notes of the result file)."""
-    rows = [life.row() for life in lives]
-    return "Lives:\n\n" + markdown_table(
-        LIFE_COLUMNS, [[cell_text(row[c]) for c in LIFE_COLUMNS] for row in rows]
-    )
 
 
 if __name__ == "__main__":

@@ -1,31 +1,9 @@
 """The performance suite: every benchmark in one command, one combined table.
 
-Runs, each in its own process (so that torch threads, XLA flags and the peak memory of one
-benchmark do not leak into the next), with ``OMP_NUM_THREADS=1``:
-
-1. ``roofline``: achieved matmul GFLOP/s at the networks' shapes (the rate behind every
-   bound below);
-2. ``model_epoch``: one NeuralPH training epoch at the seed's sizes, derivative and rollout
-   loss, per backend and dtype;
-3. ``policy_step``: one ``oes`` policy step (torsional swing-up), batch 256 and 32, direct
-   backprop and adjoint, per backend;
-4. ``peer_problem``: the classic energy-shaping problem by phbench and, when installed, by
-   torchdyn;
-5. ``end_to_end``: one full torsional co-learning run, wall time and peak memory;
-6. ``sweep_throughput``: small runs with 1 and 2 workers.
-
-Each benchmark writes its own ``<benchmark>-<date>-<host>.{csv,md}``; the suite then reads
-back today's file of every benchmark in the folder (``--only`` reruns some and keeps the
-others' files) and writes ``<date>-<host>.csv`` and ``.md`` beside them: one row per
-case with the machine and library versions (every provenance column), the benchmark, the
-case, backend, dtype, batch, the median and spread (min, max) over the repeats, the time
-bound from the in-run FLOP count and matmul rate, the ratio to it, and a note with the
-benchmark's own headline figure (speedup, peak memory, ratio to torchdyn).
-
-``--quick`` runs every benchmark at tiny sizes (seconds each: the test suite's smoke run;
-its numbers mean nothing). Usage::
-
-    python -m benchmarks.suite [--quick] [--only roofline peer_problem ...] [--out DIR]
+Each benchmark of ``ARGUMENTS`` runs in its own process (its torch threads, XLA flags and
+peak memory stay its own) with ``OMP_NUM_THREADS=1`` and writes its record; then today's
+record of every benchmark in the folder is read back into ``[<tag>-]<date>-<host>.csv`` and
+``.md``: one row per case, its provenance and ``COLUMNS`` (by its entry in ``ADAPTERS``).
 """
 
 from __future__ import annotations
@@ -38,113 +16,80 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
-from benchmarks.common import (
-    PACKAGES,
-    cell_text,
-    machine_summary,
-    markdown_table,
-    provenance,
-    result_stem,
-    write_csv,
-    write_markdown,
-)
+from benchmarks.harness import PACKAGES, Invocation, benchmark_parser, cell_text, start
 
 Row = Mapping[str, str]
 
 #: Benchmark module -> (arguments of the full run, arguments of ``--quick``).
 ARGUMENTS: dict[str, tuple[str, str]] = {
     "roofline": ("", "--batches 8 --repeats 2 --threads 1"),
-    "model_epoch": (
-        "--batches 256 1024 --shards 1 --torch-threads 1 2",
-        "--backends torch --dtypes float32 --losses derivative --epochs 1 --trajectories 20 "
-        "--shards 1",
-    ),
+    "model_epoch": ("--batches 256 1024 --shards 1 --threads 1 2",
+                    "--backends torch --dtypes float32 --losses derivative --epochs 1 "
+                    "--trajectories 20 --shards 1"),
     "policy_step": ("", "--backends torch --batches 2 --steps 1 --shards 1"),
-    "peer_problem": (
-        "",
-        "--implementations phbench-torch --gradients backprop --torch-threads 1 --batch 4 "
-        "--steps 2 --shards 1",
-    ),
-    "end_to_end": (
-        "",
-        "--backend torch --model-hidden 4 --batch 2 --iters 1 --rounds 1 --warmup-states 2 "
-        "--test 2 --shards 1",
-    ),
+    "peer_problem": ("", "--implementations phbench-torch --gradients backprop --threads 1 "
+                         "--batch 4 --steps 2 --shards 1"),
+    "end_to_end": ("", "--backend torch --model-hidden 4 --batch 2 --iters 1 --rounds 1 "
+                       "--warmup-states 2 --test 2 --shards 1"),
     "sweep_throughput": ("", "--runs 3 --horizon 0.1 --repeats 1 --spin 1000"),
     "parameter_sweep": ("", "--runs 3 --before-runs 2 --plants 8 --alone 2"),
-}
-#: Benchmark module -> the name of the files it writes.
+}  # fmt: skip
+#: Benchmark module -> the name of the records it writes.
 FILE_NAMES = {module: module.replace("_", "-") for module in ARGUMENTS}
 COLUMNS = (
-    "benchmark",
-    "case",
-    "backend",
-    "dtype",
-    "batch",
-    "repeats",
-    "median_s",
-    "min_s",
-    "max_s",
-    "bound_s",
-    "ratio",
-    "note",
-)
+    "benchmark", "case", "backend", "dtype", "batch", "repeats", "median_s", "min_s", "max_s",
+    "bound_s", "ratio", "note",
+)  # fmt: skip
 
 
-def fields(row: Row, *names: str) -> str:
-    """``name=value`` of the given columns of a row, comma-separated (the case's label)."""
-    return ", ".join(f"{name}={row[name]}" for name in names if row.get(name, "") != "")
+def cell(text: str) -> float | str:
+    """A cell read back from a record: the float it spells where its text is that float's
+    own (the CSV keeps the text, the table shows 4 digits), else the text."""
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    return value if repr(value) == text else text
 
 
 def number(text: str) -> str:
-    """A numeric cell at 4 significant digits; anything else unchanged."""
-    try:
-        return cell_text(float(text))
-    except ValueError:
-        return text
+    """A number of a record at 4 significant digits (other text unchanged)."""
+    return cell_text(cell(text))
 
 
 def roofline(row: Row) -> dict[str, str]:
     return {
-        "case": fields(row, "product", "k", "n", "torch_threads"),
+        "case": ", ".join(f"{key}={row[key]}" for key in ("product", "k", "n", "torch_threads")
+                          if row[key] != ""),
         "backend": row["library"],
-        "median_s": row["median_s"],
-        "min_s": row["min_s"],
         "note": f"{number(row['gflops'])} GFLOP/s",
-    }
+    }  # fmt: skip
 
 
 def model_epoch(row: Row) -> dict[str, str]:
+    threads = f", {row['torch_threads']} thread(s)" if row.get("torch_threads") else ""
     return {
-        "case": f"{row['loss']} loss, {row['steps']} steps, shards {row['shards']}"
-        + (f", {row['torch_threads']} thread(s)" if row.get("torch_threads") else ""),
-        "median_s": row["epoch_median_s"],
-        "min_s": row["epoch_min_s"],
+        "case": f"{row['loss']} loss, {row['steps']} steps, shards {row['shards']}{threads}",
+        "median_s": row["epoch_median_s"], "min_s": row["epoch_min_s"],
         "max_s": row.get("epoch_max_s", ""),
-    }
+    }  # fmt: skip
 
 
 def policy_step(row: Row) -> dict[str, str]:
     return {
-        "case": f"oes, {row['gradient']}, shards {row['shards']}",
-        "dtype": "float32",
-        "median_s": row["median_step_s"],
-        "min_s": row.get("min_step_s", ""),
-        "max_s": row.get("max_step_s", ""),
-        "note": f"first step {number(row['first_step_s'])} s",
-    }
+        "case": f"oes, {row['gradient']}, shards {row['shards']}", "dtype": "float32",
+        "median_s": row["median_step_s"], "min_s": row.get("min_step_s", ""),
+        "max_s": row.get("max_step_s", ""), "note": f"first step {number(row['first_step_s'])} s",
+    }  # fmt: skip
 
 
 def peer_problem(row: Row) -> dict[str, str]:
     threads = f", {row['torch_threads']} thread(s)" if row["torch_threads"] else ""
-    backend = "jax" if row["implementation"] == "phbench-jax" else "torch"
-    versus = f"{number(row['vs_torchdyn'])} x torchdyn" if row["vs_torchdyn"] else ""
     return {
         "case": f"{row['implementation']}, {row['gradient']}{threads}, shards {row['shards']}",
-        "backend": backend,
-        "note": versus,
+        "backend": "jax" if row["implementation"] == "phbench-jax" else "torch",
+        "note": f"{number(row['vs_torchdyn'])} x torchdyn" if row["vs_torchdyn"] else "",
     }
 
 
@@ -159,12 +104,10 @@ def end_to_end(row: Row) -> dict[str, str]:
 def sweep_throughput(row: Row) -> dict[str, str]:
     return {
         "case": f"{row['workers']} worker(s), {row['runs']} runs, round {row['repeat']}",
-        "backend": "torch",
-        "dtype": "float64",
-        "batch": "4",
+        "backend": "torch", "dtype": "float64", "batch": "4",
         "note": f"steady speedup {number(row['steady_speedup'])}, total "
         f"{number(row['total_speedup'])}, machine ceiling {number(row['machine_scaling'])}",
-    }
+    }  # fmt: skip
 
 
 def parameter_sweep(row: Row) -> dict[str, str]:
@@ -179,87 +122,77 @@ def parameter_sweep(row: Row) -> dict[str, str]:
             f"RSS growth {number(row['rss_growth'])}"
         )
     return {
-        "case": f"{row['case']}, {row['runs']} runs",
-        "backend": "jax",
-        "dtype": "float64",
-        "median_s": str(seconds),
-        "ratio": row["speedup"],
-        "note": note,
-    }
+        "case": f"{row['case']}, {row['runs']} runs", "backend": "jax", "dtype": "float64",
+        "median_s": str(seconds), "ratio": row["speedup"], "note": note,
+    }  # fmt: skip
 
 
+#: Benchmark module -> its row in the suite's columns (those it leaves are its own, or "").
 ADAPTERS: dict[str, Callable[[Row], dict[str, str]]] = {
-    "roofline": roofline,
-    "model_epoch": model_epoch,
-    "policy_step": policy_step,
-    "peer_problem": peer_problem,
-    "end_to_end": end_to_end,
-    "sweep_throughput": sweep_throughput,
-    "parameter_sweep": parameter_sweep,
-}
+    adapter.__name__: adapter
+    for adapter in (roofline, model_epoch, policy_step, peer_problem, end_to_end,
+                    sweep_throughput, parameter_sweep)
+}  # fmt: skip
 
 
-def suite_row(module: str, row: Row, provenance_keys: Sequence[str]) -> dict[str, str]:
-    """A benchmark's CSV row in the suite's columns (provenance columns kept first)."""
+def suite_row(module: str, row: Row, provenance_keys: Sequence[str]) -> dict[str, float | str]:
+    """A benchmark's CSV row in the suite's columns (its provenance columns first)."""
     machine = {key: row[key] for key in provenance_keys if key in row}
     common = {column: row.get(column, "") for column in COLUMNS}
-    return machine | common | {"benchmark": FILE_NAMES[module]} | ADAPTERS[module](row)
+    suite = machine | common | {"benchmark": FILE_NAMES[module]} | ADAPTERS[module](row)
+    return {key: cell(value) for key, value in suite.items()}
 
 
 def run_benchmark(module: str, arguments: Sequence[str], out: Path) -> float:
     """``python -m benchmarks.<module> arguments --out out``; returns its wall seconds."""
     command = [sys.executable, "-m", f"benchmarks.{module}", *arguments, "--out", str(out)]
-    environment = os.environ | {"OMP_NUM_THREADS": "1"}
     print(f"== {' '.join(command[2:])}", flush=True)
-    start = time.perf_counter()
-    subprocess.run(command, check=True, env=environment, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    start_s = time.perf_counter()
+    environment = os.environ | {"OMP_NUM_THREADS": "1"}
+    code = subprocess.run(command, env=environment, stdout=subprocess.DEVNULL).returncode
+    if code:
+        raise SystemExit(f"error: benchmarks.{module} exited with status {code}")
+    return time.perf_counter() - start_s
 
 
-def read_rows(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
+def collected_rows(run: Invocation) -> list[dict[str, float | str]]:
+    """The suite's rows of today's record of every benchmark in the folder, rerun or not."""
+    rows = []
+    for module in ARGUMENTS:
+        stem = run.stem(FILE_NAMES[module])
+        path = stem.with_name(f"{stem.name}.csv")
+        if path.is_file():
+            with path.open(newline="") as handle:
+                rows += [
+                    suite_row(module, row, list(run.machine)) for row in csv.DictReader(handle)
+                ]
+    return rows
 
 
-def parse(argv: Sequence[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.suite")
+def parser() -> argparse.ArgumentParser:
+    """The suite's arguments (``benchmarks.harness.benchmark_parser`` and its own)."""
+    parser = benchmark_parser("benchmarks.suite")
     parser.add_argument("--quick", action="store_true", help="tiny sizes: a smoke run")
     parser.add_argument("--only", nargs="+", choices=list(ARGUMENTS), default=list(ARGUMENTS))
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results"))
-    return parser.parse_args(argv)
+    return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = parse(sys.argv[1:] if argv is None else argv)
-    machine = provenance()
-    rows: list[dict[str, Any]] = []
+def main(argv: Sequence[str] | None = None) -> None:
+    run = start(parser(), argv)
+    args = run.args
+    passed = [*(["--tag", args.tag] if args.tag else []), *(f"--note={n}" for n in args.note)]
     seconds = {}
     for module in args.only:
-        full, quick = ARGUMENTS[module]
-        arguments = (quick if args.quick else full).split()
-        seconds[module] = run_benchmark(module, arguments, args.out)
-    for module in ARGUMENTS:  # today's file of every benchmark in the folder, rerun or not
-        path = args.out / f"{result_stem(FILE_NAMES[module], machine['date'], machine['host'])}.csv"
-        if path.is_file():
-            rows += [suite_row(module, row, list(machine)) for row in read_rows(path)]
-    stem = result_stem("suite", machine["date"], machine["host"]).removeprefix("suite-")
-    write_csv(args.out / f"{stem}.csv", rows)
-    table = markdown_table(COLUMNS, [[number(row[c]) for c in COLUMNS] for row in rows])
+        arguments = ARGUMENTS[module][1 if args.quick else 0].split()
+        seconds[module] = run_benchmark(module, [*arguments, *passed], args.out)
     durations = ", ".join(f"{module} {value:.0f} s" for module, value in seconds.items())
-    notes = (
-        f"- command: `python -m benchmarks.suite{' --quick' if args.quick else ''}"
-        f"{'' if args.only == list(ARGUMENTS) else ' --only ' + ' '.join(args.only)}`\n"
-        f"- wall time per benchmark: {durations}\n"
-        "- every row's own provenance (machine, load, versions of "
-        f"{', '.join(PACKAGES)}) is in the CSV; each benchmark's file beside this one "
-        "describes its columns"
-    )
-    write_markdown(
-        args.out / f"{stem}.md", "Performance suite", [machine_summary(machine), notes, table]
-    )
-    print(table)
-    return 0
+    run.write(
+        "", "Performance suite", collected_rows(run), COLUMNS,
+        f"wall time per benchmark: {durations}",
+        f"every row's own provenance (machine, load, versions of {', '.join(PACKAGES)}) is in "
+        "the CSV; each benchmark's file beside this one describes its columns",
+    )  # fmt: skip
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()

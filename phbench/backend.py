@@ -15,6 +15,15 @@ tableau of torchdiffeq's ``rk4``), fourth order::
         | 1/8  3/8  3/8  1/8
 
 ``dopri5`` is the adaptive Dormand-Prince 5(4) pair with ``rtol``/``atol``.
+
+Backpropagation through N rk4 steps may keep what every step computed (the field's four
+stages and everything inside them) for the backward pass, memory O(N B) times the size of
+the field's work (torchdiffeq does; diffrax keeps each step's state and recomputes the
+step). With ``checkpoint_steps=S`` a backend with the trait ``supports_checkpoint_steps``
+backpropagates through segments of S steps (the last one shorter when S does not divide N),
+running a segment's forward pass again from its first state when the backward pass
+reaches it: besides the N + 1 states it returns, it keeps one segment's work at a time,
+for one more forward pass and the same values and gradients.
 """
 
 from __future__ import annotations
@@ -53,6 +62,8 @@ class Backend(ABC):
     Class attributes:
         name: the plugin name.
         library: the array library it wraps (for provenance).
+        supports_checkpoint_steps: whether ``odeint`` takes ``checkpoint_steps`` (see the
+            module); a backend without it is never passed the keyword.
 
     Attributes:
         dtype: ``float32`` or ``float64``.
@@ -64,6 +75,7 @@ class Backend(ABC):
 
     name: ClassVar[str]
     library: ClassVar[str]
+    supports_checkpoint_steps: ClassVar[bool] = False
 
     def __init__(self, dtype: str = "float64", device: str = "cpu") -> None:
         if dtype not in DTYPES:
@@ -124,6 +136,7 @@ class Backend(ABC):
         rtol: float = 1e-7,
         atol: float = 1e-9,
         adjoint: bool = False,
+        checkpoint_steps: int | None = None,
     ) -> Array:
         """Integrate dz/dt = f(t, z, args) from z0 (B, d); return z at every time in ts.
 
@@ -133,11 +146,34 @@ class Backend(ABC):
         For ``rk4`` the steps are exactly the intervals of ``ts`` (pass a uniform grid);
         for ``dopri5`` the solver chooses its steps and reports z at ``ts``.
         ``adjoint=True`` computes gradients by the continuous adjoint (backsolve) instead
-        of backpropagating through the solver's operations.
+        of backpropagating through the solver's operations. ``checkpoint_steps=S`` (rk4
+        without the adjoint, a backend that ``supports_checkpoint_steps``; see the module)
+        backpropagates through segments of S steps, each recomputed in the backward pass;
+        None stores every step.
 
         Returns:
             array of shape (len(ts), B, d).
         """
+
+    @staticmethod
+    def check_checkpoint_steps(checkpoint_steps: int | None, method: str, adjoint: bool) -> None:
+        """A ``PhbenchError`` unless ``checkpoint_steps`` is None or a positive number of rk4
+        steps, asked for with ``rk4`` and without the adjoint (``odeint``)."""
+        if checkpoint_steps is None:
+            return
+        if isinstance(checkpoint_steps, bool) or not isinstance(checkpoint_steps, int):
+            raise PhbenchError(f"checkpoint_steps must be an integer, got {checkpoint_steps!r}")
+        if checkpoint_steps < 1:
+            raise PhbenchError(f"checkpoint_steps must be at least 1, got {checkpoint_steps}")
+        if method != "rk4":
+            raise PhbenchError(
+                f"checkpoint_steps segments rk4's fixed steps; method {method!r} chooses its own"
+            )
+        if adjoint:
+            raise PhbenchError(
+                "checkpoint_steps recomputes the steps backpropagation stores; the adjoint "
+                "stores none"
+            )
 
     @abstractmethod
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:

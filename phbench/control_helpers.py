@@ -83,9 +83,9 @@ def input_scales(ph: PortHamiltonian, task: Task) -> dict[str, np.ndarray]:
 def _drift_cancelling_input(ph: Any, z: Array) -> Array:
     """B^+ (-f_p(z, 0)) (B, m) of a vector-field model (see ``input_scales``)."""
     xp, n, m = ph.xp, ph.n, ph.m
-    zero = xp.zeros_like(z[:, :1]) * xp.zeros((1, m), dtype=z.dtype)
+    zero = xp.zeros_like(z[:, :1]) * ph.backend.asarray(np.zeros((1, m)))  # on z's device
     drift = ph.dynamics(z, zero)[:, n:]
-    eye = xp.eye(m, dtype=z.dtype)
+    eye = ph.backend.asarray(np.eye(m))
     columns = [ph.dynamics(z, zero + eye[j][None, :])[:, n:] - drift for j in range(m)]
     return left_pseudo_inverse_apply(xp, xp.stack(columns, axis=-1), -drift)
 
@@ -167,8 +167,10 @@ def matvec(matrix: Array, vector: Array) -> Array:
 
 
 def diagonal_matrices(xp: Any, diagonals: Array) -> Array:
-    """Batched diag: (B, k) -> (B, k, k)."""
-    eye = xp.eye(diagonals.shape[-1], dtype=diagonals.dtype)
+    """Batched diag: (B, k) -> (B, k, k), on the device of ``diagonals`` (a traced JAX
+    value has none: its constants follow the computation)."""
+    device = getattr(diagonals, "device", None)
+    eye = xp.eye(diagonals.shape[-1], dtype=diagonals.dtype, device=device)
     return diagonals[:, :, None] * eye
 
 
@@ -178,7 +180,7 @@ def left_pseudo_inverse_apply(xp: Any, matrix: Array, vector: Array) -> Array:
     With one column (c = 1, a single input channel) A^T A is a scalar per row and the solve
     is a division; a batched 1 x 1 ``solve`` costs an LU factorisation and two triangular
     solves per call (6.6 % of a compiled oes policy step's kernel time,
-    ``benchmarks/kernel_profile.py``).
+    ``benchmarks/diagnostics/kernel_profile.py``).
     """
     transpose = xp.matrix_transpose(matrix)
     gram, projected = transpose @ matrix, matvec(transpose, vector)

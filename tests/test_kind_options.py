@@ -54,9 +54,8 @@ def test_later_options_at_their_default_stay_out_of_the_spec(kind: str) -> None:
     later = get_kind(kind).options.LATER_OPTIONS
     models = {"model", "model_options"} if kind == "colearn" else set()
     optimizer = {"optimizer", "scalar_lr", "weight_decay"}
-    assert later == {"method", "rtol", "atol", "adjoint", "robust_plants", "randomize"} | (
-        models | optimizer
-    )
+    solver = {"method", "rtol", "atol", "adjoint", "checkpoint_steps"}
+    assert later == solver | {"robust_plants", "randomize"} | models | optimizer
     config = with_options()
     config["experiment"]["kind"] = kind
     plain = only_run(config)

@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 from benchmarks import peer_problem
+from benchmarks.harness import start
 
 BATCH = 8  # small, and the tableaus (3/8 rule, classic) differ by 1.6e-5 relative here
 RELATIVE = 1e-4
@@ -116,12 +117,16 @@ def test_phbench_s_first_loss_is_torchdyn_s() -> None:
 
 
 def test_the_record_s_notes_carry_the_command_and_the_note() -> None:
-    """``--note`` becomes a line of its own after the command and the method's line."""
-    arguments = ["--steps", "5", "--note", "a sweep used both cores"]
-    lines = peer_problem.record_notes(arguments, "1.0.6", "a sweep used both cores").split("\n")
+    """Each ``--note`` becomes a line of its own after the command and the method's line."""
+    arguments = ["--steps", "5", "--threads", "2", "--note", "a sweep used both cores"]
+    run = start(peer_problem.parser(), arguments)
+    assert (run.args.steps, run.args.threads) == (5, [2])
+    lines = run.notes(peer_problem.method_note("1.0.6")).split("\n")
     assert lines[0] == (
-        "- command: `python -m benchmarks.peer_problem --steps 5 --note 'a sweep used both cores'`"
+        "- command: `python -m benchmarks.peer_problem --steps 5 --threads 2 --note "
+        "'a sweep used both cores'`"
     )
     assert lines[1].startswith("- torchdyn 1.0.6; ")
     assert lines[2:] == ["- a sweep used both cores"]
-    assert len(peer_problem.record_notes([], "not installed", "").split("\n")) == 2
+    without = start(peer_problem.parser(), []).notes(peer_problem.method_note("not installed"))
+    assert len(without.split("\n")) == 2

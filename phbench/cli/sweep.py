@@ -78,8 +78,7 @@ def _dry_run(args: argparse.Namespace) -> int:
 
 
 def _estimate(runs: list[RunSpec], folder: Path, workers: int) -> int:
-    from phbench.progress import swept_text
-    from phbench.sweep.estimate import calibrate_apart, schedule, shapes
+    from phbench.sweep.estimate import calibrate_shapes, schedule, shapes
     from phbench.sweep.store import Store
 
     finished = Store(folder).finished() if folder.is_dir() else {}
@@ -88,9 +87,8 @@ def _estimate(runs: list[RunSpec], folder: Path, workers: int) -> int:
     print(f"calibrating {len(grouped)} shapes of the {len(todo)} runs to do", file=sys.stderr)
     durations: list[float] = []
     failed = 0
-    for members in grouped.values():
-        values = swept_text(members[0]).rsplit(" seed=", 1)[0]
-        shape, process = calibrate_apart(members[0], len(members), one_thread=workers > 1)
+    for calibration in calibrate_shapes(grouped.values(), one_thread=workers > 1):
+        values, shape, process = calibration.label, calibration.shape, calibration.process
         peak = "" if process.peak_mb is None else f", peak {process.peak_mb:.0f} MiB"
         if shape is None:
             failed += 1
@@ -103,7 +101,7 @@ def _estimate(runs: list[RunSpec], folder: Path, workers: int) -> int:
             failed += 1
             print(f"{values}: calibration run failed: {shape.message}")
             continue
-        durations += [shape.per_run_s] * shape.runs
+        durations += calibration.durations
         print(
             f"{values}: {shape.runs} runs x {shape.per_run_s / 60:.1f} min "
             f"(calibration {shape.calibration_s:.1f} s, {len(shape.loops)} loops{peak})"

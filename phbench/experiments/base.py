@@ -109,6 +109,11 @@ class ExperimentOptions(BaseModel):
         every run before anything runs. Raise ``OptionError`` to name the option.
         Default: nothing to check."""
 
+    def check_backend(self, backend: Any) -> None:
+        """Checks of the options against the run's backend class (its traits, e.g.
+        ``supports_checkpoint_steps``), called where ``check`` is; raise ``OptionError``
+        naming the option. Default: nothing to check."""
+
     def unused_options(self) -> dict[str, str]:
         """The options this run does not read (given its other options), each with why. A
         sweep refuses two runs that differ only in such options and an option of its base

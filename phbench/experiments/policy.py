@@ -57,6 +57,7 @@ class PolicyOptions(ExperimentOptions):
             "rtol",
             "atol",
             "adjoint",
+            "checkpoint_steps",
             "robust_plants",
             "randomize",
             "optimizer",
@@ -88,6 +89,12 @@ class PolicyOptions(ExperimentOptions):
     atol: float = Field(1e-9, gt=0, description="dopri5: absolute tolerance")
     adjoint: bool = Field(
         False, description="training gradients by the continuous adjoint, not backpropagation"
+    )
+    checkpoint_steps: int | None = Field(
+        None,
+        ge=1,
+        description="rk4 steps per segment of a training rollout that backpropagation "
+        "recomputes instead of storing (rk4 without adjoint; none: store every step)",
     )
     optimizer: Literal["adam", "radam"] = Field("adam", description="policy optimizer")
     lr: float | None = Field(
@@ -173,6 +180,7 @@ class PolicyOptions(ExperimentOptions):
             rtol=self.rtol,
             atol=self.atol,
             adjoint=self.adjoint,
+            checkpoint_steps=None if self.checkpoint_steps_unread() else self.checkpoint_steps,
             seed=seed,
             optimizer=OptimizerSettings(
                 name=self.optimizer,
@@ -220,11 +228,32 @@ class PolicyOptions(ExperimentOptions):
         if reason is not None:
             raise OptionError("controller", reason)
 
+    def check_backend(self, backend: Any) -> None:
+        """An ``OptionError`` naming ``checkpoint_steps`` when the training rollouts read it
+        and the backend class lacks the trait ``supports_checkpoint_steps``."""
+        if self.checkpoint_steps is None or self.checkpoint_steps_unread():
+            return
+        if not backend.supports_checkpoint_steps:
+            raise OptionError(
+                "checkpoint_steps",
+                f"backend {backend.name!r} does not support checkpoint_steps; leave it unset",
+            )
+
+    def checkpoint_steps_unread(self) -> str | None:
+        """Why the training rollouts do not read ``checkpoint_steps`` (dopri5 or the
+        adjoint store no rk4 steps to recompute), or None when they do."""
+        if self.method != "rk4":
+            return f"method {self.method!r} has no fixed steps to checkpoint (rk4 has)"
+        if self.adjoint:
+            return "the adjoint stores no steps to checkpoint (backpropagation does)"
+        return None
+
     def unused_options(self) -> dict[str, str]:
         """Options the run ignores: ``perturbation`` unless perturbed, the network options
         the controller does not read (``Controller.settings_used``), the gain grid of a
-        controller without gains, dopri5's tolerances under rk4, the learning rates of
-        parameter kinds the controller lacks, L_diss's weights without it."""
+        controller without gains, dopri5's tolerances under rk4, ``checkpoint_steps`` under
+        dopri5 or the adjoint, the learning rates of parameter kinds the controller lacks,
+        L_diss's weights without it."""
         controller = self.make_controller()
         name = repr(self.controller)
         unused: dict[str, str] = {}
@@ -238,6 +267,9 @@ class PolicyOptions(ExperimentOptions):
             unused["rtol"] = unused["atol"] = (
                 f"method {self.method!r} has no tolerances (dopri5 has)"
             )
+        unread = self.checkpoint_steps_unread()
+        if unread:
+            unused["checkpoint_steps"] = unread
         scalars = set(controller.scalar_parameters())
         if not scalars:
             unused["scalar_lr"] = f"controller {name} has no scalar parameters"

@@ -30,10 +30,15 @@ and its rollout leaves float range. Either would otherwise make every step of it
 useless.
 
 Gradients are by direct backpropagation through the rk4 steps (default) or by the
-continuous adjoint (``adjoint=True``). Defaults of ``PolicySettings``: rk4, dt = 0.02 s,
-T = 3 s, B = 512, Adam, lr 1e-3, weight decay 1e-4 (the paper's). Sweeps and the CLI build
-their settings with ``phbench.experiments.policy.PolicyOptions``, whose defaults for network
-controllers are lr 3e-3 cosine-annealed to lr / 100 and the gradient norm clipped to 100
+continuous adjoint (``adjoint=True``). Backpropagation on torch keeps what every step of
+the rollout computed (memory ~ steps x B x the field's work); with ``checkpoint_steps = S``
+it keeps one segment of S steps at a time and runs each segment again in the backward pass
+(``Backend.odeint``; one more forward pass, the same gradients), for a backend that
+``supports_checkpoint_steps``.
+Defaults of ``PolicySettings``: rk4, dt = 0.02 s, T = 3 s, B = 512, Adam, lr 1e-3, weight
+decay 1e-4 (the paper's). Sweeps and the CLI build their settings with
+``phbench.experiments.policy.PolicyOptions``, whose defaults for network controllers are
+lr 3e-3 cosine-annealed to lr / 100 and the gradient norm clipped to 100
 (docs/controllers.md).
 """
 
@@ -47,7 +52,7 @@ from typing import Any
 
 import numpy as np
 
-from phbench.backend import Method, time_grid
+from phbench.backend import Backend, Method, time_grid
 from phbench.controller import Controller, split_constants
 from phbench.core import PortHamiltonian
 from phbench.errors import PhbenchError
@@ -87,6 +92,8 @@ class PolicySettings:
     method: ``rk4`` (default) or ``dopri5``.
     rtol, atol: dopri5's relative and absolute tolerances.
     adjoint: gradients by the continuous adjoint instead of backpropagation.
+    checkpoint_steps: rk4 steps per segment of a training rollout that backpropagation
+        recomputes instead of storing (rk4 without the adjoint); None: store every step.
     seed: seed of the batches of initial states (step k: ``stream(seed, "policy_batch", k)``).
     optimizer: Adam/RAdam settings.
     cost: the task cost and regularizer.
@@ -110,6 +117,7 @@ class PolicySettings:
     rtol: float = 1e-7
     atol: float = 1e-9
     adjoint: bool = False
+    checkpoint_steps: int | None = None
     seed: int = 0
     optimizer: OptimizerSettings = field(
         default_factory=lambda: OptimizerSettings(name="adam", lr=1e-3, weight_decay=1e-4)
@@ -124,6 +132,7 @@ class PolicySettings:
             raise PhbenchError(f"batch must be >= 1 and iters >= 0, got {self.batch}, {self.iters}")
         if self.checkpoints < 0:
             raise PhbenchError(f"checkpoints must be >= 0, got {self.checkpoints}")
+        Backend.check_checkpoint_steps(self.checkpoint_steps, self.method, self.adjoint)
         time_grid(self.horizon, self.dt)
 
     def is_checkpoint(self, step: int) -> bool:
@@ -140,12 +149,17 @@ class PolicyObjective:
         controller: the controller whose parameters are optimized.
         ph: the model the rollouts integrate (its backend does the autodiff).
         task: target and initial-state distribution.
-        settings: horizon, grid, solver and cost.
+        settings: horizon, grid, solver and cost; ``checkpoint_steps`` needs a backend that
+            ``supports_checkpoint_steps``.
     """
 
     def __init__(
         self, controller: Controller, ph: PortHamiltonian, task: Task, settings: PolicySettings
     ) -> None:
+        if settings.checkpoint_steps is not None and not ph.backend.supports_checkpoint_steps:
+            raise PhbenchError(
+                f"backend {ph.backend.name!r} does not support checkpoint_steps; leave it unset"
+            )
         self.controller = controller
         self.ph = ph
         self.task = task
@@ -171,6 +185,8 @@ class PolicyObjective:
         xp = self.ph.xp
         x0 = xp.concat([z0, xp.zeros_like(z0[:, :1])], axis=-1)
         solver = self.settings
+        # passed only when set: a backend without the trait need not know the keyword
+        segments = {"checkpoint_steps": solver.checkpoint_steps} if solver.checkpoint_steps else {}
 
         def field(t: Array, x: Array, args: Any) -> Array:
             return self.closed_loop(t, x, args, plant)
@@ -184,6 +200,7 @@ class PolicyObjective:
             rtol=solver.rtol,
             atol=solver.atol,
             adjoint=solver.adjoint,
+            **segments,
         )
 
     def _terms(

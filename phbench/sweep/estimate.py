@@ -22,7 +22,8 @@ the calibration runs under the pool workers' one-thread limits (``limit_threads`
 ``calibrate_apart`` runs ``calibrate`` in a fresh (spawned) process of its own, as a pool
 worker runs a run: the shape's peak memory is then its own (what one worker of that shape
 needs), and a shape whose process dies (the kernel's out-of-memory killer) is reported,
-not the end of the estimate.
+not the end of the estimate. ``calibrate_shapes`` does so for each shape of a sweep, for
+``phbench sweep --dry-run --estimate`` and ``benchmarks.diagnostics.sweep_estimate``.
 """
 
 from __future__ import annotations
@@ -33,13 +34,13 @@ import multiprocessing
 import resource
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-from phbench.progress import reporting
+from phbench.progress import reporting, swept_text
 from phbench.sweep.spec import RunSpec, canonical_json
 from phbench.sweep.worker import compute
 
@@ -212,6 +213,43 @@ def calibrate_apart(
         return None, process
     shape, own_peak = process.result
     return shape, replace(process, peak_mb=own_peak)
+
+
+def shape_text(run: RunSpec) -> str:
+    """A shape's name: the run's swept values without its seed."""
+    return swept_text(run).rsplit(" seed=", 1)[0]
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """One shape calibrated in a process of its own (``calibrate_apart``).
+
+    Attributes:
+        label: the shape's swept values (``shape_text``).
+        runs: the sweep's runs of this shape.
+        shape: the estimate, None when the process died.
+        process: the process.
+    """
+
+    label: str
+    runs: int
+    shape: ShapeEstimate | None
+    process: Apart
+
+    @property
+    def durations(self) -> list[float]:
+        """The estimated seconds of each run of the shape; none when the process died or the
+        calibration run failed (such a shape counts in no total)."""
+        if self.shape is None or self.shape.status == "failed":
+            return []
+        return [self.shape.per_run_s] * self.runs
+
+
+def calibrate_shapes(groups: Iterable[list[RunSpec]], one_thread: bool) -> Iterator[Calibration]:
+    """Each group of runs of one shape (``shapes``) calibrated apart, its first run for all."""
+    for members in groups:
+        shape, process = calibrate_apart(members[0], len(members), one_thread)
+        yield Calibration(shape_text(members[0]), len(members), shape, process)
 
 
 def schedule(durations: list[float], workers: int) -> float:

@@ -168,6 +168,7 @@ class _Resolver:
         factory = self.registry.info("system", base.system.name).factory
         try:
             options.check(factory, factory.tasks[task])
+            options.check_backend(self.registry.info("backend", base.backend.name).factory)
         except OptionError as error:
             raise self.fail(f"base.options.{error.key}", str(error), point) from None
         except PhbenchError as error:

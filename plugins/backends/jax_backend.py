@@ -63,11 +63,14 @@ class NativeNamespace:
 
 
 class JaxBackend(Backend):
-    """JAX + diffrax. Devices: ``cpu`` (default) or ``gpu`` when present; ``shards``: CPU
+    """JAX + diffrax. Devices: ``cpu`` (default) or ``gpu`` when present, ``:k`` for the k-th
+    of them (``gpu:1``; 0 by default); every array the backend makes is placed there
+    (``asarray``, ``parameters``, ``key``, ``uniform``). ``shards``: CPU
     devices an optimizer step is split over (see the module)."""
 
     name = "jax"
     library = "jax"
+    supports_checkpoint_steps = True
 
     def __init__(
         self, dtype: str = "float64", device: str = "cpu", shards: int | None = None
@@ -80,10 +83,7 @@ class JaxBackend(Backend):
 
         shards = shards_from_environment() if shards is None else shards
         self._shard_devices = _cpu_devices(jax, shards) if shards != 1 else None
-        try:
-            self._device = jax.devices(device.split(":")[0])[0]
-        except RuntimeError:
-            raise PhbenchError(f"device {device!r} asked for, but jax sees none") from None
+        self._device = _named_device(jax, device)
         self._jax = jax
         self._jnp_dtype = getattr(jnp, dtype)
         # the native kernel is a CPU custom call: other devices keep jax.numpy's own matmul
@@ -118,10 +118,22 @@ class JaxBackend(Backend):
         rtol: float = 1e-7,
         atol: float = 1e-9,
         adjoint: bool = False,
+        checkpoint_steps: int | None = None,
     ) -> Any:
         check_method(method)
+        self.check_checkpoint_steps(checkpoint_steps, method, adjoint)
         t = self.asarray(np.asarray(ts, dtype=float))
-        return solve(f, z0, t, args=args, method=method, rtol=rtol, atol=atol, adjoint=adjoint)
+        return solve(
+            f,
+            z0,
+            t,
+            args=args,
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            adjoint=adjoint,
+            checkpoint_steps=checkpoint_steps,
+        )
 
     def jit(self, fn: Callable[..., Any]) -> Callable[..., Any]:
         return self._jax.jit(fn)
@@ -153,7 +165,7 @@ class JaxBackend(Backend):
         return ShardedJaxOptimizer(loss_fn, params, settings, self._shard_devices, drop_rows)
 
     def key(self, seed: int) -> Any:
-        return self._jax.random.PRNGKey(int(seed))
+        return self._jax.device_put(self._jax.random.PRNGKey(int(seed)), self._device)
 
     def uniform(self, key: Any, shape: tuple[int, ...], low: float, high: float) -> Any:
         return self._jax.random.uniform(key, shape, dtype=self._jnp_dtype, minval=low, maxval=high)
@@ -165,6 +177,24 @@ def shards_from_environment() -> int:
     if not text.isdigit() or int(text) < 1:
         raise PhbenchError(f"{SHARDS_ENV} must be a positive integer, got {text!r}")
     return int(text)
+
+
+def _named_device(jax: Any, device: str) -> Any:
+    """The jax device named ``platform[:index]`` (``cpu``, ``gpu:1``; index 0 when left
+    out); a one-line ``PhbenchError`` when jax has no such device."""
+    platform, _, index = device.partition(":")
+    if index and not index.isdigit():
+        raise PhbenchError(f"device {device!r}: the index after ':' must be a whole number")
+    try:
+        devices = jax.devices(platform)
+    except RuntimeError:
+        raise PhbenchError(f"device {device!r} asked for, but jax sees none") from None
+    position = int(index or 0)
+    if position >= len(devices):
+        raise PhbenchError(
+            f"device {device!r} asked for, but jax sees {len(devices)} {platform} device(s)"
+        )
+    return devices[position]
 
 
 def _cpu_devices(jax: Any, count: int) -> list[Any]:

@@ -4,7 +4,13 @@
 torchdiffeq's ``rk4``; see ``phbench.RK4_TABLEAU``), stepping exactly on the requested grid
 (``diffrax.StepTo``); ``dopri5`` is ``diffrax.Dopri5`` with a PID step-size controller;
 ``adjoint=True`` uses ``diffrax.BacksolveAdjoint``, otherwise gradients backpropagate
-through the solver (``RecursiveCheckpointAdjoint``).
+through the solver (``RecursiveCheckpointAdjoint``). ``checkpoint_steps=S`` integrates the
+grid in segments of S rk4 steps, one ``diffeqsolve`` each: a ``lax.scan`` over the whole
+segments whose body is under ``jax.checkpoint`` (remat), then the shorter last segment, also
+under ``jax.checkpoint``. The backward pass keeps each segment's first state and recomputes
+the segment's steps from it. Backpropagation through one ``diffeqsolve`` already keeps only
+each step's state and recomputes the step (a checkpoint per step), so the segments save
+little memory here: they are the same option as torch's, where they do.
 """
 
 from __future__ import annotations
@@ -53,10 +59,14 @@ def solve(
     rtol: float,
     atol: float,
     adjoint: bool,
+    checkpoint_steps: int | None = None,
 ) -> Any:
     """z at the times ``t`` (T,), shape (T, *z0.shape), of dz/dt = f(t, z, args) from ``z0``
     at t[0] (s), by ``method`` (a checked ``phbench.Method``; ``rtol`` and ``atol`` for
-    ``dopri5``), gradients by backsolve when ``adjoint`` (see the module)."""
+    ``dopri5``), gradients by backsolve when ``adjoint``, through recomputed segments of
+    ``checkpoint_steps`` rk4 steps when given (checked; see the module)."""
+    if checkpoint_steps is not None:
+        return _checkpointed_rk4(f, z0, t, args, checkpoint_steps)
     import diffrax
     import equinox
 
@@ -99,3 +109,27 @@ def solve(
         max_steps=max_steps,
     )
     return solution.ys
+
+
+def _checkpointed_rk4(
+    f: Callable[[Any, Any, Any], Any], z0: Any, t: Any, args: Any, length: int
+) -> Any:
+    """z at the times ``t`` (T,), shape (T, *z0.shape), by rk4 in segments of ``length``
+    steps, each under ``jax.checkpoint`` (see the module)."""
+    import jax
+    import jax.numpy as jnp
+
+    def segment(z: Any, times: Any) -> tuple[Any, Any]:
+        states = solve(  # rk4 reads no tolerances
+            f, z, times, args=args, method="rk4", rtol=0.0, atol=0.0, adjoint=False
+        )
+        return states[-1], states[1:]
+
+    recomputed = jax.checkpoint(segment)
+    whole, rest = divmod(t.shape[0] - 1, length)
+    windows = np.arange(whole)[:, None] * length + np.arange(length + 1)  # (whole, S + 1)
+    z, states = jax.lax.scan(recomputed, z0, t[windows])
+    parts = [z0[None], jnp.reshape(states, (whole * length, *z0.shape))]
+    if rest:
+        parts.append(recomputed(z, t[whole * length :])[1])
+    return jnp.concatenate(parts)

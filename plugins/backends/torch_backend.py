@@ -4,6 +4,19 @@
 stepping exactly on the requested grid; ``dopri5`` is torchdiffeq's adaptive solver;
 ``adjoint=True`` uses ``torchdiffeq.odeint_adjoint``.
 
+``checkpoint_steps=S`` integrates the grid in segments of S rk4 steps, each one
+``torchdiffeq.odeint`` call under the reentrant ``torch.utils.checkpoint``: a segment's
+forward pass runs without a graph, and the backward pass runs it again with one from its
+first state and backpropagates through it. The values are those of one call (each segment
+starts from the state the previous one ended on, on the same grid). Reentrant, because the
+fields take gradients inside themselves (grad H, grad V*): under the non-reentrant variant
+each of those inner backward passes, already in the forward pass, recomputes its segment
+up to that point (S = 5 on a 20-step rollout: more than ten times the field evaluations,
+and more memory than plain backpropagation). The reentrant variant supports ``loss.backward()``
+(how ``TorchOptimizer`` takes its gradients), not ``torch.autograd.grad`` of the loss. A
+rollout with nothing that requires grad (a forward-only evaluation) is integrated in one
+call: there is no graph to spare.
+
 ``xp`` is array_api_compat.torch with torch's fused softplus added (``TorchNamespace``).
 """
 
@@ -60,17 +73,16 @@ class TorchBackend(Backend):
 
     name = "torch"
     library = "torch"
+    supports_checkpoint_steps = True
 
     def __init__(self, dtype: str = "float64", device: str = "cpu") -> None:
         super().__init__(dtype, device)
         import array_api_compat.torch as compat
         import torch
 
-        if device.startswith("cuda") and not torch.cuda.is_available():
-            raise PhbenchError(f"device {device!r} asked for, but torch sees no CUDA device")
         self._torch = torch
         self._torch_dtype = getattr(torch, dtype)
-        self._device = torch.device(device)
+        self._device = _named_device(torch, device)
         self.xp = TorchNamespace(compat, torch)
 
     def versions(self) -> dict[str, str]:
@@ -94,7 +106,11 @@ class TorchBackend(Backend):
         torch = self._torch
         create_graph = torch.is_grad_enabled()
         with torch.enable_grad():
-            leaf = x if x.requires_grad else x.detach().requires_grad_(True)
+            # without a graph to keep (forward-only work, the forward pass of a checkpointed
+            # segment), x's own history is not needed: a view taken of a tensor that
+            # requires grad under no_grad has requires_grad but no history to follow
+            keep = create_graph and x.requires_grad
+            leaf = x if keep else x.detach().requires_grad_(True)
             (gradient,) = torch.autograd.grad(fn(leaf).sum(), leaf, create_graph=create_graph)
         return gradient
 
@@ -117,15 +133,21 @@ class TorchBackend(Backend):
         rtol: float = 1e-7,
         atol: float = 1e-9,
         adjoint: bool = False,
+        checkpoint_steps: int | None = None,
     ) -> Any:
         import torchdiffeq
 
         check_method(method)
+        self.check_checkpoint_steps(checkpoint_steps, method, adjoint)
         t = self.asarray(np.asarray(ts, dtype=float))
 
         def field(time: Any, z: Any) -> Any:
             return f(time, z, args)
 
+        params = _tensor_leaves(args)
+        graph = self._torch.is_grad_enabled() and any(x.requires_grad for x in [z0, *params])
+        if checkpoint_steps is not None and graph:  # else there is no graph to spare
+            return _checkpointed_rk4(field, z0, t, checkpoint_steps, params)
         if adjoint:
             return torchdiffeq.odeint_adjoint(
                 field,
@@ -134,7 +156,7 @@ class TorchBackend(Backend):
                 method=method,
                 rtol=rtol,
                 atol=atol,
-                adjoint_params=tuple(_tensor_leaves(args)),
+                adjoint_params=tuple(params),
             )
         return torchdiffeq.odeint(field, z0, t, method=method, rtol=rtol, atol=atol)
 
@@ -234,7 +256,8 @@ class TorchOptimizer(Optimizer):
         loss and gradient are finite, and whether there was one."""
         import torch
 
-        total = torch.zeros((), dtype=self._leaves[0].dtype)
+        first = self._leaves[0]
+        total = torch.zeros((), dtype=first.dtype, device=first.device)
         sums = [torch.zeros_like(leaf) for leaf in self._leaves]
         kept = 0
         rows = tree_leaves(batch)[0].shape[0]
@@ -267,6 +290,52 @@ class TorchOptimizer(Optimizer):
         if self._schedule is not None:
             self._schedule.step()
         return float(loss)
+
+
+def _named_device(torch: Any, device: str) -> Any:
+    """The torch device named ``device`` (``cpu``, ``cuda``, ``cuda:k``); a one-line
+    ``PhbenchError`` for a name torch does not know or a CUDA device it does not see."""
+    try:
+        named = torch.device(device)
+    except RuntimeError:
+        raise PhbenchError(f"device {device!r} is not a torch device (cpu, cuda, cuda:k)") from None
+    if named.type != "cuda":
+        return named
+    count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    if count == 0:
+        raise PhbenchError(f"device {device!r} asked for, but torch sees no CUDA device")
+    if (named.index or 0) >= count:
+        raise PhbenchError(f"device {device!r} asked for, but torch sees {count} CUDA device(s)")
+    return named
+
+
+def _checkpointed_rk4(
+    field: Callable[[Any, Any], Any], z0: Any, t: Any, length: int, params: list[Any]
+) -> Any:
+    """z at every time of ``t`` (T,), shape (T, *z0.shape), by rk4 in segments of
+    ``length`` steps, each recomputed in the backward pass (reentrant
+    ``torch.utils.checkpoint``; see the module). ``params``: the tensors the field depends
+    on, handed to each segment so that its states require grad; the recomputed segment's
+    backward pass accumulates their gradients itself."""
+    import torch
+    import torchdiffeq
+    from torch.utils.checkpoint import checkpoint
+
+    def segment(z: Any, times: Any, *_: Any) -> Any:
+        return torchdiffeq.odeint(field, z, times, method="rk4")
+
+    parts, z = [z0[None]], z0
+    for start, stop in segment_bounds(len(t) - 1, length):
+        states = checkpoint(segment, z, t[start : stop + 1], *params, use_reentrant=True)
+        parts.append(states[1:])
+        z = states[-1]
+    return torch.cat(parts)
+
+
+def segment_bounds(steps: int, length: int) -> list[tuple[int, int]]:
+    """The (first, last) grid indices of consecutive segments of ``length`` steps covering
+    ``steps`` steps, the last one shorter when ``length`` does not divide ``steps``."""
+    return [(start, min(start + length, steps)) for start in range(0, steps, length)]
 
 
 def _clip_to_global_norm(grads: list[Any], clip: float) -> None:
