@@ -4,9 +4,11 @@
 # rho = 1e-3, 200 test states over 5 s; NeuralPH 3 hidden layers of 300 (here one width for
 # every network). torch in float64, jax in float32 as in every archived config; the gain
 # controllers (pd_plus, eb_pbc) take 60 policy steps per phi-step, as in configs/paper/.
-# Its calibrated time on a 2-core CPU, and why its co-learned runs are out of reach there:
-# benchmarks/README.md, "The headline sweep". The same study at a laptop's scale:
-# configs/swingup.yaml.
+# Training rollouts are backpropagated through segments of 10 rk4 steps that the backward
+# pass recomputes (checkpoint_steps: torch keeps one segment's intermediates, not 150
+# steps'; docs/sweep.md). Its calibrated time on a 2-core CPU, and why its co-learned runs
+# are out of reach there: benchmarks/README.md, "The headline sweep". The same study at a
+# laptop's scale: configs/swingup.yaml.
 #   phbench sweep configs/paper-scale/swingup.yaml --dry-run --estimate
 # On a GPU: set base.backend.device (torch: cuda, jax: gpu) in a copy of this file.
 name: swingup-paper-scale
@@ -29,6 +31,7 @@ base:
     mix: 0.5
     iters: 500
     batch: 512
+    checkpoint_steps: 10
     horizon: 3.0
     test: 200
     eval_horizon: 5.0
