@@ -19,6 +19,7 @@ from phbench.cli.main import COMMANDS, build_parser
 SINGLE_RUN_COMMANDS = {"simulate", "fit-model", "train-policy", "colearn"}
 #: The console script installed beside this interpreter.
 CONSOLE_SCRIPT = Path(sys.executable).with_name("phbench")
+REPO = Path(__file__).parents[1]
 
 
 def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
@@ -73,6 +74,23 @@ def test_the_console_script_exits_2_with_one_line_for_a_user_error(tmp_path: Pat
     )
     assert result.returncode == 2
     assert result.stderr == f"error: {missing}: no such config file\n"
+
+
+def test_a_reader_that_leaves_early_ends_the_command_quietly() -> None:
+    """``phbench sweep CONFIG --dry-run | head``: the pipe closed before the listing is
+    written ends the command with 141 (128 + SIGPIPE, as a shell's tools do) and no
+    traceback."""
+    process = subprocess.Popen(
+        [str(CONSOLE_SCRIPT), "sweep", "configs/paper-scale/swingup.yaml", "--dry-run"],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.close()
+    assert process.wait(timeout=300) == 141
+    assert process.stderr.read() == ""
 
 
 def test_list_shows_three_systems_and_two_backends() -> None:
