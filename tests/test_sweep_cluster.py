@@ -25,8 +25,9 @@ from sweep_kinds import DELAY_ENV
 from test_sweep_run import assert_same_tables, probe_config
 
 import phbench.results as results
-from phbench.sweep.config import load_config
+from phbench.sweep.config import load_config, read_yaml
 from phbench.sweep.executors import Dask, InProcess
+from phbench.sweep.expand import expand
 from phbench.sweep.locks import CLAIM
 from phbench.sweep.runner import run_sweep
 from phbench.sweep.store import MARKER
@@ -35,6 +36,23 @@ distributed = pytest.importorskip("distributed")
 pytestmark = pytest.mark.long
 
 TESTS = Path(__file__).parent
+PAPER_SCALE = TESTS.parent / "configs" / "paper-scale" / "swingup.yaml"
+#: What cuts the paper-scale study to a few steps of each phase; its shape (a NeuralPH of
+#: 3 x 300, rollouts backpropagated through checkpointed segments, torch in float64 and
+#: jax in float32) stays. The certificate is off: on a 3 x 300 model it takes minutes.
+CUT_OPTIONS = {
+    "rounds": 1,
+    "warmup_states": 8,
+    "warmup_epochs": 1,
+    "refit_epochs": 1,
+    "policy_trajectories": 4,
+    "batch": 4,
+    "horizon": 0.4,
+    "policy_horizon": 0.4,
+    "test": 4,
+    "eval_horizon": 0.4,
+    "certificate": False,
+}
 DELAY_S = 0.5  # of every run on the cluster's workers, so that a kill lands mid-run
 RUNS = 4
 WAIT_S = 60.0
@@ -166,3 +184,41 @@ def test_a_sweep_survives_a_killed_worker_and_a_killed_client(
     assert killed and cluster.workers[0].wait(timeout=WAIT_S) == -signal.SIGKILL
     assert report.counts["ok"] == RUNS and report.counts["lost"] == 0, report
     assert_whole(folder, reference)
+
+
+def paper_scale_cut(folder: Path) -> Path:
+    """configs/paper-scale/swingup.yaml cut to a few steps: one policy step, the co-learned
+    oes controller of seed 0 on each backend (2 runs), the options of ``CUT_OPTIONS``."""
+    data = read_yaml(PAPER_SCALE)
+    data["name"] = "paper-scale-cut"
+    data["base"]["options"].update(CUT_OPTIONS)
+    data["sweep"]["grid"] = {"base.options.paradigm": ["learned"]}
+    data["sweep"]["zip"][0] = {"base.options.controller": ["oes"], "base.options.iters": [1]}
+    data["sweep"]["seeds"] = [0]
+    path = folder / "paper-scale-cut.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_the_paper_scale_study_cut_to_a_few_steps_runs_on_an_external_cluster(
+    cluster: Cluster, tmp_path: Path
+) -> None:
+    """docs/sweep.md's recipe on loopback: ``phbench sweep CONFIG --scheduler ADDRESS``
+    with the paper-scale config's shape runs every run on the cluster's workers (separate
+    processes, no GPU) and stores it with the options of the shipped config."""
+    path = paper_scale_cut(tmp_path)
+    expected = {run.run_id for run in expand(load_config(path), str(path))}
+    command = [sys.executable, "-m", "phbench.cli.main", "sweep", str(path)]
+    command += ["--scheduler", cluster.address, "--results", str(tmp_path / "results")]
+    finished = subprocess.run(command, env=environment(), capture_output=True, text=True)
+    assert finished.returncode == 0, finished.stderr
+    assert "ok 2, failed 0" in finished.stdout, finished.stdout
+
+    runs = results.load(tmp_path / "results" / "paper-scale-cut")["runs"]
+    assert set(runs["run_id"]) == expected and len(expected) == 2
+    assert set(runs["backend.name"]) == {"torch", "jax"}
+    assert (runs["status"] == "ok").all()
+    assert (runs["backend.device"] == "cpu").all()
+    shipped = read_yaml(PAPER_SCALE)["base"]["options"]
+    for option in ("model_hidden", "model_layers", "checkpoint_steps"):
+        assert (runs[f"experiment.options.{option}"] == shipped[option]).all(), option
