@@ -1,5 +1,6 @@
 """Every sweep config the project ships (configs/, its subfolders included) validates and
-expands to at least one run: a config in the docs is a command a user can type."""
+expands to at least one run: a config in the docs is a command a user can type. A suite's
+manifest (``suite.yaml``) is not a sweep config: tests/test_leaderboard.py loads it."""
 
 from __future__ import annotations
 
@@ -9,13 +10,18 @@ import pytest
 
 from phbench.sweep.config import load_config
 from phbench.sweep.expand import expand
+from phbench.sweep.suite import MANIFEST
 
-CONFIGS = sorted((Path(__file__).resolve().parents[1] / "configs").rglob("*.yaml"))
+CONFIGS = sorted(
+    path
+    for path in (Path(__file__).resolve().parents[1] / "configs").rglob("*.yaml")
+    if path.name != MANIFEST
+)
 
 
 def test_the_project_ships_configs_in_subfolders() -> None:
     folders = {path.parent.name for path in CONFIGS}
-    assert {"configs", "paper", "paper-scale", "studies"} <= folders
+    assert {"configs", "paper", "paper-scale", "studies", "v1"} <= folders
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda path: path.name)

@@ -59,6 +59,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--retry-failed", action="store_true", help="run failed runs again (default: keep them)"
     )
     rerun.add_argument("--force", action="store_true", help="run every run again")
+    parser.add_argument(
+        "--reuse",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="ROOT",
+        help="copy the runs this sweep lacks from finished, verified copies in results "
+        "folders under ROOT (same run id: same spec and code versions) instead of computing "
+        "them (repeatable)",
+    )
     parser.set_defaults(run=run)
 
 
@@ -132,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         os.environ[SHARDS_ENV] = str(args.shards)  # read by each run's backend
     executor = make_executor(args.executor, args.workers, args.scheduler)
     rerun = "all" if args.force else "failed" if args.retry_failed else "none"
-    report = run_sweep(config, str(args.config), executor, args.results, rerun)
+    report = run_sweep(config, str(args.config), executor, args.results, rerun, reuse=args.reuse)
     print(summary(report.folder))
     troubled = report.counts["failed"] + report.counts["lost"]
     if report.counts["lost"]:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, TextIO
@@ -14,6 +16,7 @@ from phbench.sweep.executors import Executor
 from phbench.sweep.expand import expand
 from phbench.sweep.files import WriteError
 from phbench.sweep.locks import clear_stale, this_sweep
+from phbench.sweep.reuse import reuse_runs
 from phbench.sweep.spec import RunSpec
 from phbench.sweep.store import Store
 from phbench.sweep.worker import ELSEWHERE
@@ -56,6 +59,7 @@ def run_sweep(
     results: Path = DEFAULT_RESULTS,
     rerun: Rerun = "none",
     stream: TextIO | None = None,
+    reuse: Sequence[Path] = (),
 ) -> SweepReport:
     """Run every unfinished run of the sweep; ``rerun="failed"`` runs failed ones again,
     ``rerun="all"`` every run (their stored tables are replaced, never duplicated).
@@ -65,10 +69,15 @@ def run_sweep(
     exit), the finished ones stay. A full disk or a failing one would fail every next
     write, each after its run was computed for nothing. When runs were stored, the store
     is compacted at the end (``Store.compact``; a failure to do so is a warning: the runs
-    stay readable one by one)."""
+    stay readable one by one). Runs that the folder lacks are first copied from sound
+    finished copies under the ``reuse`` roots (``phbench.sweep.reuse``)."""
     runs = expand(config, source)
     store = Store(config.output_folder(source, results))
     store.write_manifest(manifest(config, runs))
+    reused = reuse_runs(store, [run.run_id for run in runs], reuse)
+    if reused:
+        copied = f"{len(reused)} runs copied from {', '.join(map(str, reuse))}"
+        print(copied, file=stream or sys.stderr)
     finished = store.finished()
     for run in runs:
         status = finished.get(run.run_id)
