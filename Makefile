@@ -23,6 +23,12 @@ $(VENV)/.installed: pyproject.toml constraints.txt examples/duffing/pyproject.to
 	$(PIP) -c constraints.txt -e ".[jax,dask,dev]"
 	# The example third-party plugin, installed as any outside package would be.
 	$(PIP) -c constraints.txt -e examples/duffing
+	# Chromium for the browser test of the HTML results page (tests/test_html_browser.py),
+	# from the system's packages (Debian) when it is missing; sudo only when not root.
+	command -v chromium >/dev/null || { SUDO=$$([ "$$(id -u)" -eq 0 ] || echo sudo); \
+		$$SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+		$$SUDO env DEBIAN_FRONTEND=noninteractive \
+			apt-get install -y -qq --no-install-recommends chromium; }
 	touch $@
 
 test: setup

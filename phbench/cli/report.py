@@ -2,7 +2,8 @@
 
 Groups the runs by ``--by`` spec columns (default: the swept ones but the seed) and writes
 ``table.md``, ``table.tex`` and ``table.csv`` (``--format``) and ``report.md`` to ``--out``
-(default ``FOLDER/report``); prints the Markdown table. See docs/reports.md.
+(default ``FOLDER/report``), with ``--html DIR`` also the results page ``DIR/index.html``;
+prints the Markdown table. See docs/reports.md.
 """
 
 from __future__ import annotations
@@ -74,6 +75,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="score the test episodes on each run's own plant (default) or on the plants "
         "drawn from the system's distribution (robust_episodes, option robust_plants)",
     )
+    parser.add_argument(
+        "--html",
+        type=Path,
+        metavar="DIR",
+        help="also a self-contained HTML results page, DIR/index.html: the tables, figures, "
+        "runs by group and the runs' provenance",
+    )
     parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples")
     parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     parser.set_defaults(run=run)
@@ -83,9 +91,12 @@ def run(args: argparse.Namespace) -> int:
     from phbench.report.compare import parse_compare
     from phbench.report.data import grouping, load_results
     from phbench.report.document import check_formats, write_report
+    from phbench.report.html_page import check_directory
 
     if args.resamples < 1:
         raise PhbenchError(f"--resamples must be >= 1, got {args.resamples}")
+    if args.html is not None:
+        check_directory(args.html)
     formats = check_formats(args.format)
     results = load_results(args.folder).on_plants(args.plants)
     by = grouping(results, args.by)
@@ -122,6 +133,11 @@ def run(args: argparse.Namespace) -> int:
         (out / "model_error.md").write_text(text)
         print("\n" + text, end="")
         written.append(out / "model_error.md")
+    if args.html is not None:
+        from phbench.report.html_report import write_html
+
+        options = {"resamples": args.resamples, "seed": args.seed, "compare": compare}
+        written.append(write_html(results, by, args.html, figures, **options))
     for path in written:
         print(f"wrote {path}")
     return 0

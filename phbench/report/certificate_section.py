@@ -18,11 +18,13 @@ EXPLANATION = (
 )
 
 
-def certificate_section(results: Results, by: list[str]) -> list[str]:
-    """Markdown lines of the section, none when no run has a certificate."""
+def certificate_summary(results: Results, by: list[str]) -> pd.DataFrame | None:
+    """One row per run that has a certificate (index: run id), sorted by group: its group's
+    label, the columns of ``phbench.certify.summary.summary_table`` and the run's success
+    rate before the last (the note); None when no run has one."""
     certificates = results.table("certificates")
     if certificates is None or certificates.empty:
-        return []
+        return None
     summary = summary_table(certificates)
     label = {run_id: group.label for group in groups(results, by) for run_id in group.run_ids}
     summary.insert(0, "group", [label.get(run_id, "") for run_id in summary.index])
@@ -30,16 +32,28 @@ def certificate_section(results: Results, by: list[str]) -> list[str]:
     if SUCCESS in runs:
         success = runs[SUCCESS].reindex(summary.index)
         summary.insert(len(summary.columns) - 1, "success", success)  # before the note
-    summary = summary.sort_values("group")
+    return summary.sort_values("group")
+
+
+def certificate_section(results: Results, by: list[str]) -> list[str]:
+    """Markdown lines of the section, none when no run has a certificate."""
+    summary = certificate_summary(results, by)
+    if summary is None:
+        return []
     header = ["group", "run", *summary.columns[1:]]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for run_id, row in summary.iterrows():
-        cells = [str(row["group"]), f"`{run_id}`", *(_cell(row[c]) for c in summary.columns[1:])]
+        cells = [
+            str(row["group"]),
+            f"`{run_id}`",
+            *(cell_text(row[c]) for c in summary.columns[1:]),
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return ["## Stability certificates", "", *lines, "", EXPLANATION]
 
 
-def _cell(value: object) -> str:
+def cell_text(value: object) -> str:
+    """A cell of the section's table: a float at 3 significant digits ("" for NaN)."""
     if isinstance(value, float):
         return "" if pd.isna(value) else f"{value:.3g}"
     return str(value)

@@ -214,8 +214,10 @@ def _interval(value: float, low: float, high: float, rate: bool) -> str:
     return f"{_number(value, rate)} [{_number(low, rate)}, {_number(high, rate)}]"
 
 
-def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -> str:
-    """The comparison table in Markdown and a caption: seeds, pairing, intervals."""
+def comparison_cells(
+    table: pd.DataFrame, by: list[str], spec: CompareSpec
+) -> tuple[list[str], list[list[str]]]:
+    """(header, rows) of the comparison table's text cells, one row per group and metric."""
     rest = [column for column in by if column in table.columns]
     a, b = spec.a, spec.b
     header = [short_name(c) for c in rest] + [
@@ -230,14 +232,14 @@ def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -
         f"seeds ≥ {100 * SUCCESS_LEVEL:.0f} % success",
     ]
     names = {metric.name: metric for metric in METRICS}
-    lines = [header, ["---"] * len(rest) + ["---"] + ["---:"] * 6 + ["---", "---"]]
+    rows = []
     for _, row in table.iterrows():
         metric = names[row["metric"]]
         rate = metric.rate
         verdict = {"better": f"{a} better", "worse": f"{a} worse"}.get(
             row["verdict"], "no difference at 95 %"
         )
-        lines.append(
+        rows.append(
             [value_text(row[c]) for c in rest]
             + [
                 metric.markdown,
@@ -251,10 +253,15 @@ def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -
                 f"{side_text(a, row, 'a')}; {side_text(b, row, 'b')}" if rate else "",
             ]
         )
-    text = "\n".join("| " + " | ".join(cells) + " |" for cells in lines)
+    return header, rows
+
+
+def comparison_note(table: pd.DataFrame, spec: CompareSpec) -> str:
+    """The caption of the comparison table: seeds, pairing, intervals."""
+    a, b = spec.a, spec.b
     episodes = " or ".join(str(int(e)) for e in sorted(set(table["episodes"])))
     note = (
-        f"\n\nPaired by training seed and test state ({episodes} test states per seed); 95 % "
+        f"Paired by training seed and test state ({episodes} test states per seed); 95 % "
         "intervals by bootstrap over the seeds, then the test states, the same draws for "
         f"both sides. P({a} better): the chance that {a} beats {b} on a random test state "
         "for a random seed of each (lower effort and error, higher success). Seeds ≥ "
@@ -268,4 +275,12 @@ def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -
             " A row of 1 paired seed is a smoke test: its intervals are over the test states "
             "only, and its verdict says nothing about seed-to-seed spread."
         )
-    return text + note + "\n"
+    return note
+
+
+def markdown_comparison(table: pd.DataFrame, by: list[str], spec: CompareSpec) -> str:
+    """The comparison table in Markdown and its caption (``comparison_note``)."""
+    header, rows = comparison_cells(table, by, spec)
+    align = ["---"] * (len(header) - 8) + ["---:"] * 6 + ["---", "---"]  # groups, metric
+    text = "\n".join("| " + " | ".join(cells) + " |" for cells in [header, align, *rows])
+    return text + "\n\n" + comparison_note(table, spec) + "\n"

@@ -80,7 +80,9 @@ def success_criteria(results: Results) -> str:
     return "‖q_T − q*‖ " + "; ".join(clauses)
 
 
-def _definitions(results: Results, resamples: int, seed: int) -> str:
+def definitions(results: Results, resamples: int, seed: int) -> str:
+    """The paragraph below the comparison table: what its cells mean and how its intervals
+    are drawn."""
     return (
         "Every episode is a test state of the task run in closed loop on the TRUE plant. "
         "Effort: ∫₀ᵀ |u|² dt; terminal error: ‖z_T − z*‖ (periodic angles wrapped); both over "
@@ -120,7 +122,7 @@ def report_markdown(
         else "",
         "",
         markdown,
-        _definitions(results, resamples, seed) if "episodes" in table else "",
+        definitions(results, resamples, seed) if "episodes" in table else "",
         *(["## Paired comparison", "", compared] if compared else []),
         *certificate_section(results, by),
         "## Figures",
