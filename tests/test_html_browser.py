@@ -15,11 +15,14 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+import leaderboard_boards
 import pytest
 from cli_runner import run_cli
 from html_stores import compared_store, markdown_cells
 
 from phbench.errors import PhbenchError
+from phbench.report.leaderboard_document import markdown_leaderboard
+from phbench.report.leaderboard_page import write_leaderboard_html
 from phbench.report.screenshot import WIDTH, chromium, main, opened
 
 #: the text of every cell of every table, as the browser has it: tables -> rows -> cells
@@ -94,3 +97,18 @@ def test_the_browser_check_sees_script_errors_and_outside_requests(tmp_path: Pat
     assert any("logged" in problem for problem in problems)
     assert any(problem.startswith("page error:") for problem in problems)
     assert "request outside the page: https://example.invalid/x.png" in problems
+
+
+def test_the_leaderboard_page_renders_the_markdown_tables_without_errors(tmp_path: Path) -> None:
+    """The leaderboard's page of made-up runs: no console or page error, no outside
+    request, and its first tables as the browser renders them are the Markdown's."""
+    require_browser()
+    board = leaderboard_boards.board()
+    text = markdown_leaderboard(board)
+    html = write_leaderboard_html(board, tmp_path / "page")
+    with opened(html) as (page, problems):
+        tables = page.eval_on_selector_all("table", CELLS)
+    assert problems == []
+    headings = ("### Across tasks", "### Probability of improvement", "### Performance profile")
+    for index, heading in enumerate(headings):
+        assert tables[index] == markdown_cells(text.split(heading)[1])

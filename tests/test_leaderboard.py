@@ -7,14 +7,18 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+import leaderboard_boards
 import numpy as np
 import pandas as pd
 import pytest
 import yaml
 from cli_runner import run_cli
+from html_stores import markdown_cells
+from markupsafe import escape
 from tiny_options import POLICY
 
 from phbench.errors import PhbenchError
+from phbench.report.generated import render
 from phbench.report.leaderboard import (
     ScoreMatrix,
     improvement,
@@ -24,6 +28,8 @@ from phbench.report.leaderboard import (
     resampled,
     score_matrix,
 )
+from phbench.report.leaderboard_document import markdown_leaderboard
+from phbench.report.leaderboard_page import write_leaderboard_html
 from phbench.sweep.config import load_config, parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.expand import expand
@@ -194,6 +200,14 @@ def test_missing_baseline_runs_are_an_error_that_names_the_command_that_makes_th
     assert f"one.yaml --results {tmp_path / 'a'})" in result.stderr
 
 
+def test_an_html_folder_that_is_a_file_is_refused_before_anything_runs(tmp_path: Path) -> None:
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    result = run_cli("leaderboard", "--html", str(taken), "--suite", str(tmp_path / "none"))
+    assert result.returncode == 2 and result.stderr.startswith("error: --html")
+    assert len(result.stderr.splitlines()) == 1
+
+
 def test_a_sweep_copies_the_runs_it_lacks_from_a_reuse_root_and_computes_none(
     tmp_path: Path,
 ) -> None:
@@ -251,3 +265,47 @@ def test_a_scored_controller_runs_only_its_own_suite_runs_and_a_rerun_runs_none(
     again = run_cli(*command)
     assert again.returncode == 0 and again.stdout == first.stdout
     assert "2 already finished, 0 to run" in again.stderr, again.stderr
+    # the docs block of the built-ins' leaderboard is what the command prints without oes
+    builtins = run_cli("leaderboard", "--suite", str(folder), "--archive", str(archive))
+    block = render(f"leaderboard {folder.name} {archive.name}", tmp_path)
+    assert builtins.returncode == 0 and builtins.stdout.startswith(block)
+
+
+def test_the_leaderboard_ranks_by_iqm_and_counts_a_failed_seed_as_zero() -> None:
+    board = leaderboard_boards.board()
+    text = markdown_leaderboard(board)
+    aggregate = markdown_cells(text.split("### Across tasks")[1])
+    assert [row[0] for row in aggregate[1:]] == ["mine", "oes", "pd_plus"]  # best IQM first
+    runs_at_level = {row[0]: row[-1] for row in aggregate[1:]}
+    # oes misses the level on one seed, pd_plus fails one run: each scores 0 there
+    assert runs_at_level == {"mine": "6/6", "oes": "5/6", "pd_plus": "5/6"}
+    improvement = markdown_cells(text.split("### Probability of improvement")[1])
+    mine = dict(zip(improvement[0], improvement[3], strict=True))
+    assert mine["P(> pd_plus)"].startswith("1 [")  # half the effort on every seed
+    reference = board.reference
+    assert reference[("a", "exact")] == pytest.approx(
+        board.scores.query("task == 'a' and reached and controller != 'mine'")["effort"].median()
+    )
+    profile_rows = markdown_cells(text.split("### Performance profile")[1])
+    assert profile_rows[0] == ["controller", "s > 0", "s > 0.5", "s > 1", "s > 2"]
+    assert profile_rows[3][:2] == ["mine", "100 % [100, 100]"]  # mine does every run
+
+
+def test_the_leaderboard_page_is_self_contained_and_holds_the_markdown_numbers(
+    tmp_path: Path,
+) -> None:
+    board = leaderboard_boards.board()
+    text = markdown_leaderboard(board)
+    page = write_leaderboard_html(board, tmp_path / "page").read_text(encoding="utf-8")
+    assert "http://" not in page and "https://" not in page and "<script" not in page
+    assert page.count('src="data:image/png;base64,') == 1  # the performance profile
+    for heading in (
+        "### Across tasks",
+        "### Probability of improvement",
+        "### Performance profile",
+    ):
+        for row in markdown_cells(text.split(heading)[1]):
+            assert all(escape(cell) in page for cell in row), row
+    for task in ("a", "b"):
+        for row in markdown_cells(text.split(f"### Task {task}, exact (`{task}`)")[1]):
+            assert all(escape(cell.replace("**", "")) in page for cell in row), row

@@ -55,6 +55,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="worker processes for the missing runs (default: number of cores)",
     )
     parser.add_argument("--out", type=Path, metavar="DIR", help="default RESULTS/leaderboard")
+    parser.add_argument(
+        "--html",
+        type=Path,
+        metavar="DIR",
+        help="also a self-contained HTML page of the leaderboard, DIR/index.html",
+    )
     parser.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples")
     parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     parser.set_defaults(run=run)
@@ -81,11 +87,14 @@ def _run_missing(suite: Suite, controllers: list[str], results: Path, workers: i
 
 
 def run(args: argparse.Namespace) -> int:
+    from phbench.report.html_page import check_directory
     from phbench.report.leaderboard_document import leaderboard, markdown_leaderboard
     from phbench.sweep.suite import load_suite
 
     if args.resamples < 1:
         raise PhbenchError(f"--resamples must be >= 1, got {args.resamples}")
+    if args.html is not None:
+        check_directory(args.html)
     suite = load_suite(args.suite)
     known = set(suite.baselines)
     extra = [name for name in dict.fromkeys(args.controller) if name not in known]
@@ -100,4 +109,8 @@ def run(args: argparse.Namespace) -> int:
     (out / "leaderboard.md").write_text(text)
     print(text, end="")
     print(f"wrote {out / 'leaderboard.md'}")
+    if args.html is not None:
+        from phbench.report.leaderboard_page import write_leaderboard_html
+
+        print(f"wrote {write_leaderboard_html(board, args.html)}")
     return 0

@@ -16,6 +16,9 @@ docs can drift from the archive that made it. The commands:
 - ``claims FILE``: the paper's claims against the archive (``phbench.report.claims``);
 - ``options KIND``: the options of an experiment kind, from its model
   (``phbench.report.options``);
+- ``leaderboard SUITE ARCHIVE``: the built-in baselines' leaderboard of a standard suite
+  from the archive, as ``phbench leaderboard --suite SUITE --archive ARCHIVE`` prints it
+  (``phbench.report.leaderboard_document``);
 - ``report FOLDER [--by COLUMNS] [--compact] [--plants drawn]``: the comparison table
   (``phbench.report.tables``; ``--plants drawn``: over the drawn plants);
   for runs that evaluate no controller (a ``fit`` sweep), the table of their summary metrics
@@ -91,10 +94,17 @@ def render(command: str, root: Path) -> str:
         from phbench.report.options import markdown_options
 
         return markdown_options(words[1])
+    if words[:1] == ["leaderboard"] and len(words) == 3:
+        from phbench.report.leaderboard_document import leaderboard, markdown_leaderboard
+        from phbench.sweep.suite import load_suite
+
+        archive = root / words[2]
+        board = leaderboard(load_suite(root / words[1]), archive, archive, [])
+        return markdown_leaderboard(board)
     if not words or words[0] != "report":
         raise PhbenchError(
             f"docs block {command!r}: known blocks are 'archive ROOT', 'claims FILE', "
-            "'options KIND', 'report ...', 'figure ...'"
+            "'options KIND', 'leaderboard SUITE ARCHIVE', 'report ...', 'figure ...'"
         )
     args = _parser().parse_args(words[1:])
     results = load_results(root / args.folder).on_plants(args.plants)

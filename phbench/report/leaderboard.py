@@ -71,25 +71,33 @@ class TaskRuns:
         return f"{self.task}, {self.paradigm}"
 
 
+def mean_effort(episodes: pd.DataFrame) -> float:
+    """A run's mean effort over its test episodes that did not diverge (NaN: none)."""
+    if not len(episodes):
+        return float("nan")
+    kept = ~episodes["diverged"].to_numpy(dtype=bool)
+    efforts = episodes["effort_u2"].to_numpy(dtype=float)[kept]
+    return float(efforts.mean()) if efforts.size else float("nan")
+
+
 def run_scores(task: TaskRuns) -> pd.DataFrame:
     """One row per run of the task: ``task``, ``paradigm``, ``controller``, ``seed``,
-    ``effort`` (mean over its finite test episodes; NaN for a failed run) and ``reached``
-    (the success level)."""
+    ``status``, ``effort`` (mean over its finite test episodes; NaN for a failed run) and
+    ``reached`` (the success level)."""
     runs = task.results.runs
     ids = tuple(runs["run_id"])
+    by_id = runs.set_index("run_id")
     rows = []
     for run_id, episodes in zip(ids, run_episodes(task.results, ids), strict=True):
-        row = runs.set_index("run_id").loc[run_id]
-        finite = (
-            episodes.loc[~episodes["diverged"].astype(bool), "effort_u2"] if len(episodes) else []
-        )
+        row = by_id.loc[run_id]
         rows.append(
             {
                 "task": task.task,
                 "paradigm": task.paradigm,
                 "controller": str(row[CONTROLLER]),
                 "seed": int(row[SEED]),
-                "effort": float(finite.mean()) if finite.size else float("nan"),
+                "status": str(row["status"]),
+                "effort": mean_effort(episodes),
                 "reached": reaches_level(episodes),
             }
         )

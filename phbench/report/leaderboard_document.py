@@ -127,10 +127,22 @@ def leaderboard(
         for task in suite.tasks
         for part in task_runs(suite, task, archive, results, controllers)
     ]
+    return scored(suite, [*suite.baselines, *controllers], tasks, resamples=resamples, seed=seed)
+
+
+def scored(
+    suite: Suite,
+    controllers: list[str],
+    tasks: list[TaskRuns],
+    *,
+    resamples: int = RESAMPLES,
+    seed: int = 0,
+) -> Leaderboard:
+    """The leaderboard of ``controllers`` (the suite's baselines first) over the runs of
+    ``tasks``: scores, the reference efforts, the bootstrap and the per-task tables."""
     scores = pd.concat([run_scores(task) for task in tasks], ignore_index=True)
     reference = reference_efforts(scores, suite.baselines)
     scores = normalised(scores, reference)
-    controllers = [*suite.baselines, *controllers]
     matrix = score_matrix(scores, controllers) if reference.notna().any() else None
     samples = None if matrix is None else resampled(matrix, resamples, seed)
     per_task = [
@@ -140,24 +152,43 @@ def leaderboard(
     return Leaderboard(suite, controllers, tasks, scores, reference, matrix, samples, per_task)
 
 
-def _cell(value: float, low: float, high: float) -> str:
+@dataclass(frozen=True)
+class Cells:
+    """A table as text cells, for Markdown and the HTML page alike: its ``title``, the
+    ``header`` and ``rows``, and the ``caption`` that explains it."""
+
+    title: str
+    header: list[str]
+    rows: list[list[str]]
+    caption: str = ""
+
+    def markdown(self) -> str:
+        """A pipe table (the first column left-aligned), the caption below."""
+        align = ["---" if i == 0 else "---:" for i in range(len(self.header))]
+        lines = ["| " + " | ".join(cells) + " |" for cells in [self.header, align, *self.rows]]
+        return "\n".join(lines) + (f"\n\n{self.caption}" if self.caption else "") + "\n"
+
+
+def _interval(value: float, low: float, high: float) -> str:
     return f"{value:.3g} [{low:.3g}, {high:.3g}]"
 
 
-def _rate_cell(value: tuple[float, float, float]) -> str:
+def _rate(value: tuple[float, float, float]) -> str:
     point, low, high = value
     return f"{100 * point:.0f} % [{100 * low:.0f}, {100 * high:.0f}]"
 
 
-def _pipe(header: list[str], rows: list[list[str]], left: int = 1) -> str:
-    align = ["---" if i < left else "---:" for i in range(len(header))]
-    return "\n".join("| " + " | ".join(cells) + " |" for cells in [header, align, *rows])
+def _scored_parts(board: Leaderboard) -> tuple[ScoreMatrix, np.ndarray]:
+    if board.matrix is None or board.samples is None:
+        raise PhbenchError("no task has a reference effort: no scores across tasks")
+    return board.matrix, board.samples
 
 
-def markdown_aggregate(board: Leaderboard) -> str:
-    assert board.matrix is not None and board.samples is not None
-    """The across-task table, its caption and the tasks left out."""
-    table = aggregate_table(board.matrix, board.samples)
+def aggregate_cells(board: Leaderboard) -> Cells:
+    """The across-task scores per controller, best IQM first; the caption says what a score
+    is, how many tasks and seeds stand behind it, and which tasks were left out."""
+    matrix, samples = _scored_parts(board)
+    table = aggregate_table(matrix, samples)
     header = ["controller", "tasks", "runs", "IQM score [95 % CI]", "mean score [95 % CI]"]
     header += ["median score", "runs at the success level"]
     rows = [
@@ -165,56 +196,58 @@ def markdown_aggregate(board: Leaderboard) -> str:
             str(row["controller"]),
             str(row["tasks"]),
             str(row["runs"]),
-            _cell(row["iqm"], row["iqm_lo"], row["iqm_hi"]),
-            _cell(row["mean"], row["mean_lo"], row["mean_hi"]),
+            _interval(row["iqm"], row["iqm_lo"], row["iqm_hi"]),
+            _interval(row["mean"], row["mean_lo"], row["mean_hi"]),
             f"{row['median']:.3g}",
             f"{row['reached_runs']}/{row['runs']}",
         ]
         for _, row in table.iterrows()
     ]
-    seeds = ", ".join(str(seed) for seed in board.matrix.seeds)
-    text = _pipe(header, rows) + (
-        f"\n\nScore of a run: E_ref / E when at least 95 % of its test states succeed, else 0 "
-        f"(E its mean effort ∫u² dt, E_ref the task's reference effort below); "
-        f"{len(board.matrix.tasks)} tasks x {len(board.matrix.seeds)} training seeds ({seeds}) "
-        "per controller; 95 % intervals by a stratified bootstrap over tasks and seeds "
-        f"({board.samples.shape[1]} resamples)."
+    seeds = ", ".join(str(seed) for seed in matrix.seeds)
+    caption = (
+        "Score of a run: E_ref / E when at least 95 % of its test states succeed, else 0 "
+        "(E its mean effort ∫u² dt, E_ref the task's reference effort); "
+        f"{len(matrix.tasks)} tasks x {len(matrix.seeds)} training seeds ({seeds}) per "
+        "controller; 95 % intervals by a stratified bootstrap over tasks and seeds "
+        f"({samples.shape[1]} resamples)."
     )
     left_out = board.reference[board.reference.isna()]
     if len(left_out):
         names = ", ".join(f"{task}, {paradigm}" for task, paradigm in left_out.index)
-        text += f" Left out (no baseline run reaches the success level): {names}."
-    return text + "\n"
+        caption += f" Left out (no baseline run reaches the success level): {names}."
+    return Cells("Scores across tasks", header, rows, caption)
 
 
-def markdown_improvement(board: Leaderboard) -> str:
-    assert board.matrix is not None and board.samples is not None
-    """P(row better than column) with intervals."""
-    table = improvement_table(board.matrix, board.samples)
-    others = board.matrix.controllers
-    header = ["controller", *[f"P(> {other})" for other in others]]
-    rows = []
-    for _, row in table.iterrows():
-        cells = [str(row["controller"])]
-        for other in others:
-            value = row.get(other)
-            cells.append("–" if not isinstance(value, tuple) else _cell(*value))
-        rows.append(cells)
+def improvement_cells(board: Leaderboard) -> Cells:
+    """P(row controller better than column controller) with intervals."""
+    matrix, samples = _scored_parts(board)
+    table = improvement_table(matrix, samples)
+    header = ["controller", *[f"P(> {other})" for other in matrix.controllers]]
+    rows = [
+        [
+            str(row["controller"]),
+            *[
+                _interval(*row[other]) if isinstance(row.get(other), tuple) else "–"
+                for other in matrix.controllers
+            ],
+        ]
+        for _, row in table.iterrows()
+    ]
     caption = (
         "P(X > Y): the chance that the row's score beats the column's on a random task and "
         "seed of each (ties count 1/2), the mean over tasks; 95 % stratified-bootstrap "
         "intervals."
     )
-    return _pipe(header, rows) + "\n\n" + caption + "\n"
+    return Cells("Probability of improvement", header, rows, caption)
 
 
-def markdown_profile(board: Leaderboard) -> str:
-    assert board.matrix is not None and board.samples is not None
+def profile_cells(board: Leaderboard) -> Cells:
     """The performance profile at a few thresholds."""
-    table = profile_table(board.matrix, board.samples)
+    matrix, samples = _scored_parts(board)
+    table = profile_table(matrix, samples)
     columns = [column for column in table.columns if column != "controller"]
     rows = [
-        [str(row["controller"]), *[_rate_cell(row[column]) for column in columns]]
+        [str(row["controller"]), *[_rate(row[column]) for column in columns]]
         for _, row in table.iterrows()
     ]
     caption = (
@@ -222,48 +255,45 @@ def markdown_profile(board: Leaderboard) -> str:
         "score exceeds the threshold (s > 0: the runs that do the task; s > 1: those that "
         "also spend less than the reference), with 95 % stratified-bootstrap intervals."
     )
-    return _pipe(["controller", *columns], rows) + "\n\n" + caption + "\n"
+    return Cells("Performance profile", ["controller", *columns], rows, caption)
 
 
-def markdown_reference(board: Leaderboard) -> str:
-    """E_ref per task and the baseline runs it is the median of."""
+def reference_cells(board: Leaderboard) -> Cells:
+    """E_ref per task and how many baseline runs it is the median of."""
     scores = board.scores
     rows = []
     for (task, paradigm), value in board.reference.items():
         mine = scores[(scores["task"] == task) & (scores["paradigm"] == paradigm)]
         baseline = mine[mine["controller"].isin(board.suite.baselines)]
-        reached = int(baseline["reached"].sum())
+        effort = "–" if np.isnan(value) else f"{value:.4g}"
         rows.append(
-            [
-                f"{task}, {paradigm}",
-                "–" if np.isnan(value) else f"{value:.4g}",
-                f"{reached}/{len(baseline)}",
-            ]
+            [f"{task}, {paradigm}", effort, f"{int(baseline['reached'].sum())}/{len(baseline)}"]
         )
     header = ["task", "E_ref (median effort ∫u² dt)", "baseline runs at the success level"]
-    return _pipe(header, rows) + "\n"
+    return Cells("Reference efforts", header, rows)
+
+
+def heading(board: Leaderboard) -> str:
+    """The leaderboard's first line: the suite version, the controllers, the suite folder."""
+    controllers = ", ".join(board.controllers)
+    return f"Controllers: {controllers}. Suite: `{board.suite.folder}`."
 
 
 def markdown_leaderboard(board: Leaderboard) -> str:
     """The whole leaderboard: across tasks, then each task's table."""
-    suite = board.suite
-    controllers = ", ".join(board.controllers)
     parts = [
-        f"## Suite v{suite.version} leaderboard\n",
-        f"Controllers: {controllers}. Suite: `{suite.folder}`.\n",
+        f"## Suite v{board.suite.version} leaderboard\n",
+        heading(board) + "\n",
         "### Across tasks\n",
     ]
     if board.matrix is None:
         parts.append(NO_REFERENCE)
     else:
-        parts += [
-            markdown_aggregate(board),
-            "### Probability of improvement\n",
-            markdown_improvement(board),
-            "### Performance profile\n",
-            markdown_profile(board),
-        ]
-    parts += ["### Reference efforts\n", markdown_reference(board)]
+        for cells in (aggregate_cells(board), improvement_cells(board), profile_cells(board)):
+            if cells.title != "Scores across tasks":
+                parts.append(f"### {cells.title}\n")
+            parts.append(cells.markdown())
+    parts += ["### Reference efforts\n", reference_cells(board).markdown()]
     for task, table in zip(board.tasks, board.per_task, strict=True):
         parts.append(f"### {task.title}, {task.paradigm} (`{task.task}`)\n")
         parts.append(markdown_table(table, [CONTROLLER], compact=True))
