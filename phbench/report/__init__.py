@@ -9,7 +9,12 @@
 - ``landscape``: controllers and plants rebuilt from a run's spec and stored parameters;
 - ``context``: what each figure function gets and returns;
 - ``figures``: the figure kinds of ``phbench plot`` and the driver; the functions live in
-  ``control_figures``, ``result_figures`` and ``model_figures``.
+  ``control_figures``, ``result_figures`` and ``model_figures``;
+- ``html_page``: a self-contained HTML page of tables and figures (Jinja2); ``html_report``
+  the page of ``phbench report --html``, ``screenshot`` its check in headless Chromium;
+- ``leaderboard``: the standard suite's scores (normalised score, IQM, probability of
+  improvement, performance profile, stratified bootstrap); ``leaderboard_document`` its
+  runs and Markdown, ``leaderboard_page`` its HTML page.
 
 See docs/reports.md.
 """

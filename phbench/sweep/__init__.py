@@ -14,7 +14,9 @@ built-in ``simulate``, ``fit``, ``policy`` and ``colearn``, and any plugin's).
 - ``provenance``: the code and machine a run was computed with;
 - ``runner``: ties them together, reporting while it runs (``phbench.progress``);
   ``estimate`` times a sweep before it runs;
-- ``backfill``: tables added to finished runs afterwards (``phbench certify``, ``robust``).
+- ``backfill``: tables added to finished runs afterwards (``phbench certify``, ``robust``);
+- ``reuse``: finished runs copied from other stores instead of computed (``--reuse``);
+- ``suite``: the standard suite's manifest and task configs (``phbench leaderboard``).
 
 See docs/sweep.md.
 """
