@@ -309,3 +309,11 @@ def test_the_leaderboard_page_is_self_contained_and_holds_the_markdown_numbers(
     for task in ("a", "b"):
         for row in markdown_cells(text.split(f"### Task {task}, exact (`{task}`)")[1]):
             assert all(escape(cell.replace("**", "")) in page for cell in row), row
+
+
+def test_the_commands_bootstrap_is_the_docs_blocks() -> None:
+    """``phbench leaderboard`` and its docs block draw the same resamples by default."""
+    from phbench.cli.main import build_parser
+    from phbench.report.leaderboard_document import RESAMPLES
+
+    assert build_parser().parse_args(["leaderboard"]).resamples == RESAMPLES

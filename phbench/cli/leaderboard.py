@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from phbench.cli.report import add_bootstrap_and_html, check_bootstrap_and_html
 from phbench.errors import PhbenchError
 
 if TYPE_CHECKING:
@@ -61,8 +62,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="also a self-contained HTML page of the leaderboard, DIR/index.html",
     )
-    parser.add_argument("--resamples", type=int, default=2000, help="bootstrap resamples")
-    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    add_bootstrap_and_html(parser, resamples=2000)
     parser.set_defaults(run=run)
 
 
@@ -87,14 +87,10 @@ def _run_missing(suite: Suite, controllers: list[str], results: Path, workers: i
 
 
 def run(args: argparse.Namespace) -> int:
-    from phbench.report.html_page import check_directory
     from phbench.report.leaderboard_document import leaderboard, markdown_leaderboard
     from phbench.sweep.suite import load_suite
 
-    if args.resamples < 1:
-        raise PhbenchError(f"--resamples must be >= 1, got {args.resamples}")
-    if args.html is not None:
-        check_directory(args.html)
+    check_bootstrap_and_html(args)
     suite = load_suite(args.suite)
     known = set(suite.baselines)
     extra = [name for name in dict.fromkeys(args.controller) if name not in known]

@@ -82,21 +82,33 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="also a self-contained HTML results page, DIR/index.html: the tables, figures, "
         "runs by group and the runs' provenance",
     )
-    parser.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples")
-    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    add_bootstrap_and_html(parser, resamples=1000)
     parser.set_defaults(run=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from phbench.report.compare import parse_compare
-    from phbench.report.data import grouping, load_results
-    from phbench.report.document import check_formats, write_report
+def add_bootstrap_and_html(parser: argparse.ArgumentParser, resamples: int) -> None:
+    """``--resamples`` and ``--seed`` of the bootstrap; ``--html`` is the caller's."""
+    parser.add_argument("--resamples", type=int, default=resamples, help="bootstrap resamples")
+    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+
+
+def check_bootstrap_and_html(args: argparse.Namespace) -> None:
+    """One-line errors, before any work: ``--resamples`` below 1, an ``--html`` that is a
+    file or lies under one."""
     from phbench.report.html_page import check_directory
 
     if args.resamples < 1:
         raise PhbenchError(f"--resamples must be >= 1, got {args.resamples}")
     if args.html is not None:
         check_directory(args.html)
+
+
+def run(args: argparse.Namespace) -> int:
+    from phbench.report.compare import parse_compare
+    from phbench.report.data import grouping, load_results
+    from phbench.report.document import check_formats, write_report
+
+    check_bootstrap_and_html(args)
     formats = check_formats(args.format)
     results = load_results(args.folder).on_plants(args.plants)
     by = grouping(results, args.by)
