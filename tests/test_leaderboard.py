@@ -256,7 +256,9 @@ def test_a_scored_controller_runs_only_its_own_suite_runs_and_a_rerun_runs_none(
     assert len(computed) == 4 and not set(computed) & {
         path.parent.name for path in archive.glob(f"suite-v1/*/runs/*/{MARKER}")
     }
-    assert "Controllers: pd_plus, eb_pbc, oes." in first.stdout
+    assert "Controllers: pd_plus, eb_pbc, oes (baselines: pd_plus, eb_pbc), on 2 tasks" in (
+        first.stdout
+    )
     for task in ("one", "two"):
         table = first.stdout.split(f"### {task}, exact (`{task}`)")[1]
         assert all(f"| {name} | 2 |" in table for name in ("pd_plus", "eb_pbc", "oes"))

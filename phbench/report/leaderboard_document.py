@@ -274,9 +274,14 @@ def reference_cells(board: Leaderboard) -> Cells:
 
 
 def heading(board: Leaderboard) -> str:
-    """The leaderboard's first line: the suite version, the controllers, the suite folder."""
+    """The leaderboard's first line: the controllers (baselines first) and the tasks, in
+    words that do not depend on where the suite's folder lies."""
     controllers = ", ".join(board.controllers)
-    return f"Controllers: {controllers}. Suite: `{board.suite.folder}`."
+    baselines = ", ".join(board.suite.baselines)
+    return (
+        f"Controllers: {controllers} (baselines: {baselines}), on {len(board.tasks)} tasks "
+        f"of suite v{board.suite.version}."
+    )
 
 
 def markdown_leaderboard(board: Leaderboard) -> str:
