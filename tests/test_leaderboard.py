@@ -11,6 +11,7 @@ import leaderboard_boards
 import numpy as np
 import pandas as pd
 import pytest
+import tiny_stores
 import yaml
 from cli_runner import run_cli
 from html_stores import markdown_cells
@@ -211,8 +212,8 @@ def test_an_html_folder_that_is_a_file_is_refused_before_anything_runs(tmp_path:
 def test_a_sweep_copies_the_runs_it_lacks_from_a_reuse_root_and_computes_none(
     tmp_path: Path,
 ) -> None:
-    config = tiny_task("one", "torsional", [0, 1])
-    config["sweep"]["grid"] = {"base.options.controller": ["pd_plus"]}
+    config = {"name": "one", **tiny_stores.CONFIGS["simulate"]}  # 2 seeds, any kind will do
+    config["base"] = {"backend": tiny_stores.TORCH, **config["base"]}
     parsed = parse_config(config, "one.yaml")
     first = run_sweep(parsed, "one.yaml", InProcess(), tmp_path / "a", stream=io.StringIO())
     assert first.counts["ok"] == 2
