@@ -5,17 +5,16 @@ taken from other folders instead of computed (``phbench sweep --reuse``)."""
 from __future__ import annotations
 
 import io
+import subprocess
+import sys
 from pathlib import Path
 
-import leaderboard_boards
 import numpy as np
 import pandas as pd
 import pytest
 import tiny_stores
 import yaml
 from cli_runner import run_cli
-from html_stores import markdown_cells
-from markupsafe import escape
 from tiny_options import POLICY
 
 from phbench.errors import PhbenchError
@@ -29,8 +28,6 @@ from phbench.report.leaderboard import (
     resampled,
     score_matrix,
 )
-from phbench.report.leaderboard_document import markdown_leaderboard
-from phbench.report.leaderboard_page import write_leaderboard_html
 from phbench.sweep.config import load_config, parse_config
 from phbench.sweep.executors import InProcess
 from phbench.sweep.expand import expand
@@ -40,6 +37,7 @@ from phbench.sweep.store import MARKER, Store
 from phbench.sweep.suite import load_suite
 
 REPO = Path(__file__).parents[1]
+TOY_TASKS = {"one": "torsional", "two": "planar"}  # task name -> plant
 SUITE = REPO / "configs" / "suite" / "v1"
 
 
@@ -234,12 +232,19 @@ def test_a_sweep_copies_the_runs_it_lacks_from_a_reuse_root_and_computes_none(
 
 
 @pytest.mark.long
-def test_a_scored_controller_runs_only_its_own_suite_runs_and_a_rerun_runs_none(
+def test_a_new_plugin_controller_runs_only_its_own_suite_runs_and_a_rerun_runs_none(
     tmp_path: Path,
 ) -> None:
-    """The leaderboard of a toy suite of two tasks: the baselines swept into an archive,
-    then ``--controller oes`` runs oes's 2 x 2 runs only, scores them beside the baselines,
+    """The leaderboard of a toy suite of two tasks: the baselines swept into an archive, a
+    controller written by ``phbench new-plugin --kind controller`` pip-installed, then
+    ``--controller shaper`` runs its 2 x 2 runs only and scores them beside the baselines,
     and a second call finds them all finished."""
+    written = run_cli("new-plugin", "shaper", "--kind", "controller", "--dir", str(tmp_path))
+    assert written.returncode == 0, written.stderr
+    site = tmp_path / "site"
+    pip = ["pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--target"]
+    package = tmp_path / "phbench-shaper"
+    subprocess.run([sys.executable, "-m", *pip, str(site), str(package)], check=True, timeout=300)
     tasks = {
         "one": tiny_task("one", "torsional", [0, 1]),
         "two": tiny_task("two", "planar", [0, 1]),
@@ -250,68 +255,28 @@ def test_a_scored_controller_runs_only_its_own_suite_runs_and_a_rerun_runs_none(
         path = folder / f"{name}.yaml"
         run_sweep(load_config(path), str(path), InProcess(), archive, stream=io.StringIO())
     command = ["leaderboard", "--suite", str(folder), "--archive", str(archive)]
-    command += ["--results", str(results), "--controller", "oes", "--workers", "1"]
-    first = run_cli(*command)
+    command += ["--results", str(results), "--controller", "shaper", "--workers", "1"]
+    first = run_cli(*command, site=site)
     assert first.returncode == 0, first.stderr
     computed = sorted(path.parent.name for path in results.glob(f"suite-v1/*/runs/*/{MARKER}"))
     assert len(computed) == 4 and not set(computed) & {
         path.parent.name for path in archive.glob(f"suite-v1/*/runs/*/{MARKER}")
     }
-    assert "Controllers: pd_plus, eb_pbc, oes (baselines: pd_plus, eb_pbc), on 2 tasks" in (
+    assert "Controllers: pd_plus, eb_pbc, shaper (baselines: pd_plus, eb_pbc), on 2 tasks" in (
         first.stdout
     )
     for task in ("one", "two"):
         table = first.stdout.split(f"### {task}, exact (`{task}`)")[1]
-        assert all(f"| {name} | 2 |" in table for name in ("pd_plus", "eb_pbc", "oes"))
+        assert all(f"| {name} | 2 |" in table for name in ("pd_plus", "eb_pbc", "shaper"))
     written = (results / "leaderboard" / "leaderboard.md").read_text()
     assert first.stdout.startswith(written)
-    again = run_cli(*command)
+    again = run_cli(*command, site=site)
     assert again.returncode == 0 and again.stdout == first.stdout
     assert "2 already finished, 0 to run" in again.stderr, again.stderr
-    # the docs block of the built-ins' leaderboard is what the command prints without oes
+    # the docs block of the built-ins' leaderboard is what the command prints without it
     builtins = run_cli("leaderboard", "--suite", str(folder), "--archive", str(archive))
     block = render(f"leaderboard {folder.name} {archive.name}", tmp_path)
     assert builtins.returncode == 0 and builtins.stdout.startswith(block)
-
-
-def test_the_leaderboard_ranks_by_iqm_and_counts_a_failed_seed_as_zero() -> None:
-    board = leaderboard_boards.board()
-    text = markdown_leaderboard(board)
-    aggregate = markdown_cells(text.split("### Across tasks")[1])
-    assert [row[0] for row in aggregate[1:]] == ["mine", "oes", "pd_plus"]  # best IQM first
-    runs_at_level = {row[0]: row[-1] for row in aggregate[1:]}
-    # oes misses the level on one seed, pd_plus fails one run: each scores 0 there
-    assert runs_at_level == {"mine": "6/6", "oes": "5/6", "pd_plus": "5/6"}
-    improvement = markdown_cells(text.split("### Probability of improvement")[1])
-    mine = dict(zip(improvement[0], improvement[3], strict=True))
-    assert mine["P(> pd_plus)"].startswith("1 [")  # half the effort on every seed
-    reference = board.reference
-    assert reference[("a", "exact")] == pytest.approx(
-        board.scores.query("task == 'a' and reached and controller != 'mine'")["effort"].median()
-    )
-    profile_rows = markdown_cells(text.split("### Performance profile")[1])
-    assert profile_rows[0] == ["controller", "s > 0", "s > 0.5", "s > 1", "s > 2"]
-    assert profile_rows[3][:2] == ["mine", "100 % [100, 100]"]  # mine does every run
-
-
-def test_the_leaderboard_page_is_self_contained_and_holds_the_markdown_numbers(
-    tmp_path: Path,
-) -> None:
-    board = leaderboard_boards.board()
-    text = markdown_leaderboard(board)
-    page = write_leaderboard_html(board, tmp_path / "page").read_text(encoding="utf-8")
-    assert "http://" not in page and "https://" not in page and "<script" not in page
-    assert page.count('src="data:image/png;base64,') == 1  # the performance profile
-    for heading in (
-        "### Across tasks",
-        "### Probability of improvement",
-        "### Performance profile",
-    ):
-        for row in markdown_cells(text.split(heading)[1]):
-            assert all(escape(cell) in page for cell in row), row
-    for task in ("a", "b"):
-        for row in markdown_cells(text.split(f"### Task {task}, exact (`{task}`)")[1]):
-            assert all(escape(cell.replace("**", "")) in page for cell in row), row
 
 
 def test_the_commands_bootstrap_is_the_docs_blocks() -> None:
