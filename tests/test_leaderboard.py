@@ -196,7 +196,7 @@ def test_missing_baseline_runs_are_an_error_that_names_the_command_that_makes_th
     result = run_cli("leaderboard", "--suite", str(folder), "--archive", str(tmp_path / "a"))
     assert result.returncode == 2
     assert "2 of 2 runs missing (phbench sweep" in result.stderr, result.stderr
-    assert f"one.yaml --results {tmp_path / 'a'})" in result.stderr
+    assert f"one.yaml --results {tmp_path / 'a'} --reuse {tmp_path / 'a'})" in result.stderr
 
 
 def test_an_html_folder_that_is_a_file_is_refused_before_anything_runs(tmp_path: Path) -> None:

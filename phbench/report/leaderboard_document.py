@@ -77,7 +77,7 @@ def task_runs(
     ``archive`` and each of ``controllers``' from ``results``."""
     baseline_ids = {run.run_id for run in task.runs(suite.baselines)}
     folder = task.folder(archive)
-    make = f"phbench sweep {task.path} --results {archive}"
+    make = f"phbench sweep {task.path} --results {archive} --reuse {archive}"
     parts = [(_runs_of(folder, baseline_ids, make), baseline_ids)]
     for controller in controllers:
         ids = {run.run_id for run in task.runs([controller])}
