@@ -14,6 +14,7 @@ the keyword still trains without it.
 from __future__ import annotations
 
 import copy
+import functools
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -92,18 +93,21 @@ def loss_and_gradient(loss: PolicyObjective, params: Any) -> tuple[float, np.nda
     return float(value), np.concatenate([grad.ravel() for grad in grads])
 
 
-@pytest.fixture(scope="module", params=["torch", "jax"])
-def plain(request: pytest.FixtureRequest) -> tuple[str, float, np.ndarray]:
-    """A backend and plain backpropagation's loss and gradient on it."""
-    reference = objective(request.param, None)
-    return (request.param, *loss_and_gradient(reference, parameters(reference)))
+@functools.cache
+def plain(backend: str) -> tuple[float, np.ndarray]:
+    """Plain backpropagation's loss and gradient on ``backend`` (computed once)."""
+    reference = objective(backend, None)
+    return loss_and_gradient(reference, parameters(reference))
 
 
-@pytest.mark.parametrize("steps", [3, 4])
-def test_checkpointed_gradients_equal_backpropagation(
-    plain: tuple[str, float, np.ndarray], steps: int
-) -> None:
-    backend, value, gradient = plain
+#: (backend, steps per segment) over the 6 rk4 steps of ``HORIZON``: 3 divides them, 4
+#: leaves a shorter last segment (jax checks that case only: each case is a compile)
+SEGMENTS = [("torch", 3), ("torch", 4), ("jax", 4)]
+
+
+@pytest.mark.parametrize(("backend", "steps"), SEGMENTS)
+def test_checkpointed_gradients_equal_backpropagation(backend: str, steps: int) -> None:
+    value, gradient = plain(backend)
     checkpointed = objective(backend, steps)
     segmented_value, segmented = loss_and_gradient(checkpointed, parameters(checkpointed))
     assert np.count_nonzero(gradient) >= gradient.size - 1  # all but V*'s output bias

@@ -25,6 +25,8 @@ from phbench.report.leaderboard_document import markdown_leaderboard
 from phbench.report.leaderboard_page import write_leaderboard_html
 from phbench.report.screenshot import WIDTH, chromium, main, opened
 
+pytestmark = pytest.mark.long  # a browser process per test
+
 #: the text of every cell of every table, as the browser has it: tables -> rows -> cells
 CELLS = """tables => tables.map(table => Array.from(table.rows,
     row => Array.from(row.cells, cell => cell.textContent.trim())))"""
