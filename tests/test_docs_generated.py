@@ -20,10 +20,31 @@ def test_docs_tables_equal_what_the_archive_regenerates() -> None:
     )
 
 
-def config_of(name: str) -> Path:
-    """configs/paper/NAME.yaml, or for a study beyond the paper's tables configs/NAME.yaml."""
-    paper = ROOT / "configs" / "paper" / f"{name}.yaml"
-    return paper if paper.is_file() else ROOT / "configs" / f"{name}.yaml"
+def configs_by_folder() -> dict[str, Path]:
+    """The archive folder each config writes to (its ``output``, else its ``name``, relative
+    to the results folder) -> the config; a folder two configs claim would be ambiguous."""
+    from phbench.sweep.config import load_config
+
+    found: dict[str, Path] = {}
+    for path in sorted((ROOT / "configs").rglob("*.yaml")):
+        if path.name == "suite.yaml":  # a suite manifest, not a sweep
+            continue
+        config = load_config(path)
+        folder = config.output or config.name
+        assert folder not in found, f"{path} and {found[folder]} both write {folder}"
+        found[folder] = path
+    return found
+
+
+def archive_folders(root: Path) -> list[Path]:
+    """Every sweep folder of the archive (a folder with finished runs), at any depth (the
+    suite's tasks sit in evidence/suite-v1/TASK), but the reruns staged in evidence/next."""
+    staging = root / "next"
+    return [
+        runs.parent
+        for runs in sorted(root.rglob("runs"))
+        if runs.is_dir() and (runs.parent / "sweep.json").is_file() and staging not in runs.parents
+    ]
 
 
 def plain_spec(spec: dict) -> str:
@@ -55,10 +76,12 @@ def test_every_archived_run_is_a_run_of_its_config() -> None:
     from phbench.sweep.spec import run_hash
     from phbench.sweep.store import Store
 
-    folders = [path for path in sorted((ROOT / "evidence").iterdir()) if (path / "runs").is_dir()]
+    configs = configs_by_folder()
+    folders = archive_folders(ROOT / "evidence")
     assert folders
     for folder in folders:
-        config = config_of(folder.name)
+        config = configs.get(folder.relative_to(ROOT / "evidence").as_posix())
+        assert config is not None, f"{folder}: no config writes this folder"
         planned = {
             plain_spec(run.spec): run.spec for run in expand(load_config(config), str(config))
         }
@@ -80,9 +103,11 @@ def test_every_rerun_in_progress_is_a_run_of_todays_code() -> None:
     from phbench.sweep.expand import expand
     from phbench.sweep.store import Store
 
+    configs = configs_by_folder()
     staging = ROOT / "evidence" / "next"
-    for folder in sorted(path for path in staging.glob("*") if (path / "runs").is_dir()):
-        config = config_of(folder.name)
+    for folder in archive_folders(staging):
+        config = configs.get(folder.relative_to(staging).as_posix())
+        assert config is not None, f"{folder}: no config writes this folder"
         planned = {run.run_id for run in expand(load_config(config), str(config))}
         archived = set(Store(folder).finished())
         assert archived <= planned, f"next/{folder.name}: {sorted(archived - planned)}"
