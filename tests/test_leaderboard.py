@@ -5,8 +5,6 @@ taken from other folders instead of computed (``phbench sweep --reuse``)."""
 from __future__ import annotations
 
 import io
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +12,7 @@ import pandas as pd
 import pytest
 import tiny_stores
 import yaml
+from benchmark_runs import run_module
 from cli_runner import run_cli
 from tiny_options import POLICY
 
@@ -235,43 +234,48 @@ def test_a_sweep_copies_the_runs_it_lacks_from_a_reuse_root_and_computes_none(
 def test_a_new_plugin_controller_runs_only_its_own_suite_runs_and_a_rerun_runs_none(
     tmp_path: Path,
 ) -> None:
-    """The leaderboard of a toy suite of two tasks: the baselines swept into an archive, a
-    controller written by ``phbench new-plugin --kind controller`` pip-installed, then
-    ``--controller shaper`` runs its 2 x 2 runs only and scores them beside the baselines,
-    and a second call finds them all finished."""
-    written = run_cli("new-plugin", "shaper", "--kind", "controller", "--dir", str(tmp_path))
-    assert written.returncode == 0, written.stderr
-    site = tmp_path / "site"
-    pip = ["pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--target"]
-    package = tmp_path / "phbench-shaper"
-    subprocess.run([sys.executable, "-m", *pip, str(site), str(package)], check=True, timeout=300)
+    """The leaderboard of a toy suite of two tasks: the baselines swept into an archive, then
+    the steps of a third party as the benchmark ``benchmarks.diagnostics.new_controller``
+    times them (``phbench new-plugin --kind controller``, pip install, ``phbench leaderboard
+    --controller shaper``): its 2 x 2 runs only are computed and scored beside the
+    baselines, the record holds each step and run, and a second call finds them finished."""
     tasks = {
         "one": tiny_task("one", "torsional", [0, 1]),
         "two": tiny_task("two", "planar", [0, 1]),
     }
     folder = write_suite(tmp_path / "suite", tasks)
-    archive, results = tmp_path / "archive", tmp_path / "results"
+    archive, work = tmp_path / "archive", tmp_path / "work"
     for name in tasks:
         path = folder / f"{name}.yaml"
         run_sweep(load_config(path), str(path), InProcess(), archive, stream=io.StringIO())
-    command = ["leaderboard", "--suite", str(folder), "--archive", str(archive)]
-    command += ["--results", str(results), "--controller", "shaper", "--workers", "1"]
-    first = run_cli(*command, site=site)
-    assert first.returncode == 0, first.stderr
-    computed = sorted(path.parent.name for path in results.glob(f"suite-v1/*/runs/*/{MARKER}"))
-    assert len(computed) == 4 and not set(computed) & {
-        path.parent.name for path in archive.glob(f"suite-v1/*/runs/*/{MARKER}")
-    }
+    run_module(
+        "benchmarks.diagnostics.new_controller", *("--name", "shaper", "--work", str(work)),
+        *("--suite", str(folder), "--archive", str(archive), "--workers", "1"),
+        *("--out", str(tmp_path)),
+    )  # fmt: skip
+    [record] = tmp_path.glob("new-controller-suite-*.csv")
+    rows = pd.read_csv(record)
+    steps = rows[rows["step"] != "run"]
+    assert list(steps["step"]) == ["new-plugin", "pip install", "leaderboard"]
+    assert (steps["status"].astype(int) == 0).all() and (rows["seconds"] > 0).all()
+    computed = rows[rows["step"] == "run"]
+    assert sorted(zip(computed["task"], computed["seed"], strict=True)) == [
+        ("one", 0), ("one", 1), ("two", 0), ("two", 1)
+    ]  # fmt: skip
+    assert set(computed["controller"]) == {"shaper"} and set(computed["status"]) == {"ok"}
+    assert "runs of other controllers computed: none" in record.with_suffix(".md").read_text()
+    results = work / "results"
+    written = (results / "leaderboard" / "leaderboard.md").read_text()
     assert "Controllers: pd_plus, eb_pbc, shaper (baselines: pd_plus, eb_pbc), on 2 tasks" in (
-        first.stdout
+        written
     )
     for task in ("one", "two"):
-        table = first.stdout.split(f"### {task}, exact (`{task}`)")[1]
+        table = written.split(f"### {task}, exact (`{task}`)")[1]
         assert all(f"| {name} | 2 |" in table for name in ("pd_plus", "eb_pbc", "shaper"))
-    written = (results / "leaderboard" / "leaderboard.md").read_text()
-    assert first.stdout.startswith(written)
-    again = run_cli(*command, site=site)
-    assert again.returncode == 0 and again.stdout == first.stdout
+    command = ["leaderboard", "--suite", str(folder), "--archive", str(archive)]
+    command += ["--results", str(results), "--controller", "shaper", "--workers", "1"]
+    again = run_cli(*command, site=work / "site")
+    assert again.returncode == 0 and again.stdout.startswith(written)
     assert "2 already finished, 0 to run" in again.stderr, again.stderr
     # the docs block of the built-ins' leaderboard is what the command prints without it
     builtins = run_cli("leaderboard", "--suite", str(folder), "--archive", str(archive))
