@@ -108,6 +108,23 @@ def test_run_phases_times_every_loop_and_the_compilations(tmp_path: Path) -> Non
     assert float(rows["estimate"]["full_s"]) >= float(rows["calibration"]["full_s"])
 
 
+def test_run_losses_keeps_every_loop_s_losses_and_names_its_first_non_finite_step(
+    tmp_path: Path,
+) -> None:
+    run_module("benchmarks.diagnostics.run_losses", "configs/quick-colearn.yaml",
+               *("--where", "controller=pd_plus", "seed=0", "--every", "5"),
+               "--out", str(tmp_path))  # fmt: skip
+    [path] = tmp_path.glob("run-losses-*.csv")
+    with path.open() as handle:
+        rows = list(csv.DictReader(handle))
+    steps = [(int(row["loop"]), int(row["step"])) for row in rows]
+    assert steps == [(0, 1), (0, 5), (0, 10), (1, 1), (1, 5), (2, 1), (2, 5), (2, 10)]
+    assert all(float(row["running_min"]) <= float(row["loss"]) for row in rows)
+    notes = path.with_suffix(".md").read_text()
+    assert "status ok" in notes and "loop 2: 10 steps" in notes
+    assert "first non-finite step none" in notes
+
+
 def test_policy_floor_counts_the_run_s_policy_steps_at_the_machine_rate(tmp_path: Path) -> None:
     config = jax_colearn_config(tmp_path)
     run_module("benchmarks.diagnostics.policy_floor", str(config), "--where", "controller=oes",
