@@ -191,11 +191,15 @@ def test_a_suite_manifest_with_an_unknown_key_or_no_manifest_is_a_one_line_error
 def test_missing_baseline_runs_are_an_error_that_names_the_command_that_makes_them(
     tmp_path: Path,
 ) -> None:
-    folder = write_suite(tmp_path / "suite", {"one": tiny_task("one", "torsional", [0])})
+    """Every task folder with missing runs is named, on one line."""
+    tasks = {name: tiny_task(name, "torsional", [0]) for name in ("one", "two")}
+    folder = write_suite(tmp_path / "suite", tasks)
     result = run_cli("leaderboard", "--suite", str(folder), "--archive", str(tmp_path / "a"))
-    assert result.returncode == 2
-    assert "2 of 2 runs missing (phbench sweep" in result.stderr, result.stderr
-    assert f"one.yaml --results {tmp_path / 'a'} --reuse {tmp_path / 'a'})" in result.stderr
+    assert result.returncode == 2 and len(result.stderr.splitlines()) == 1
+    for name in tasks:
+        assert f"suite-v1/{name}: 2 of 2 runs missing (phbench sweep" in result.stderr
+        made = f"{name}.yaml --results {tmp_path / 'a'} --reuse {tmp_path / 'a'})"
+        assert made in result.stderr, result.stderr
 
 
 def test_an_html_folder_that_is_a_file_is_refused_before_anything_runs(tmp_path: Path) -> None:

@@ -99,4 +99,5 @@ def markdown_archive(table: pd.DataFrame) -> str:
             f"{row['status']} | {row['commits']} | {row['code']} | {row['size_mb']:.1f} MB |"
         )
     total = table["size_mb"].sum() if len(table) else 0.0
-    return "\n".join(lines) + f"\n\nTotal: {total:.1f} MB in {len(table)} folders.\n"
+    folders = f"{len(table)} folder" + ("" if len(table) == 1 else "s")
+    return "\n".join(lines) + f"\n\nTotal: {total:.1f} MB in {folders}.\n"

@@ -40,16 +40,21 @@ NO_REFERENCE = (
 )
 
 
+class MissingRunsError(PhbenchError):
+    """A task folder lacks runs the leaderboard needs; the message names their count, the
+    folder and the command that makes them."""
+
+
 def _runs_of(folder: Path, run_ids: set[str], make: str) -> Results:
-    """The finished runs of ``run_ids`` in ``folder``; an error naming the missing ones'
-    count and the command ``make`` that runs them."""
+    """The finished runs of ``run_ids`` in ``folder``; a ``MissingRunsError`` naming the
+    missing ones' count and the command ``make`` that runs them."""
     try:
         results = load_results(folder) if folder.is_dir() else None
     except PhbenchError:
         results = None
     found = set() if results is None else set(results.runs["run_id"]) & run_ids
     if len(found) < len(run_ids):
-        raise PhbenchError(
+        raise MissingRunsError(
             f"{folder}: {len(run_ids) - len(found)} of {len(run_ids)} runs missing ({make})"
         )
     assert results is not None
@@ -121,12 +126,16 @@ def leaderboard(
     resamples: int = RESAMPLES,
     seed: int = 0,
 ) -> Leaderboard:
-    """Score the baselines and ``controllers`` on every task of ``suite``."""
-    tasks = [
-        part
-        for task in suite.tasks
-        for part in task_runs(suite, task, archive, results, controllers)
-    ]
+    """Score the baselines and ``controllers`` on every task of ``suite``; one error that
+    names every task folder with missing runs."""
+    tasks, missing = [], []
+    for task in suite.tasks:
+        try:
+            tasks += task_runs(suite, task, archive, results, controllers)
+        except MissingRunsError as error:
+            missing.append(str(error))
+    if missing:
+        raise PhbenchError("; ".join(missing))
     return scored(suite, [*suite.baselines, *controllers], tasks, resamples=resamples, seed=seed)
 
 
