@@ -20,17 +20,16 @@ def test_docs_tables_equal_what_the_archive_regenerates() -> None:
     )
 
 
-def configs_by_folder() -> dict[str, Path]:
-    """The archive folder each config writes to (its ``output``, else its ``name``, relative
-    to the results folder) -> the config; a folder two configs claim would be ambiguous."""
+def configs_by_folder(results: Path) -> dict[Path, Path]:
+    """The folder under ``results`` that each config writes (``SweepConfig.output_folder``)
+    -> the config; a folder two configs claim would be ambiguous."""
     from phbench.sweep.config import load_config
 
-    found: dict[str, Path] = {}
+    found: dict[Path, Path] = {}
     for path in sorted((ROOT / "configs").rglob("*.yaml")):
         if path.name == "suite.yaml":  # a suite manifest, not a sweep
             continue
-        config = load_config(path)
-        folder = config.output or config.name
+        folder = load_config(path).output_folder(str(path), results)
         assert folder not in found, f"{path} and {found[folder]} both write {folder}"
         found[folder] = path
     return found
@@ -76,11 +75,11 @@ def test_every_archived_run_is_a_run_of_its_config() -> None:
     from phbench.sweep.spec import run_hash
     from phbench.sweep.store import Store
 
-    configs = configs_by_folder()
+    configs = configs_by_folder(ROOT / "evidence")
     folders = archive_folders(ROOT / "evidence")
     assert folders
     for folder in folders:
-        config = configs.get(folder.relative_to(ROOT / "evidence").as_posix())
+        config = configs.get(folder.resolve())
         assert config is not None, f"{folder}: no config writes this folder"
         planned = {
             plain_spec(run.spec): run.spec for run in expand(load_config(config), str(config))
@@ -103,10 +102,10 @@ def test_every_rerun_in_progress_is_a_run_of_todays_code() -> None:
     from phbench.sweep.expand import expand
     from phbench.sweep.store import Store
 
-    configs = configs_by_folder()
     staging = ROOT / "evidence" / "next"
+    configs = configs_by_folder(staging)
     for folder in archive_folders(staging):
-        config = configs.get(folder.relative_to(staging).as_posix())
+        config = configs.get(folder.resolve())
         assert config is not None, f"{folder}: no config writes this folder"
         planned = {run.run_id for run in expand(load_config(config), str(config))}
         archived = set(Store(folder).finished())

@@ -106,7 +106,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "leaderboard step's seconds hold them all (and the board's bootstrap)",
         f"runs of other controllers computed: {', '.join(others) or 'none'}",
     )  # fmt: skip
-    if any(row["status"] not in (0, "ok") for row in rows if row["step"] != "run"):
+    if any(row["status"] != 0 for row in rows if row["step"] != "run"):
         raise SystemExit(1)
 
 

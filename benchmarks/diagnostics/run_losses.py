@@ -4,7 +4,8 @@ The run that ``CONFIG --where COLUMN=VALUE ...`` selects is computed in this pro
 sweep's worker computes it (``phbench.sweep.worker.compute``, nothing stored), with a step
 sink (``phbench.progress.reporting``) that keeps each training loop's loss after every
 step. A run records its losses only when it ends ok; this keeps them for a run that fails.
-Rows: every ``--every``-th step of each loop and every step whose loss is not finite, with
+Rows: the first, every ``--every``-th and the last step of each loop, and every step whose
+loss is not finite, with
 ``loop`` (the loops in the order they ran), ``step``, ``loss`` and ``running_min`` (the
 least finite loss of the loop so far). The notes give the run's status and message, and
 per loop its first and least loss and its first step with a loss that is not finite.
@@ -24,42 +25,40 @@ NAME = "run-losses"
 
 
 class LossLog:
-    """A step sink that keeps (loop, step, loss) for every step; a step count that starts
-    again at 1 is the next loop."""
+    """A step sink that keeps every loop's losses in step order (``loops[k][i]``: loop k's
+    loss after step i + 1); a step count that starts again is the next loop."""
 
     def __init__(self) -> None:
-        self.steps: list[tuple[int, int, float]] = []
+        self.loops: list[list[float]] = []
 
     def __call__(self, done: int, total: int, loss: float) -> None:
-        loop = self.steps[-1][0] if self.steps else 0
-        if self.steps and done <= self.steps[-1][1]:
-            loop += 1
-        self.steps.append((loop, done, float(loss)))
+        if not self.loops or done <= len(self.loops[-1]):
+            self.loops.append([])
+        self.loops[-1].append(float(loss))
 
     def rows(self, every: int) -> list[dict[str, Any]]:
-        """Every ``every``-th step of each loop, its first and last, and every step whose
-        loss is not finite (see the module)."""
-        rows, least, last = [], math.inf, {}
-        for loop, step, _ in self.steps:
-            last[loop] = step
-        for loop, step, loss in self.steps:
-            least = math.inf if step == 1 else least
-            least = min(least, loss) if math.isfinite(loss) else least
-            if step == 1 or step % every == 0 or step == last[loop] or not math.isfinite(loss):
-                rows.append({"loop": loop, "step": step, "loss": loss, "running_min": least})
+        """The rows of the module: the kept steps of each loop with the least finite loss so
+        far."""
+        rows = []
+        for loop, losses in enumerate(self.loops):
+            least = math.inf
+            for step, loss in enumerate(losses, start=1):
+                least = min(least, loss) if math.isfinite(loss) else least
+                kept = step in (1, len(losses)) or step % every == 0 or not math.isfinite(loss)
+                if kept:
+                    rows.append({"loop": loop, "step": step, "loss": loss, "running_min": least})
         return rows
 
     def summary(self) -> list[str]:
         """Per loop: its first and least finite loss, its first non-finite step."""
         lines = []
-        for loop in sorted({loop for loop, _, _ in self.steps}):
-            losses = [(step, loss) for index, step, loss in self.steps if index == loop]
-            finite = [loss for _, loss in losses if math.isfinite(loss)]
-            bad = next((step for step, loss in losses if not math.isfinite(loss)), None)
+        for loop, losses in enumerate(self.loops):
+            finite = [loss for loss in losses if math.isfinite(loss)]
+            bad = [step for step, loss in enumerate(losses, 1) if not math.isfinite(loss)]
             least = f"{min(finite):.4g}" if finite else "none"
             lines.append(
-                f"loop {loop}: {len(losses)} steps, first loss {losses[0][1]:.4g}, least "
-                f"finite {least}, first non-finite step {bad if bad is not None else 'none'}"
+                f"loop {loop}: {len(losses)} steps, first loss {losses[0]:.4g}, least "
+                f"finite {least}, first non-finite step {bad[0] if bad else 'none'}"
             )
         return lines
 
